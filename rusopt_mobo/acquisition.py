@@ -471,6 +471,8 @@ def build_acquisition(
             "not a botorch AcquisitionFunction"
         )
 
+    if builtin:  # the contract below is for plug-ins; the built-ins meet it by construction
+        return acqf
     # Probe the contract at two interior points: q = 1 batch in, one finite value per batch out.
     lo, hi = bounds[0], bounds[1]
     probe = lo + (hi - lo) * torch.tensor([[0.25], [0.75]], dtype=bounds.dtype)
@@ -479,8 +481,6 @@ def build_acquisition(
         with torch.no_grad():
             values = acqf(probe)
     except Exception as exc:
-        if builtin:
-            raise
         raise PluginError(
             f"acquisition plug-in {name!r} failed on a 2 x 1 x d batch: {_one_line(exc)}"
         ) from exc
@@ -501,19 +501,27 @@ def build_acquisition(
 
 
 _GRID_DEFAULT: dict[int, int] = {1: 1001, 2: 101}
-_GRID_DEFAULT_REFINED: dict[int, int] = {1: 1001, 2: 51}
+# The refined grid's first level: 1/400 of the range in 1-D, 1/34 of it a side in 2-D (0.9 deg
+# on the paper's [-15, 15]), finer than the smallest length-scale the GP may take (2.5 % of the
+# range, models.paper_gp); the levels below refine the best five points. The sizes are chosen
+# so that the refinement reaches _REFINE_RESOLUTION in the fewest levels (2 in 1-D, 5 in 2-D).
+_GRID_DEFAULT_REFINED: dict[int, int] = {1: 401, 2: 35}
 _GRID_CHUNK = 4096  # points per batched evaluation: bounds memory for 2-D grids
 _POLISH_STARTS = 5
-_REFINE_SIDE = 11  # points per axis of a local grid: spans +-1 spacing of the level above
+# Points per axis of a local grid, spanning +-1 spacing of the level above. Each level costs one
+# batched posterior call (~1.5 ms of fixed overhead at these sizes), so 1-D takes wide levels
+# (1/20 of the spacing each); 2-D keeps 11 (121 points per candidate).
+_REFINE_SIDE: dict[int, int] = {1: 41, 2: 11}
 _REFINE_KEEP = 2  # candidates kept after the first refinement level
 _REFINE_RESOLUTION = 1e-5  # stop refining below this spacing, relative to each axis' range
 
 
 def _refine_on_grids(acqf: AcquisitionFunction, bounds: Tensor, points: Tensor, values: Tensor, spacing: Tensor) -> Tensor:
-    """Refine the best grid points on ever finer local grids (each level 1/5 of the spacing
-    above) until the spacing is below ``_REFINE_RESOLUTION`` of the range; the best point seen."""
+    """Refine the best grid points on ever finer local grids (each level 1/20 of the spacing
+    above in 1-D, 1/5 in 2-D) until the spacing is below ``_REFINE_RESOLUTION`` of the range; the best point seen."""
     d = bounds.shape[-1]
-    offsets = torch.cartesian_prod(*[torch.linspace(-1.0, 1.0, _REFINE_SIDE, dtype=bounds.dtype)] * d).reshape(-1, d)
+    side = _REFINE_SIDE[d]
+    offsets = torch.cartesian_prod(*[torch.linspace(-1.0, 1.0, side, dtype=bounds.dtype)] * d).reshape(-1, d)
     best_x, best_value = points[0], values[0]
     floor = _REFINE_RESOLUTION * (bounds[1] - bounds[0])
     while bool((spacing > floor).any()):
@@ -526,7 +534,7 @@ def _refine_on_grids(acqf: AcquisitionFunction, bounds: Tensor, points: Tensor, 
         points, values = local[top], v[top]
         if values[0] > best_value:
             best_x, best_value = points[0], values[0]
-        spacing = spacing * 2.0 / (_REFINE_SIDE - 1)
+        spacing = spacing * 2.0 / (side - 1)
     return best_x.detach().clone()
 
 
@@ -550,7 +558,7 @@ def maximize_acquisition(
 
     In 1-D and 2-D a dense grid is evaluated (batched, without gradients) and its best few
     points are refined: by default (``refine="grid"``) on ever finer local grids around them
-    (each level 1/5 of the previous spacing, 11 points a side, until the spacing is 1e-5 of the
+    (each level 1/20 of the previous spacing in 1-D with 41 points, 1/5 in 2-D with 11 a side, until the spacing is 1e-5 of the
     range; no gradients, so it also refines acquisitions without autograd, at a fraction of
     the cost of L-BFGS restarts), or
     (``refine="polish"``) by ``optimize_acqf`` (L-BFGS-B within the bounds; skipped if the
@@ -563,8 +571,8 @@ def maximize_acquisition(
     Args:
         acqf: an acquisition mapping ``b x 1 x d`` points to ``b`` values.
         bounds: ``2 x d`` bounds, the acquisition's input units (degrees here).
-        grid_points: points per axis of the first grid (default 1001 in 1-D; in 2-D 51 with
-            ``refine="grid"``, 101 with ``"polish"``); ignored for ``d > 2``.
+        grid_points: points per axis of the first grid (default 401 in 1-D and 35 in 2-D with
+            ``refine="grid"``; 1001 and 101 with ``"polish"``); ignored for ``d > 2``.
         seed: seeds the tie-break and ``optimize_acqf``'s raw samples; the global RNG is
             restored afterwards.
         refine: ``"grid"`` or ``"polish"`` (see above).

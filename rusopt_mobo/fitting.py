@@ -20,19 +20,26 @@ Tests check value and gradient against BoTorch's closure on random hyper-paramet
 from __future__ import annotations
 
 import math
+from typing import Callable
 
+import numpy as np
+import scipy.linalg
+import scipy.linalg.lapack
+import scipy.optimize
+import scipy.special
 import torch
 from botorch.models import SingleTaskGP
 from botorch.optim.closures import ForwardBackwardClosure
-from botorch.optim.utils import get_parameters
+from botorch.optim.utils import get_parameters, get_parameters_and_bounds
 from gpytorch.kernels import RBFKernel, ScaleKernel
 from gpytorch.likelihoods import GaussianLikelihood
 from gpytorch.means import ConstantMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
+from gpytorch.priors import GammaPrior, LogNormalPrior, NormalPrior
 from linear_operator.utils.cholesky import psd_safe_cholesky
 from torch import Tensor
 
-__all__ = ["lean_mll_closure"]
+__all__ = ["analytic_map_fit", "lean_mll_closure"]
 
 
 def _supported(mll: ExactMarginalLogLikelihood) -> bool:
@@ -103,3 +110,242 @@ def lean_mll_closure(mll: ExactMarginalLogLikelihood) -> ForwardBackwardClosure 
         return -log_lik / n
 
     return ForwardBackwardClosure(forward=loss, parameters=get_parameters(mll, requires_grad=True))
+
+
+# --- Analytic MAP fit -------------------------------------------------------------------------
+#
+# The closure above still pays torch's autograd and per-operation dispatch, about 1 ms per step
+# at these sizes. For the covered model the gradient of the objective has a closed form
+# (d log p(y) / d theta = tr((alpha alpha^T - K^-1) dK/dtheta) / 2), and at tens of points the
+# whole objective and gradient cost tens of microseconds in NumPy. ``analytic_map_fit`` runs the
+# same optimiser as ``fit_gpytorch_mll`` (scipy's L-BFGS-B with its default options) over the
+# same raw parameters, starting point and bounds (BoTorch's ``get_parameters_and_bounds``), and
+# writes the optimum back into the model. Anything it does not cover returns ``None`` so the
+# caller can use BoTorch's own fit, and so does a run that does not end in L-BFGS-B's success.
+
+_SOFTPLUS = torch.nn.functional.softplus
+
+
+def _constraint_map(constraint) -> tuple[str, float] | None:
+    """``("identity", lower)`` or ``("softplus", lower)`` for a lower-bound constraint, else ``None``."""
+    if constraint is None:
+        return ("identity", -math.inf)
+    upper = float(torch.as_tensor(constraint.upper_bound).reshape(-1)[0])
+    lower = float(torch.as_tensor(constraint.lower_bound).reshape(-1)[0])
+    if torch.as_tensor(constraint.lower_bound).numel() != 1 or math.isfinite(upper):
+        return None
+    if not constraint.enforced:
+        return ("identity", lower)
+    transform = getattr(constraint, "_transform", None)
+    if transform is _SOFTPLUS or isinstance(transform, torch.nn.Softplus) and transform.beta == 1:
+        return ("softplus", lower)
+    return None
+
+
+def _log_prior_and_grad(prior) -> Callable[[np.ndarray], tuple[float, np.ndarray]] | None:
+    """``x -> (sum log p(x), d/dx)`` for GPyTorch's LogNormal, Gamma and Normal priors with scalar
+    parameters; ``None`` for any other prior."""
+    if isinstance(prior, LogNormalPrior):
+        mu, sigma = float(prior.loc.reshape(-1)[0]), float(prior.scale.reshape(-1)[0])
+        if prior.loc.numel() != 1 or prior.scale.numel() != 1:
+            return None
+        const = -math.log(sigma) - 0.5 * math.log(2 * math.pi)
+
+        def f(x: np.ndarray) -> tuple[float, np.ndarray]:
+            z = (np.log(x) - mu) / sigma
+            return float(np.sum(const - np.log(x) - 0.5 * z * z)), (-1.0 - z / sigma) / x
+
+        return f
+    if isinstance(prior, GammaPrior):
+        if prior.concentration.numel() != 1 or prior.rate.numel() != 1:
+            return None
+        a, b = float(prior.concentration.reshape(-1)[0]), float(prior.rate.reshape(-1)[0])
+        const = a * math.log(b) - math.lgamma(a)
+
+        def f(x: np.ndarray) -> tuple[float, np.ndarray]:
+            return float(np.sum(const + (a - 1.0) * np.log(x) - b * x)), (a - 1.0) / x - b
+
+        return f
+    if isinstance(prior, NormalPrior):
+        if prior.loc.numel() != 1 or prior.scale.numel() != 1:
+            return None
+        mu, sigma = float(prior.loc.reshape(-1)[0]), float(prior.scale.reshape(-1)[0])
+        const = -math.log(sigma) - 0.5 * math.log(2 * math.pi)
+
+        def f(x: np.ndarray) -> tuple[float, np.ndarray]:
+            z = (x - mu) / sigma
+            return float(np.sum(const - 0.5 * z * z)), -z / sigma
+
+        return f
+    return None
+
+
+# Which hyper-parameter each covered prior is on, by the prior's name in ``named_priors``.
+_PRIOR_TARGETS = {
+    "likelihood.noise_covar.noise_prior": "noise",
+    "covar_module.outputscale_prior": "outputscale",
+    "covar_module.base_kernel.lengthscale_prior": "lengthscale",
+    "covar_module.lengthscale_prior": "lengthscale",
+    "mean_module.mean_prior": "constant",
+}
+
+
+def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
+    r"""Fit the covered model's hyper-parameters with a closed-form gradient; ``False`` if not done.
+
+    The objective is the one ``fit_gpytorch_mll`` minimises for this model (the negative exact
+    marginal log likelihood plus log priors, over the number of points; see
+    :func:`lean_mll_closure`), minimised by scipy's L-BFGS-B from the model's current
+    hyper-parameters within BoTorch's bounds. On success the optimum is written into the model,
+    which is left in eval mode, as ``fit_gpytorch_mll`` leaves it.
+
+    Args:
+        mll: the exact marginal log likelihood of a model :func:`lean_mll_closure` covers, whose
+            constraints are lower bounds (identity or softplus) and whose priors are
+            LogNormal, Gamma or Normal with scalar parameters.
+
+    Returns:
+        ``True`` if the model was fitted; ``False`` if it is not covered or L-BFGS-B did not
+        report success (the model's parameters are then unchanged).
+    """
+    if not _supported(mll):
+        return False
+    model = mll.model
+    kernel = model.covar_module
+    scaled = isinstance(kernel, ScaleKernel)
+    base = kernel.base_kernel if scaled else kernel
+    noise_covar = model.likelihood.noise_covar
+    mean = model.mean_module
+    # The hyper-parameters: (role, module, raw attribute name, constraint).
+    roles = {
+        "constant": (mean, "raw_constant" if hasattr(mean, "raw_constant") else "constant", None),
+        "noise": (noise_covar, "raw_noise", noise_covar.raw_noise_constraint),
+        "lengthscale": (base, "raw_lengthscale", base.raw_lengthscale_constraint),
+    }
+    if scaled:
+        roles["outputscale"] = (kernel, "raw_outputscale", kernel.raw_outputscale_constraint)
+    maps = {}
+    for role, (module, attr, constraint) in roles.items():
+        if getattr(module, attr) is None:
+            return False
+        cmap = _constraint_map(constraint if role != "constant" else getattr(module, "raw_constant_constraint", None))
+        if cmap is None:
+            return False
+        maps[role] = cmap
+    priors: dict[str, list] = {role: [] for role in roles}
+    for name, _, prior, _, _ in model.named_priors():
+        role = _PRIOR_TARGETS.get(name)
+        fn = _log_prior_and_grad(prior)
+        if role is None or role not in roles or fn is None:
+            return False
+        priors[role].append(fn)
+    parameters, bounds = get_parameters_and_bounds(mll)
+    trainable = {id(p) for p in parameters.values() if p.requires_grad}
+    tensors = {role: getattr(module, attr) for role, (module, attr, _) in roles.items()}
+    order = [role for role in roles if id(tensors[role]) in trainable]
+    if len(order) != len(trainable):  # a trainable parameter outside the covered ones
+        return False
+
+    with torch.no_grad():
+        X = model.transform_inputs(model.train_inputs[0]).detach().cpu().numpy()
+    y = model.train_targets.detach().cpu().numpy()
+    n, d = X.shape
+    diff2 = (X[:, None, :] - X[None, :, :]) ** 2  # n x n x d
+    eye = np.eye(n)
+    sizes = {role: tensors[role].numel() for role in order}
+    if sizes.get("lengthscale", 1) not in (1, d):
+        return False
+    fixed = {role: tensors[role].detach().cpu().numpy().reshape(-1).astype(float) for role in roles}
+
+    def constrained(role: str, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        kind, lower = maps[role]
+        if kind == "identity":
+            return raw, np.ones_like(raw)
+        value = np.logaddexp(0.0, raw)  # softplus, as GPyTorch's constraint transform
+        return value + lower, scipy.special.expit(raw)
+
+    def split(z: np.ndarray) -> dict[str, np.ndarray]:
+        out, i = dict(fixed), 0
+        for role in order:
+            out[role] = z[i : i + sizes[role]]
+            i += sizes[role]
+        return out
+
+    log_2pi = math.log(2.0 * math.pi)
+
+    def objective(z: np.ndarray) -> tuple[float, np.ndarray]:
+        raw = split(z)
+        values, slopes = {}, {}
+        for role in roles:
+            values[role], slopes[role] = constrained(role, raw[role])
+        ls = values["lengthscale"]
+        scaled_d2 = diff2 / (ls * ls)  # n x n x d (broadcasts a shared length-scale)
+        R = np.exp(-0.5 * scaled_d2.sum(-1))
+        s = float(values["outputscale"][0]) if scaled else 1.0
+        K = s * R
+        K.flat[:: n + 1] += float(values["noise"][0])
+        L = _cholesky(K)
+        K_inv, info = scipy.linalg.lapack.dpotri(L, lower=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"dpotri failed with info {info}")
+        K_inv = np.tril(K_inv) + np.tril(K_inv, -1).T
+        r = y - float(values["constant"][0])
+        alpha = K_inv @ r
+        log_lik = -0.5 * float(r @ alpha) - float(np.log(np.diag(L)).sum()) - 0.5 * n * log_2pi
+        W = np.outer(alpha, alpha) - K_inv
+        grads = {
+            "constant": np.array([alpha.sum()]),
+            "noise": np.array([0.5 * np.trace(W)]),
+        }
+        WR = W * R
+        if scaled:
+            grads["outputscale"] = np.array([0.5 * float(WR.sum())])
+        # dK/dl_j = s R * diff2_j / l_j^3
+        g_ls = 0.5 * s * (WR.reshape(-1) @ scaled_d2.reshape(n * n, d)) / ls
+        grads["lengthscale"] = g_ls if ls.size == d else np.array([g_ls.sum()])
+        for role, fns in priors.items():
+            for fn in fns:
+                lp, dlp = fn(values[role])
+                log_lik += lp
+                grads[role] = grads[role] + dlp
+        g = np.concatenate([grads[role] * slopes[role] for role in order])
+        return -log_lik / n, -g / n
+
+    z0 = np.concatenate([fixed[role] for role in order])
+    names = {id(p): name for name, p in parameters.items()}
+    box = []
+    for role in order:
+        lo, hi = bounds.get(names[id(tensors[role])], (None, None))
+        lo = None if lo is None or not math.isfinite(float(lo)) else float(lo)
+        hi = None if hi is None or not math.isfinite(float(hi)) else float(hi)
+        box += [(lo, hi)] * sizes[role]
+    try:
+        # L-BFGS-B's line search may probe hyper-parameters where the loss overflows; it backs
+        # off from an infinite loss, so the warnings are noise.
+        with np.errstate(all="ignore"):
+            result = scipy.optimize.minimize(objective, z0, jac=True, method="L-BFGS-B", bounds=box)
+    except (np.linalg.LinAlgError, FloatingPointError, ValueError):
+        return False
+    if not result.success or not np.all(np.isfinite(result.x)):
+        return False
+    with torch.no_grad():
+        for role, value in split(result.x).items():
+            if role in order:
+                t = tensors[role]
+                t.copy_(torch.as_tensor(value, dtype=t.dtype, device=t.device).reshape(t.shape))
+    mll.eval()
+    return True
+
+
+def _cholesky(K: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor, with GPyTorch's jitter schedule (1e-8 for doubles, x10, 3 tries)."""
+    L, info = scipy.linalg.lapack.dpotrf(K, lower=1, clean=1)
+    jitter = 1e-8
+    for _ in range(3):
+        if info == 0:
+            return L
+        L, info = scipy.linalg.lapack.dpotrf(K + jitter * np.eye(K.shape[0]), lower=1, clean=1)
+        jitter *= 10.0
+    if info == 0:
+        return L
+    raise np.linalg.LinAlgError("covariance not positive definite after jitter")

@@ -24,7 +24,7 @@ from gpytorch.mlls import ExactMarginalLogLikelihood
 from gpytorch.priors import GammaPrior, LogNormalPrior
 from torch import Tensor
 
-from rusopt_mobo.fitting import lean_mll_closure
+from rusopt_mobo.fitting import analytic_map_fit, lean_mll_closure
 
 ModelFactory = Callable[[Tensor, Tensor, Tensor], Model]
 r"""``factory(train_X (n x d, deg), train_Y (n x 1), bounds (2 x d, deg)) -> Model``."""
@@ -89,9 +89,10 @@ def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: b
             (the model's trainable parameters, where names and shapes match) become the
             starting point of this fit, which usually converges in fewer steps. Buffers such as
             the outcome transform's mean and scale are not copied: they belong to the new data.
-        lean: compute the marginal likelihood with :func:`rusopt_mobo.fitting.lean_mll_closure`
-            where the model is covered (same objective, less overhead); ``False`` uses BoTorch's
-            own closure.
+        lean: where the model is covered, minimise the same objective with the same optimiser
+            but a closed-form gradient (:func:`rusopt_mobo.fitting.analytic_map_fit`), falling
+            back to ``fit_gpytorch_mll`` with :func:`rusopt_mobo.fitting.lean_mll_closure`;
+            ``False`` uses ``fit_gpytorch_mll`` with BoTorch's own closure.
 
     Returns:
         The same model, fitted and in eval mode.
@@ -108,9 +109,12 @@ def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: b
         }
         model.load_state_dict(hyper, strict=False)
     mll = ExactMarginalLogLikelihood(model.likelihood, model)
-    # The same objective through a lean closure where the model allows (rusopt_mobo.fitting):
-    # BoTorch's optimiser, bounds and retries, several times less overhead per step.
     mll.train()
+    # The same objective and optimiser with a closed-form gradient where the model allows
+    # (rusopt_mobo.fitting); otherwise, or if that run does not succeed, BoTorch's fit with its
+    # retries, through the lean closure where it covers the model.
+    if lean and analytic_map_fit(mll):
+        return model
     fit_gpytorch_mll(mll, closure=lean_mll_closure(mll) if lean else None)
     return model
 

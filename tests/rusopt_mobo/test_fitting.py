@@ -1,4 +1,4 @@
-"""The lean marginal-likelihood closure: BoTorch's objective and gradient, and BoTorch's fit."""
+"""The lean fits: BoTorch's objective and gradient, and BoTorch's optimum."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from gpytorch.kernels import MaternKernel, ScaleKernel
 from gpytorch.mlls import ExactMarginalLogLikelihood
 
 from rusopt_mobo import fit_model, paper_gp
-from rusopt_mobo.fitting import lean_mll_closure
+from rusopt_mobo.fitting import analytic_map_fit, lean_mll_closure
 
 
 def _data(n: int, d: int, seed: int):
@@ -63,3 +63,34 @@ def test_models_it_does_not_cover_get_none() -> None:
     for model in (two_outputs, matern, fixed_noise):
         assert lean_mll_closure(_mll(model)) is None
     assert lean_mll_closure(_mll(SingleTaskGP(X, Y, outcome_transform=Standardize(1)))) is not None
+
+
+def _loss(model) -> float:
+    mll = _mll(model)
+    with torch.no_grad():
+        value = -float(mll(model(*model.train_inputs), model.train_targets))
+    model.eval()
+    return value
+
+
+@pytest.mark.parametrize("n, d, seed", [(4, 1, 6), (12, 1, 7), (40, 1, 8), (10, 2, 9), (50, 2, 10)])
+def test_analytic_fit_reaches_botorch_s_optimum(n, d, seed) -> None:
+    X, Y, bounds = _data(n, d, seed)
+    ours = paper_gp(X, Y, bounds)
+    assert analytic_map_fit(_mll(ours))
+    reference = fit_model(paper_gp(X, Y, bounds), lean=False)
+    # The same objective and optimiser: BoTorch's optimum, or a point at least as good.
+    assert _loss(ours) <= _loss(reference) + 1e-7
+    for (name, a), (_, b) in zip(ours.named_parameters(), reference.named_parameters()):
+        assert torch.allclose(a, b, rtol=1e-3, atol=1e-4), name
+    assert not ours.training  # left in eval mode, as fit_gpytorch_mll leaves it
+
+
+def test_analytic_fit_declines_what_it_does_not_cover() -> None:
+    X, Y, bounds = _data(10, 2, 11)
+    matern = SingleTaskGP(X, Y, covar_module=ScaleKernel(MaternKernel()), outcome_transform=Standardize(1))
+    before = {k: v.detach().clone() for k, v in matern.named_parameters()}
+    assert not analytic_map_fit(_mll(matern))
+    assert all(torch.equal(v, before[k]) for k, v in matern.named_parameters())
+    # BoTorch's default SingleTaskGP (softplus-free bounds, LogNormal priors) is covered.
+    assert analytic_map_fit(_mll(SingleTaskGP(X, Y, outcome_transform=Standardize(1))))

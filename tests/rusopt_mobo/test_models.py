@@ -76,9 +76,10 @@ def test_warm_start_copies_hyper_parameters_not_data_buffers(monkeypatch):
 
     def record(mll, **kwargs):  # stands in for the L-BFGS fit: what does it start from?
         seen.update({k: v.detach().clone() for k, v in mll.model.named_parameters()})
-        return mll
+        return True
 
-    monkeypatch.setattr(models, "fit_gpytorch_mll", record)
+    # Both fitting routes (fit_model tries the analytic one first) start from the warm state.
+    monkeypatch.setattr(models, "analytic_map_fit", record)
     X2, Y2 = parabola_data(n=12, noise=0.1)
     fresh = paper_gp(X2, 5 * Y2, BOUNDS_1D)
     own_means = fresh.outcome_transform.means.clone()
