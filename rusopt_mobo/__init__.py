@@ -38,7 +38,10 @@ from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp, paper_g
 from rusopt_mobo.objectives import (
     FORCE_OBJECTIVES,
     WRENCH_OBJECTIVES,
+    RESIDUALS,
     centre_of_pressure_objective,
+    centre_of_pressure_residuals,
+    get_residuals,
     force_tilt_deg,
     get_force_objective,
     lateral_ratio_objective,
@@ -55,6 +58,7 @@ from rusopt_mobo.pareto import (
 )
 from rusopt_mobo.plugins import load_plugin
 from rusopt_mobo.prior_guided import PriorGuidance
+from rusopt_mobo.residuals import NegativeSquaredResidualNorm, residual_recommendation
 from rusopt_mobo.priors import (
     TruncatedGaussianMixturePrior,
     fit_gaussian_prior,
@@ -76,7 +80,12 @@ __all__ = [
     "EvaluationFailed",
     "FORCE_OBJECTIVES",
     "WRENCH_OBJECTIVES",
+    "RESIDUALS",
     "centre_of_pressure_objective",
+    "centre_of_pressure_residuals",
+    "get_residuals",
+    "residual_recommendation",
+    "NegativeSquaredResidualNorm",
     "takes_wrench",
     "InvalidArgumentError",
     "InvalidSearchSpaceError",

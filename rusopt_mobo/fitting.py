@@ -251,7 +251,6 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
     y = model.train_targets.detach().cpu().numpy()
     n, d = X.shape
     diff2 = (X[:, None, :] - X[None, :, :]) ** 2  # n x n x d
-    eye = np.eye(n)
     sizes = {role: tensors[role].numel() for role in order}
     if sizes.get("lengthscale", 1) not in (1, d):
         return False

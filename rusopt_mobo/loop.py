@@ -28,14 +28,17 @@ from rusopt_mobo.acquisition import (
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
 from rusopt_mobo.prior_guided import PriorGuidance
+from rusopt_mobo.residuals import residual_recommendation, residuals_of
 from rusopt_mobo.search_space import SearchSpace
 from rusopt_mobo.stopping import BOState, StoppingRule
 
 Objective = Callable[[Tensor], float | tuple[float, Mapping[str, Any]]]
 r"""``objective(x_deg (d,)) -> value`` or ``(value, info)``; larger values are better."""
 
-RECOMMENDATIONS: tuple[str, ...] = ("observed", "posterior")
-r"""What :func:`run_bo` returns as ``x_deg``: the best observed pose or the posterior's."""
+RECOMMENDATIONS: tuple[str, ...] = ("observed", "posterior", "residuals")
+r"""What :func:`run_bo` returns as ``x_deg``: the best observed pose, the posterior mean's
+argmax, or where a GP per reported residual predicts them to vanish
+(:mod:`rusopt_mobo.residuals`)."""
 
 _REPEAT_TOL_DEG = 1e-2
 r"""A proposal this close to a failed pose repeats it; the loop draws a random pose instead."""
@@ -93,9 +96,10 @@ class BOResult:
         best_x_deg: ``d`` angles of the best observed evaluation (the paper's "top probe
             pose"), degrees; ``None`` if every evaluation failed.
         best_value: its objective value, or ``None``.
-        recommended_x_deg: ``d`` argmax of the final posterior mean over the bounds, degrees;
-            the best observed pose when there is no model; ``None`` if every evaluation failed.
-        recommendation: ``"observed"`` or ``"posterior"``, whichever the caller asked for.
+        recommended_x_deg: ``d`` argmax of the final posterior mean over the bounds, degrees
+            (with ``recommendation="residuals"``, the residual rule's pose); the best observed
+            pose when there is no model; ``None`` if every evaluation failed.
+        recommendation: ``"observed"``, ``"posterior"`` or ``"residuals"``, as asked for.
         x_deg: the returned pose: ``best_x_deg`` or ``recommended_x_deg`` per
             ``recommendation``.
         history: every evaluation in order, failed ones included.
@@ -241,10 +245,14 @@ def run_bo(
         acquisition_options: keyword options for the acquisition factory.
         model_factory: ``(train_X, train_Y, bounds) -> Model``, unfitted.
         recommend: ``"observed"`` returns the best observed pose as ``x_deg`` (the paper);
-            ``"posterior"`` the argmax of the final posterior mean.
+            ``"posterior"`` the argmax of the final posterior mean; ``"residuals"`` the pose
+            where a GP per residual (the objective's info ``"residuals"``, a ``k``-vector of
+            signed quantities that vanish at the optimum) predicts their squared norm to be
+            least (:func:`rusopt_mobo.residuals.residual_recommendation`).
         stopping: an optional rule checked after each fit, before proposing. With a rule the
-            loop also computes the posterior-mean argmax after every fit
-            (``BOState.recommendations``), one extra grid maximisation per iteration.
+            loop also computes the recommendation after every fit
+            (``BOState.recommendations``), one extra grid maximisation per iteration (and, with
+            ``"residuals"``, one multi-output fit).
         warm_start: start each fit from the previous fit's hyper-parameters.
         seed: makes the run reproducible: same seed, same history.
         callback: called with each :class:`Evaluation` as it is recorded.
@@ -307,6 +315,24 @@ def run_bo(
     timings: dict[str, list[float]] = {"fit_s": [], "acq_s": []}
     recommendations: list[Tensor] = []
     hyper: dict[str, Tensor] | None = None
+    residual_state: list[dict[str, Tensor]] | None = None
+
+    def recommendation(model: Model, train_X: Tensor, iteration: int) -> Tensor:
+        nonlocal residual_state
+        rec_seed = _seed_for(seed, "rec", iteration)
+        if recommend != "residuals":
+            return maximize_acquisition(PosteriorMean(model), bounds, seed=rec_seed)
+        with torch.random.fork_rng():
+            torch.manual_seed(_seed_for(seed, "fit-residuals", iteration))
+            x, residual_state = residual_recommendation(
+                train_X,
+                residuals_of(history),
+                bounds,
+                warm_start=residual_state if warm_start else None,
+                seed=rec_seed,
+            )
+        return x
+
     model: Model | None = None
     iteration = 0
     while True:
@@ -323,11 +349,7 @@ def run_bo(
             timings["fit_s"].append(time.perf_counter() - start)
             hyper = {k: v.detach().clone() for k, v in model.state_dict().items()}
             if stopping is not None:
-                recommendations.append(
-                    maximize_acquisition(
-                        PosteriorMean(model), bounds, seed=_seed_for(seed, "rec", iteration)
-                    )
-                )
+                recommendations.append(recommendation(model, train_X, iteration))
 
         if len(history) >= budget:
             stopped = "budget"
@@ -364,9 +386,7 @@ def run_bo(
     elif stopping is not None:
         recommended = recommendations[-1]  # already computed for this very model
     else:
-        recommended = maximize_acquisition(
-            PosteriorMean(model), bounds, seed=_seed_for(seed, "rec", iteration)
-        )
+        recommended = recommendation(model, train_X, iteration)
     return BOResult(
         space=space,
         best_x_deg=best_x_deg,

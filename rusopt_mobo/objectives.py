@@ -153,6 +153,36 @@ def centre_of_pressure_objective(
     Raises:
         EvaluationFailed: if the wrench is not finite or ``f_z < min_axial_n``.
     """
+    residuals = centre_of_pressure_residuals(wrench, lever_x_m, lever_y_m, cop_weight_deg, min_axial_n)
+    floor2 = math.tan(math.radians(floor_deg)) ** 2
+    return -torch.log(residuals.square().sum(-1) + floor2)
+
+
+def centre_of_pressure_residuals(
+    wrench: Tensor,
+    lever_x_m: float = 0.02,
+    lever_y_m: float = 0.005,
+    cop_weight_deg: float = 3.0,
+    min_axial_n: float = 1e-3,
+) -> Tensor:
+    r"""The four signed residuals of :func:`centre_of_pressure_objective`, all zero at the normal.
+
+    ``r = [f_x / f_z, f_y / f_z, tan(w) x / lever_x, tan(w) y / lever_y]`` with the centre of
+    pressure ``x = -m_y / f_z``, ``y = m_x / f_z``; the objective is ``-log(|r|^2 + tan^2 floor)``.
+    Each residual crosses zero with a slope at the normal, where the objective only has a flat
+    bottom: :mod:`rusopt_mobo.residuals` recommends from them.
+
+    Args:
+        wrench: ``... x 6`` ``[fx, fy, fz, mx, my, mz]``, probe frame, moments about the tip.
+        lever_x_m, lever_y_m, cop_weight_deg, min_axial_n: as in
+            :func:`centre_of_pressure_objective`.
+
+    Returns:
+        ``... x 4`` residuals.
+
+    Raises:
+        EvaluationFailed: if the wrench is not finite or ``f_z < min_axial_n``.
+    """
     if wrench.shape[-1:] != (6,):
         raise ValueError(f"wrench must have shape ... x 6; got {tuple(wrench.shape)}")
     if not bool(torch.isfinite(wrench).all()):
@@ -161,15 +191,32 @@ def centre_of_pressure_objective(
     if bool((fz < min_axial_n).any()):
         raise EvaluationFailed(f"no contact: axial force fz = {float(fz.min()):.4g} N < min_axial_n = {min_axial_n:.4g} N")
     x, y = -my / fz, mx / fz
-    tilt2 = (fx.square() + fy.square()) / fz.square()
-    offset2 = (x / lever_x_m).square() + (y / lever_y_m).square()
-    w2 = math.tan(math.radians(cop_weight_deg)) ** 2
-    floor2 = math.tan(math.radians(floor_deg)) ** 2
-    return -torch.log(tilt2 + w2 * offset2 + floor2)
+    w = math.tan(math.radians(cop_weight_deg))
+    return torch.stack([fx / fz, fy / fz, w * x / lever_x_m, w * y / lever_y_m], dim=-1)
 
 
 WRENCH_OBJECTIVES: dict[str, Callable[..., Tensor]] = {"centre-of-pressure": centre_of_pressure_objective}
 r"""Objectives of the full ``... x 6`` wrench at the probe tip, by name."""
+
+
+RESIDUALS: dict[str, Callable[..., Tensor]] = {"centre-of-pressure": centre_of_pressure_residuals}
+r"""The signed residuals behind an objective, by the objective's name (see
+:mod:`rusopt_mobo.residuals`)."""
+
+
+def get_residuals(name: str, **params: Any) -> Callable[[Tensor], Tensor] | None:
+    r"""The residual function of the objective ``name`` with its parameters bound, or ``None``.
+
+    Args:
+        name: an objective name.
+        **params: the objective's parameters; those the residuals do not take (``floor_deg``)
+            are dropped.
+    """
+    function = RESIDUALS.get(name)
+    if function is None:
+        return None
+    allowed = set(inspect.signature(function).parameters) - {"wrench"}
+    return functools.partial(function, **{k: v for k, v in params.items() if k in allowed})
 
 
 def takes_wrench(name: str) -> bool:

@@ -16,6 +16,9 @@ Choices, stated once and reported with the study (``summary.json`` ``settings``,
 * **Table I section.** ``best`` on the paper's Table I protocol (linear probe, planar/tilted/rough,
   in- and out-plane, the seven limits, ``table1_runs`` runs a cell; :mod:`studies.paper_protocol`)
   at a budget of 15 readings per 1-D run, run by :func:`studies.paper_run.run_paper_config`.
+* **Ablation section.** ``best`` with one idea taken out (:data:`studies.methods.ABLATIONS`) on
+  the main section's scenarios and seeds, compared with ``best``'s main-section runs; the
+  variants are not peers.
 * **Initial design.** Model-based peers start from ``n_init`` = 3 random poses in 1-D and 5 in
   2-D (``best``'s own), drawn from the run's seed.
 * **Seeds.** Run ``r`` of every scenario has seed ``base_seed + r``; every peer sees the same
@@ -30,10 +33,11 @@ from typing import Any
 import numpy as np
 
 from studies import paper_protocol
+from studies.methods import ABLATIONS
 from studies.peers import PEERS
 
-PROTOCOL_VERSION = "1"
-SECTIONS = ("main", "robustness", "table1")
+PROTOCOL_VERSION = "2"  # 2: Table I runs use best's own recommendation rule; ablation section
+SECTIONS = ("main", "robustness", "table1", "ablation")
 SURFACES = ("planar", "tilted", "rough")
 PROBES = ("linear", "convex")
 ROTATIONS = ("in-plane", "out-plane", "both")
@@ -135,13 +139,13 @@ def table1_configs(settings: Settings, quick: bool) -> list[dict[str, Any]]:
             continue
         for r in range(settings.table1_runs):
             cfg = paper_protocol.run_config(cell, r, paper_settings)
-            cfg["method"] = {**cfg["method"], "name": "best"}
+            cfg["method"] = {**cfg["method"], "name": "best", "recommend": None}  # best's own rule
             out.append({"protocol": PROTOCOL_VERSION, "section": "table1", "paper_config": cfg})
     return out
 
 
 def study_plan(settings: Settings, quick: bool, sections: tuple[str, ...] = SECTIONS, peers: tuple[str, ...] = tuple(PEERS)) -> list[dict[str, Any]]:
-    """Every run configuration of the selected sections.
+    """Every run configuration of the selected sections (the ablation needs ``best`` selected).
 
     ``quick`` keeps the linear probe, the tilted and rough phantoms, in-plane and 2-D searches;
     robustness on the tilted phantom only; Table I at the narrowest and widest limits.
@@ -168,4 +172,10 @@ def study_plan(settings: Settings, quick: bool, sections: tuple[str, ...] = SECT
                         ]
     if "table1" in sections and "best" in peers:
         configs += table1_configs(settings, quick)
+    if "ablation" in sections and "best" in peers:
+        for surface in surfaces:
+            for probe in probes:
+                for rotation in rotations:
+                    for r in range(settings.runs):
+                        configs += [peer_config(v, surface, probe, rotation, r, settings, section="ablation") for v in ABLATIONS]
     return configs

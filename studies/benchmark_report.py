@@ -6,7 +6,9 @@ readings, with ``by_budget`` for every budget; ``by_search`` the same split into
 ``by_scenario`` the mean error per scenario and budget; ``robustness``; ``table1``; ``overhead``
 and ``overhead_ratio_vs_botorch_default`` (how many times faster than BoTorch's default loop
 ``best``'s loop is at 50 points, 1-D); ``must_show`` (each target, measured, holds or not);
-``peer_wins`` (where a peer's mean error is at or below ``best``'s at a budget >= 10).
+``peer_wins`` (where a peer's mean error is at or below ``best``'s at a budget >= 10);
+``ablation`` (``best`` and its variants with one idea taken out, per search, on the main
+section's scenarios; ``None`` if the section did not run).
 
 Per budget: ``mean_error_deg``, ``sd_error_deg``, ``share_below_3deg``, ``evaluations`` (mean
 readings taken), ``ms_per_iteration`` (the method's own compute per reading: fits, acquisition,
@@ -23,6 +25,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from studies.methods import ABLATIONS
 from studies.store import ResultStore, StoredRun, run_key
 
 MIN_COMPARED_BUDGET = 10
@@ -196,6 +199,16 @@ def build_summary(configs: list[dict[str, Any]], store: ResultStore, settings: A
         for cond, rs in sorted(_group(robust, lambda c: c["condition"]).items())
     }
     summary["table1"] = table1_summary(t1)
+    ablation = [r for r in rows if r.config.get("section") == "ablation"]
+    best_main = [r for r in main if r.config["peer"] == "best"]
+    summary["ablation"] = (
+        {
+            s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()}
+            for s, rs in sorted(_group(best_main + ablation, lambda c: _search(c["rotation"])).items())
+        }
+        if ablation
+        else None
+    )
     summary["overhead"] = overhead
     at50 = next((o for o in overhead or [] if o["dim"] == 1 and o["points"] == 50), None)
     summary["overhead_at_50_points"] = at50
@@ -247,6 +260,14 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
         for cond, methods in summary["robustness"].items():
             for name, m in sorted(methods.items()):
                 lines.append(f"| {cond} | {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in summary["settings"]["budgets"]) + " |")
+    if summary.get("ablation"):
+        lines += ["", "## Ablation: best with one idea taken out (mean error, deg, main-section scenarios)", ""]
+        lines += [f"- `{name}`: {what}." for name, what in ABLATIONS.items()]
+        for search, methods in summary["ablation"].items():
+            budgets = sorted({int(b) for m in methods.values() for b in m["by_budget"]})
+            lines += ["", f"{search} searches:", "", "| variant | " + " | ".join(map(str, budgets)) + " |", "|---|" + "---|" * len(budgets)]
+            for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
+                lines.append(f"| {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in budgets) + " |")
     t1 = summary.get("table1")
     if t1:
         lines += ["", f"## best on the Table I protocol ({summary['settings']['table1_budget']} readings per run)", "",

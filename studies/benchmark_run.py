@@ -46,8 +46,8 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
     section = config.get("section")
     if section == "table1":
         return run_paper_config(config["paper_config"])
-    if section not in ("main", "robustness"):
-        raise StudyConfigError(f"unknown benchmark section {section!r}; allowed: main, robustness, table1")
+    if section not in ("main", "robustness", "ablation"):
+        raise StudyConfigError(f"unknown benchmark section {section!r}; allowed: main, robustness, table1, ablation")
     probe = get_probe(config["probe"])
     scene = scene_for(config["surface"], float(config["friction"]))
     space = SearchSpace(config["rotation"], tuple(config["limits_deg"]))
@@ -58,7 +58,7 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
 
         def new_objective(method: Method) -> SimulatedForceObjective:
             sim.reset(seed)
-            return SimulatedForceObjective(sim, space, method.force_objective(), wrench=method.takes_wrench)
+            return SimulatedForceObjective(sim, space, method.force_objective(), wrench=method.takes_wrench, residuals=method.residual_function())
 
         ctx = PeerContext(new_objective, space, probe, scene.nominal, seed, int(config["n_init"]))
         answers = run_peer(config["peer"], ctx, config["budgets"])

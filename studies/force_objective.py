@@ -17,6 +17,7 @@ import torch
 from torch import Tensor
 
 from rusopt_mobo import EvaluationFailed, SearchSpace
+from rusopt_mobo.residuals import RESIDUALS_KEY
 from sim.errors import MeasurementError
 from sim.probes import ProbeGeometry
 from sim.sensing import Reading
@@ -41,13 +42,24 @@ class SimulatedForceObjective:
         force_objective: ``... x 3`` forces (N, probe frame) to values, larger is better; or,
             with ``wrench``, ``... x 6`` ``[force, moment about the tip]`` to values.
         wrench: pass the tip wrench instead of the force.
+        residuals: optionally, the objective's signed residuals of the same input; each
+            evaluation's info then carries them under ``"residuals"`` (for
+            ``recommend="residuals"``).
     """
 
-    def __init__(self, simulator: ProbeSimulator, space: SearchSpace, force_objective: Callable[[Tensor], Tensor], wrench: bool = False) -> None:
+    def __init__(
+        self,
+        simulator: ProbeSimulator,
+        space: SearchSpace,
+        force_objective: Callable[[Tensor], Tensor],
+        wrench: bool = False,
+        residuals: Callable[[Tensor], Tensor] | None = None,
+    ) -> None:
         self.simulator = simulator
         self.space = space
         self.force_objective = force_objective
         self.wrench = wrench
+        self.residuals = residuals
         self.readings: list[Reading | None] = []
 
     def measure(self, x_deg: Tensor) -> Reading:
@@ -72,4 +84,6 @@ class SimulatedForceObjective:
             "torque_nm": [float(v) for v in reading.torque_nm],
             "settle_steps": reading.settle_steps,
         }
+        if self.residuals is not None:
+            info[RESIDUALS_KEY] = [float(v) for v in self.residuals(x)]
         return value, info

@@ -19,19 +19,31 @@ picks one; the paper's parameters (``--lambda``, ``--epsilon``, ``--xi``) reach 
   :func:`rusopt_mobo.centre_of_pressure_objective`: minus the squared tangent of the force's tilt
   from the probe axis plus the squared offset of the centre of pressure on the face (from the
   moment about the tip). The first term has the same maximiser in 1-D and 2-D; the second removes
-  the friction dead band and the insensitivity of a flat face on a convex surface. LogEI, and the
-  argmax of the final posterior mean returned instead of a noisy observed maximum.
+  the friction dead band and the insensitivity of a flat face on a convex surface. LogEI chooses
+  the readings. The returned pose is where a GP per signed residual of that objective (the two
+  force ratios and the two centre-of-pressure offsets, :mod:`rusopt_mobo.residuals`) predicts
+  them all to vanish: they cross zero with a slope at the normal, where the objective itself
+  only has a flat, noise-blurred bottom.
+
+``ABLATIONS`` are ``best`` with one of those ideas taken out, for the benchmark's ablation.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from sim.probes import ProbeGeometry
-from rusopt_mobo import PAPER_XI, RusoptError, get_force_objective, takes_wrench
+from rusopt_mobo import PAPER_XI, RusoptError, get_force_objective, get_residuals, takes_wrench
 
 METHODS = ("paper", "best")
+
+ABLATIONS: dict[str, str] = {
+    "best-posterior": "the posterior mean's argmax of the objective returned instead of the residuals' zero",
+    "best-ei": "EI instead of LogEI",
+    "best-force-only": "the force-direction objective (lateral-ratio), no centre-of-pressure moment term, posterior argmax returned",
+}
+r"""``best`` with one idea taken out, by name: what each variant changes (the benchmark's ablation)."""
 
 
 @dataclass(frozen=True)
@@ -44,7 +56,7 @@ class Method:
         objective_params: its parameters.
         acquisition: registered acquisition name.
         acquisition_options: options for the acquisition factory.
-        recommend: ``"observed"`` (the paper) or ``"posterior"``.
+        recommend: ``"observed"`` (the paper), ``"posterior"`` or ``"residuals"``.
         n_init: random initial poses.
     """
 
@@ -62,6 +74,12 @@ class Method:
     @property
     def takes_wrench(self) -> bool:
         return takes_wrench(self.objective)
+
+    def residual_function(self):
+        """The objective's residuals when the method recommends from them, else ``None``."""
+        if self.recommend != "residuals":
+            return None
+        return get_residuals(self.objective, **self.objective_params)
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -89,13 +107,14 @@ def get_method(
     """The method called ``name`` with its parameters bound.
 
     Args:
-        name: one of :data:`METHODS`.
+        name: one of :data:`METHODS` or :data:`ABLATIONS`.
         dim: dimension of the search (the initial design grows with it).
         lam, epsilon: eq. 6's parameters (replica only).
         xi: EI's exploration offset (replica only).
         acquisition: override the method's acquisition with a registered name.
         probe: the probe (sets the centre-of-pressure levers of ``best``).
-        recommend: override the returned pose: ``"observed"`` or ``"posterior"``.
+        recommend: override the returned pose: ``"observed"``, ``"posterior"`` or
+            ``"residuals"`` (objectives with residuals only).
     """
     if name == "paper":
         m = Method(
@@ -129,11 +148,24 @@ def get_method(
             objective="centre-of-pressure",
             objective_params={"lever_x_m": lever_x, "lever_y_m": lever_y},
             acquisition="logei",
-            recommend="posterior",
+            recommend="residuals",
             n_init=3 if dim == 1 else 5,
         )
+    elif name in ABLATIONS:
+        base = get_method("best", dim=dim, probe=probe)
+        if name == "best-posterior":
+            m = replace(base, name=name, recommend="posterior")
+        elif name == "best-ei":
+            m = replace(base, name=name, acquisition="ei")
+        else:
+            m = replace(base, name=name, objective="lateral-ratio", objective_params={}, recommend="posterior")
     else:
         raise RusoptError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}")
+    if recommend == "residuals" and get_residuals(m.objective) is None:
+        raise RusoptError(
+            f"method {name!r}'s objective {m.objective!r} reports no residuals; "
+            "allowed --recommend: observed, posterior"
+        )
     if recommend is not None and recommend != m.recommend:
         m = Method(m.name, m.objective, m.objective_params, m.acquisition, m.acquisition_options, recommend, m.n_init)
     if acquisition is not None and acquisition != m.acquisition:

@@ -82,7 +82,7 @@ def run_normalization(
     """
     t0 = time.perf_counter()
     with make_simulator(robot, scene, probe, control, noise, seed=seed, gui=gui) as sim:
-        objective = SimulatedForceObjective(sim, space, method.force_objective(), wrench=method.takes_wrench)
+        objective = SimulatedForceObjective(sim, space, method.force_objective(), wrench=method.takes_wrench, residuals=method.residual_function())
         rule = ConvergenceStop(tol_deg=stop_tol_deg, patience=patience) if stop_tol_deg else None
         recorder = _RecommendationRecorder(rule) if track_recommendations else None
         stopping = recorder if recorder is not None else rule

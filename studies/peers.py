@@ -8,7 +8,7 @@ with); methods whose design depends on the budget (``grid``, ``force-model``) ru
 on a fresh noise stream.
 
 * ``best`` — ours (:func:`studies.methods.get_method` ``"best"``): centre-of-pressure wrench
-  objective, LogEI maximised on a dense grid, the argmax of the posterior mean returned.
+  objective, LogEI maximised on a dense grid, the zero of a GP per signed residual returned.
 * ``paper`` — the RUSOpt replica: eq. 6, EI with xi = 0.45, the GP's top pose returned.
 * ``skopt`` — scikit-optimize's ``gp_minimize`` as the paper's wording suggests it was used: eq. 6
   (lambda = 0.3, epsilon = 1), ``acq_func="EI"``, ``xi = 0.45``, the best observed pose returned.
@@ -46,7 +46,7 @@ from sim.probes import ProbeGeometry
 from studies.errors import PeerUnavailableError, StudyConfigError
 from studies.force_model import normal_from_force_deg, sinusoid_zero_crossing_deg
 from studies.force_objective import SimulatedForceObjective
-from studies.methods import Method, get_method
+from studies.methods import ABLATIONS, Method, get_method
 
 
 @dataclass(frozen=True)
@@ -338,6 +338,10 @@ PEERS: dict[str, PeerFn] = {
 }
 r"""Every benchmarked method by name; ``best`` first."""
 
+ABLATION_PEERS: dict[str, PeerFn] = {name: _bo_peer(name) for name in ABLATIONS}
+r"""``best`` with one idea taken out (:data:`studies.methods.ABLATIONS`): the benchmark's ablation,
+run like ``best`` but not counted as peers."""
+
 
 def run_peer(name: str, ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
     """Run peer ``name`` on ``ctx`` and return its :class:`Answer` at each budget (ascending).
@@ -346,9 +350,10 @@ def run_peer(name: str, ctx: PeerContext, budgets: Sequence[int]) -> list[Answer
         StudyConfigError: on an unknown peer or budgets that are not positive integers.
         PeerUnavailableError: if the peer's library is not installed.
     """
-    if name not in PEERS:
-        raise StudyConfigError(f"unknown peer {name!r}; allowed: {', '.join(PEERS)}")
+    runner = PEERS.get(name) or ABLATION_PEERS.get(name)
+    if runner is None:
+        raise StudyConfigError(f"unknown peer {name!r}; allowed: {', '.join([*PEERS, *ABLATION_PEERS])}")
     bs = sorted({int(b) for b in budgets})
     if not bs or bs[0] < 1:
         raise StudyConfigError(f"budgets must be integers >= 1; got {list(budgets)}")
-    return PEERS[name](ctx, bs)
+    return runner(ctx, bs)

@@ -11,6 +11,7 @@ import pytest
 
 from studies.benchmark_protocol import QUICK, Settings, peer_config, study_plan, tilt_for_run
 from studies.benchmark_report import must_show
+from studies.methods import ABLATIONS
 from studies.store import run_key
 
 PROG = [sys.executable, "-m", "studies.benchmark"]
@@ -63,10 +64,19 @@ def test_plan_is_every_peer_on_every_scenario_and_keys_are_distinct() -> None:
 def test_quick_plan_and_sections() -> None:
     configs = study_plan(QUICK, quick=True)
     sections = {c["section"] for c in configs}
-    assert sections == {"main", "robustness", "table1"}
+    assert sections == {"main", "robustness", "table1", "ablation"}
     assert {c["peer"] for c in configs if c["section"] == "robustness"} == {"best", "paper"}
     t1 = [c for c in configs if c["section"] == "table1"]
     assert {c["paper_config"]["method"]["name"] for c in t1} == {"best"}
+    assert {c["paper_config"]["method"]["recommend"] for c in t1} == {None}  # best's own rule
+    # The ablation runs every variant on exactly the main section's scenarios and seeds.
+    ablation = [c for c in configs if c["section"] == "ablation"]
+    assert {c["peer"] for c in ablation} == set(ABLATIONS)
+    scenario = lambda c: (str(c["surface"]), c["probe"], c["rotation"], c["seed"])
+    main_best = {scenario(c) for c in configs if c["section"] == "main" and c["peer"] == "best"}
+    assert {scenario(c) for c in ablation} == main_best
+    assert len(ablation) == len(ABLATIONS) * len(main_best)
+    assert not [c for c in study_plan(QUICK, quick=True, peers=("paper",)) if c["section"] == "ablation"]
     assert {c["paper_config"]["budget"] for c in t1} == {15}
     assert not study_plan(QUICK, quick=True, sections=("table1",), peers=("paper",))
 
