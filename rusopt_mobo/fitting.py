@@ -33,7 +33,7 @@ from botorch.optim.closures import ForwardBackwardClosure
 from botorch.optim.utils import get_parameters, get_parameters_and_bounds
 from gpytorch.kernels import RBFKernel, ScaleKernel
 from gpytorch.likelihoods import GaussianLikelihood
-from gpytorch.means import ConstantMean
+from gpytorch.means import ConstantMean, LinearMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
 from gpytorch.priors import GammaPrior, LogNormalPrior, NormalPrior
 from linear_operator.utils.cholesky import psd_safe_cholesky
@@ -42,13 +42,16 @@ from torch import Tensor
 __all__ = ["analytic_map_fit", "lean_mll_closure"]
 
 
-def _supported(mll: ExactMarginalLogLikelihood) -> bool:
+def _supported(mll: ExactMarginalLogLikelihood, linear_mean: bool = False) -> bool:
     model = mll.model
     if not isinstance(mll, ExactMarginalLogLikelihood) or type(model) is not SingleTaskGP:
         return False
     if model.num_outputs != 1 or len(model.train_inputs) != 1 or model.train_targets.dim() != 1:
         return False
-    if not isinstance(model.mean_module, ConstantMean) or type(model.likelihood) is not GaussianLikelihood:
+    means = (ConstantMean, LinearMean) if linear_mean else (ConstantMean,)
+    if type(model.mean_module) not in means or type(model.likelihood) is not GaussianLikelihood:
+        return False
+    if isinstance(model.mean_module, LinearMean) and model.mean_module.bias is None:
         return False
     kernel = model.covar_module
     base = kernel.base_kernel if isinstance(kernel, ScaleKernel) else kernel
@@ -208,7 +211,7 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
         ``True`` if the model was fitted; ``False`` if it is not covered or L-BFGS-B did not
         report success (the model's parameters are then unchanged).
     """
-    if not _supported(mll):
+    if not _supported(mll, linear_mean=True):
         return False
     model = mll.model
     kernel = model.covar_module
@@ -217,8 +220,13 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
     noise_covar = model.likelihood.noise_covar
     mean = model.mean_module
     # The hyper-parameters: (role, module, raw attribute name, constraint).
-    roles = {
-        "constant": (mean, "raw_constant" if hasattr(mean, "raw_constant") else "constant", None),
+    linear = isinstance(mean, LinearMean)
+    roles = (
+        {"constant": (mean, "bias", None), "weights": (mean, "weights", None)}
+        if linear
+        else {"constant": (mean, "raw_constant" if hasattr(mean, "raw_constant") else "constant", None)}
+    )
+    roles |= {
         "noise": (noise_covar, "raw_noise", noise_covar.raw_noise_constraint),
         "lengthscale": (base, "raw_lengthscale", base.raw_lengthscale_constraint),
     }
@@ -228,7 +236,9 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
     for role, (module, attr, constraint) in roles.items():
         if getattr(module, attr) is None:
             return False
-        cmap = _constraint_map(constraint if role != "constant" else getattr(module, "raw_constant_constraint", None))
+        if role in ("constant", "weights"):
+            constraint = getattr(module, "raw_constant_constraint", None)
+        cmap = _constraint_map(constraint)
         if cmap is None:
             return False
         maps[role] = cmap
@@ -289,11 +299,14 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
             raise np.linalg.LinAlgError(f"dpotri failed with info {info}")
         K_inv = np.tril(K_inv) + np.tril(K_inv, -1).T
         r = y - float(values["constant"][0])
+        if linear:
+            r = r - X @ values["weights"]
         alpha = K_inv @ r
         log_lik = -0.5 * float(r @ alpha) - float(np.log(np.diag(L)).sum()) - 0.5 * n * log_2pi
         W = np.outer(alpha, alpha) - K_inv
         grads = {
             "constant": np.array([alpha.sum()]),
+            "weights": X.T @ alpha if linear else None,
             "noise": np.array([0.5 * np.trace(W)]),
         }
         WR = W * R

@@ -20,6 +20,7 @@ from botorch.models.transforms.outcome import Standardize
 from gpytorch.constraints import GreaterThan
 from gpytorch.kernels import RBFKernel, ScaleKernel
 from gpytorch.likelihoods import GaussianLikelihood
+from gpytorch.means import Mean
 from gpytorch.mlls import ExactMarginalLogLikelihood
 from gpytorch.priors import GammaPrior, LogNormalPrior
 from torch import Tensor
@@ -34,7 +35,7 @@ r"""Lower bound on the learned noise variance (standardised units), low enough f
 data; BoTorch's default is 1e-4."""
 
 
-def paper_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor) -> SingleTaskGP:
+def paper_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor, mean_module: Mean | None = None) -> SingleTaskGP:
     r"""The paper's GP: ``ScaleKernel(RBF)`` plus learned white noise, unfitted.
 
     Inputs are normalised to the unit cube with the search bounds (so length-scales do not
@@ -50,6 +51,8 @@ def paper_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor) -> SingleTaskGP:
         train_X: ``n x d`` probe angles, degrees, double.
         train_Y: ``n x 1`` objective values, double.
         bounds: ``2 x d`` lower and upper bounds of the angles, degrees.
+        mean_module: the prior mean (default GPyTorch's ``ConstantMean``, as in the paper),
+            on the normalised inputs.
 
     Returns:
         A ``SingleTaskGP`` in training mode; fit it with :func:`fit_model`.
@@ -75,6 +78,7 @@ def paper_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor) -> SingleTaskGP:
         train_Y,
         likelihood=likelihood,
         covar_module=covar_module,
+        mean_module=mean_module,
         input_transform=Normalize(d, bounds=bounds),
         outcome_transform=Standardize(1),
     ).to(train_X)

@@ -24,6 +24,7 @@ from botorch.acquisition import AcquisitionFunction
 from botorch.models import ModelListGP
 from botorch.models.model import Model
 from botorch.utils.transforms import t_batch_mode_transform
+from gpytorch.means import LinearMean
 from torch import Tensor
 
 from rusopt_mobo.acquisition import maximize_acquisition
@@ -94,11 +95,15 @@ def residual_models(
     bounds: Tensor,
     warm_start: Sequence[Mapping[str, Any]] | None = None,
 ) -> ModelListGP:
-    r"""One :func:`rusopt_mobo.paper_gp` per residual, fitted, as a ``ModelListGP``.
+    r"""One :func:`rusopt_mobo.paper_gp` with a linear prior mean per residual, fitted, as a
+    ``ModelListGP``.
 
-    Independent single-output GPs (each with its own length-scale, signal and noise) rather than
-    one batched multi-output GP: the same model class, but each fits through the package's
-    closed-form MAP fit (:func:`rusopt_mobo.fitting.analytic_map_fit`) in milliseconds.
+    The linear mean because residuals are close to linear in the angles near the normal: from
+    the few readings of a short run a constant-mean GP reverts to the mean away from them and
+    puts the zero anywhere, a linear mean extrapolates the slope to the crossing. Independent
+    single-output GPs (each with its own length-scale, signal and noise) rather than one batched
+    multi-output GP: each fits through the package's closed-form MAP fit
+    (:func:`rusopt_mobo.fitting.analytic_map_fit`) in milliseconds.
 
     Args:
         train_X: ``n x d`` angles, degrees.
@@ -108,7 +113,11 @@ def residual_models(
     """
     k = residuals.shape[-1]
     warm = list(warm_start) if warm_start is not None and len(warm_start) == k else [None] * k
-    models = [fit_model(paper_gp(train_X, residuals[:, j : j + 1], bounds), warm[j]) for j in range(k)]
+    d = train_X.shape[-1]
+    models = [
+        fit_model(paper_gp(train_X, residuals[:, j : j + 1], bounds, mean_module=LinearMean(d)), warm[j])
+        for j in range(k)
+    ]
     return ModelListGP(*models)
 
 

@@ -167,10 +167,10 @@ def get_method(
             "allowed --recommend: observed, posterior"
         )
     if recommend is not None and recommend != m.recommend:
-        m = Method(m.name, m.objective, m.objective_params, m.acquisition, m.acquisition_options, recommend, m.n_init)
+        m = replace(m, recommend=recommend)
     if acquisition is not None and acquisition != m.acquisition:
         options = m.acquisition_options if acquisition in ("paper_ei",) else {}
-        m = Method(m.name, m.objective, m.objective_params, acquisition, options, m.recommend, m.n_init)
+        m = replace(m, acquisition=acquisition, acquisition_options=options)
     return m
 
 

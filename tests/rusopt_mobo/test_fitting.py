@@ -9,7 +9,9 @@ from botorch.models.transforms.input import Normalize
 from botorch.models.transforms.outcome import Standardize
 from botorch.optim.closures import get_loss_closure_with_grads
 from botorch.optim.utils import get_parameters
+from botorch.fit import fit_gpytorch_mll
 from gpytorch.kernels import MaternKernel, ScaleKernel
+from gpytorch.means import LinearMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
 
 from rusopt_mobo import fit_model, paper_gp
@@ -94,3 +96,18 @@ def test_analytic_fit_declines_what_it_does_not_cover() -> None:
     assert all(torch.equal(v, before[k]) for k, v in matern.named_parameters())
     # BoTorch's default SingleTaskGP (softplus-free bounds, LogNormal priors) is covered.
     assert analytic_map_fit(_mll(SingleTaskGP(X, Y, outcome_transform=Standardize(1))))
+
+
+def test_analytic_fit_covers_a_linear_prior_mean() -> None:
+    X, Y, bounds = _data(15, 2, 12)
+    Y = Y + 0.05 * X.sum(-1, keepdim=True)
+    ours = paper_gp(X, Y, bounds, mean_module=LinearMean(2))
+    assert analytic_map_fit(_mll(ours))
+    reference = paper_gp(X, Y, bounds, mean_module=LinearMean(2))
+    mll = _mll(reference)
+    fit_gpytorch_mll(mll)
+    assert _loss(ours) <= _loss(reference) + 1e-7
+    for (name, a), (_, b) in zip(ours.named_parameters(), reference.named_parameters()):
+        assert torch.allclose(a, b, rtol=1e-3, atol=1e-4), name
+    # The lean closure itself stays with the constant mean it was checked against.
+    assert lean_mll_closure(_mll(paper_gp(X, Y, bounds, mean_module=LinearMean(2)))) is None
