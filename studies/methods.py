@@ -57,6 +57,8 @@ class Method:
         acquisition: registered acquisition name.
         acquisition_options: options for the acquisition factory.
         recommend: ``"observed"`` (the paper), ``"posterior"`` or ``"residuals"``.
+        residual_params: the residuals' parameters where they differ from the objective's
+            (``None``: the objective's).
         n_init: random initial poses.
     """
 
@@ -67,6 +69,7 @@ class Method:
     acquisition_options: dict[str, Any] = field(default_factory=dict)
     recommend: str = "observed"
     n_init: int = 3
+    residual_params: dict[str, Any] | None = None
 
     def force_objective(self):
         return get_force_objective(self.objective, **self.objective_params)
@@ -79,7 +82,8 @@ class Method:
         """The objective's residuals when the method recommends from them, else ``None``."""
         if self.recommend != "residuals":
             return None
-        return get_residuals(self.objective, **self.objective_params)
+        params = self.objective_params if self.residual_params is None else self.residual_params
+        return get_residuals(self.objective, **params)
 
     def describe(self) -> dict[str, Any]:
         return {
@@ -89,6 +93,7 @@ class Method:
             "acquisition": self.acquisition,
             "acquisition_options": dict(self.acquisition_options),
             "recommend": self.recommend,
+            "residual_params": None if self.residual_params is None else dict(self.residual_params),
             "n_init": self.n_init,
         }
 
@@ -150,6 +155,12 @@ def get_method(
             acquisition="logei",
             recommend="residuals",
             n_init=3 if dim == 1 else 5,
+            # The residuals keep the 1-D levers in 2-D too: their scale does not shape the
+            # acquisition's landscape (no ridge), it only weighs the centre-of-pressure zero,
+            # which friction does not bias, against the force ratios', which it does
+            # (2-D, 3 seeds x planar/tilted/rough, mean error at 15/30 readings: 0.80/1.25 deg
+            # with the half-width lever, 0.68/0.72 with 1.25 mm).
+            residual_params={"lever_x_m": lever_x, "lever_y_m": _flat_lever(width)},
         )
     elif name in ABLATIONS:
         base = get_method("best", dim=dim, probe=probe)
@@ -158,7 +169,7 @@ def get_method(
         elif name == "best-ei":
             m = replace(base, name=name, acquisition="ei")
         else:
-            m = replace(base, name=name, objective="lateral-ratio", objective_params={}, recommend="posterior")
+            m = replace(base, name=name, objective="lateral-ratio", objective_params={}, recommend="posterior", residual_params=None)
     else:
         raise RusoptError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}")
     if recommend == "residuals" and get_residuals(m.objective) is None:

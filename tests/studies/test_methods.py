@@ -33,7 +33,13 @@ def test_each_ablation_changes_one_idea_of_best(dim: int) -> None:
     assert changed["best-posterior"] == {"recommend"}
     assert changed["best-ei"] == {"acquisition"}
     # Force-only: another objective (so no residuals to recommend from).
-    assert changed["best-force-only"] == {"objective", "objective_params", "recommend"}
+    assert changed["best-force-only"] == {"objective", "objective_params", "recommend", "residual_params"}
+
+
+def test_best_s_residuals_keep_the_1d_levers_in_2d() -> None:
+    one, two = (get_method("best", dim=d, probe=get_probe("linear")) for d in (1, 2))
+    assert two.objective_params["lever_y_m"] == 0.005 and one.objective_params["lever_y_m"] == 0.00125
+    assert two.residual_params == one.residual_params == one.objective_params
 
 
 def test_residuals_rule_needs_an_objective_with_residuals() -> None:
