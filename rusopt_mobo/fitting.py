@@ -19,6 +19,7 @@ Tests check value and gradient against BoTorch's closure on random hyper-paramet
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Callable
 
@@ -37,6 +38,7 @@ from gpytorch.means import ConstantMean, LinearMean
 from gpytorch.mlls import ExactMarginalLogLikelihood
 from gpytorch.priors import GammaPrior, LogNormalPrior, NormalPrior
 from linear_operator.utils.cholesky import psd_safe_cholesky
+from threadpoolctl import ThreadpoolController
 from torch import Tensor
 
 __all__ = ["analytic_map_fit", "lean_mll_closure"]
@@ -333,8 +335,10 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
         box += [(lo, hi)] * sizes[role]
     try:
         # L-BFGS-B's line search may probe hyper-parameters where the loss overflows; it backs
-        # off from an infinite loss, so the warnings are noise.
-        with np.errstate(all="ignore"):
+        # off from an infinite loss, so the warnings are noise. One BLAS thread: at these sizes
+        # threads cost more than they save, and OpenBLAS's spinning threads slow every process
+        # down by orders of magnitude when the cores are shared (a parallel study).
+        with np.errstate(all="ignore"), _blas_controller().limit(limits=1, user_api="blas"):
             result = scipy.optimize.minimize(objective, z0, jac=True, method="L-BFGS-B", bounds=box)
     except (np.linalg.LinAlgError, FloatingPointError, ValueError):
         return False
@@ -347,6 +351,12 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
                 t.copy_(torch.as_tensor(value, dtype=t.dtype, device=t.device).reshape(t.shape))
     mll.eval()
     return True
+
+
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> ThreadpoolController:
+    """One controller of the loaded BLAS libraries (entering its ``limit`` costs ~15 us)."""
+    return ThreadpoolController()
 
 
 def _cholesky(K: np.ndarray) -> np.ndarray:
