@@ -58,7 +58,7 @@ from rusopt_mobo.pareto import (
 )
 from rusopt_mobo.plugins import load_plugin
 from rusopt_mobo.prior_guided import PriorGuidance
-from rusopt_mobo.residuals import NegativeSquaredResidualNorm, residual_recommendation
+from rusopt_mobo.residuals import NegativeExpectedSquaredResidualNorm, residual_recommendation
 from rusopt_mobo.priors import (
     TruncatedGaussianMixturePrior,
     fit_gaussian_prior,
@@ -85,7 +85,7 @@ __all__ = [
     "centre_of_pressure_residuals",
     "get_residuals",
     "residual_recommendation",
-    "NegativeSquaredResidualNorm",
+    "NegativeExpectedSquaredResidualNorm",
     "takes_wrench",
     "InvalidArgumentError",
     "InvalidSearchSpaceError",

@@ -37,7 +37,7 @@ r"""``objective(x_deg (d,)) -> value`` or ``(value, info)``; larger values are b
 
 RECOMMENDATIONS: tuple[str, ...] = ("observed", "posterior", "residuals")
 r"""What :func:`run_bo` returns as ``x_deg``: the best observed pose, the posterior mean's
-argmax, or where a GP per reported residual predicts them to vanish
+argmax, or where a GP per reported residual expects them to vanish
 (:mod:`rusopt_mobo.residuals`)."""
 
 _REPEAT_TOL_DEG = 1e-2
@@ -247,7 +247,7 @@ def run_bo(
         recommend: ``"observed"`` returns the best observed pose as ``x_deg`` (the paper);
             ``"posterior"`` the argmax of the final posterior mean; ``"residuals"`` the pose
             where a GP per residual (the objective's info ``"residuals"``, a ``k``-vector of
-            signed quantities that vanish at the optimum) predicts their squared norm to be
+            signed quantities that vanish at the optimum) expects their squared norm to be
             least (:func:`rusopt_mobo.residuals.residual_recommendation`).
         stopping: an optional rule checked after each fit, before proposing. With a rule the
             loop also computes the recommendation after every fit

@@ -9,8 +9,9 @@ slope: each is close to linear in the angles, and readings on both sides of the 
 crossing down (what Jiang et al.'s sinusoid fit of the lateral force exploits).
 
 :func:`residual_recommendation` therefore fits one GP per residual (:func:`residual_models`)
-on the same readings and returns the pose that minimises the squared norm of the posterior mean,
-``argmin_x sum_k mu_k(x)^2``, with the package's grid maximiser. The acquisition that chose the
+on the same readings and returns the pose that minimises the residuals' expected squared norm
+under the posterior, ``argmin_x sum_k (mu_k(x)^2 + sigma_k(x)^2)``, with the package's grid
+maximiser. The acquisition that chose the
 readings is unchanged; only the returned pose is. The objective reports its residuals in the
 evaluation's info under :data:`RESIDUALS_KEY`.
 """
@@ -35,13 +36,15 @@ RESIDUALS_KEY = "residuals"
 r"""The key of an evaluation's info that holds its residuals (a sequence of ``k`` floats)."""
 
 
-class NegativeSquaredResidualNorm(AcquisitionFunction):
-    r"""``-sum_k mu_k(x)^2``: minus the squared norm of a multi-output model's posterior mean.
+class NegativeExpectedSquaredResidualNorm(AcquisitionFunction):
+    r"""``-E[sum_k r_k(x)^2] = -sum_k (mu_k(x)^2 + sigma_k(x)^2)`` under a multi-output posterior.
 
-    Its maximiser is where the model predicts every residual to vanish (or, where they cannot all
-    vanish, their least-squares compromise). Not an acquisition for choosing readings (it has no
-    exploration term) but a recommendation rule in BoTorch's acquisition interface, like
-    ``PosteriorMean``.
+    The expected squared norm of the residuals (their latent values, without observation
+    noise). Its maximiser is where the model is confident that every residual vanishes: the
+    variance term keeps the answer off a crossing that only an extrapolation puts somewhere
+    with no readings (the squared posterior mean alone would take it). Not an acquisition for
+    choosing readings (it has no exploration term) but a recommendation rule in BoTorch's
+    acquisition interface, like ``PosteriorMean``.
     """
 
     def __init__(self, model: Model) -> None:
@@ -49,8 +52,8 @@ class NegativeSquaredResidualNorm(AcquisitionFunction):
 
     @t_batch_mode_transform(expected_q=1)
     def forward(self, X: Tensor) -> Tensor:
-        mean = self.model.posterior(X).mean  # b x 1 x k
-        return -mean.square().sum(dim=-1).squeeze(-1)
+        posterior = self.model.posterior(X)  # b x 1 x k
+        return -(posterior.mean.square() + posterior.variance).sum(dim=-1).squeeze(-1)
 
 
 def residuals_of(history: Sequence[Any]) -> Tensor:
@@ -129,7 +132,7 @@ def residual_recommendation(
     warm_start: Sequence[Mapping[str, Any]] | None = None,
     seed: int = 0,
 ) -> tuple[Tensor, list[dict[str, Tensor]]]:
-    r"""The pose in the bounds where a GP per residual predicts their squared norm to be least.
+    r"""The pose in the bounds where a GP per residual expects their squared norm to be least.
 
     Args:
         train_X: ``n x d`` angles, degrees (``n >= 2``).
@@ -148,4 +151,4 @@ def residual_recommendation(
         )
     model = residual_models(train_X, residuals, bounds, warm_start)
     states = [{k: v.detach().clone() for k, v in m.state_dict().items()} for m in model.models]
-    return maximize_acquisition(NegativeSquaredResidualNorm(model), bounds, seed=seed), states
+    return maximize_acquisition(NegativeExpectedSquaredResidualNorm(model), bounds, seed=seed), states

@@ -16,7 +16,7 @@ from rusopt_mobo import (
     residual_recommendation,
     run_bo,
 )
-from rusopt_mobo.residuals import NegativeSquaredResidualNorm, residuals_of
+from rusopt_mobo.residuals import NegativeExpectedSquaredResidualNorm, residuals_of
 from rusopt_mobo.models import fit_model, multi_output_gp
 
 
@@ -43,17 +43,23 @@ def test_recovers_the_common_zero_of_noisy_linear_residuals(d, x_star) -> None:
     assert float((x2 - x).norm()) < 1e-2
 
 
-def test_acquisition_is_minus_the_squared_mean_norm() -> None:
+def test_acquisition_is_minus_the_expected_squared_norm() -> None:
     bounds = torch.tensor([[-15.0], [15.0]], dtype=torch.double)
     X = torch.linspace(-15, 15, 9, dtype=torch.double).unsqueeze(-1)
     model = fit_model(multi_output_gp(X, _linear_residuals(X, torch.tensor([2.0], dtype=torch.double), 0.0, 0), bounds))
     points = torch.tensor([[[-10.0]], [[2.0]], [[10.0]]], dtype=torch.double)
     with torch.no_grad():
-        value = NegativeSquaredResidualNorm(model)(points)
-        mean = model.posterior(points).mean
+        value = NegativeExpectedSquaredResidualNorm(model)(points)
+        posterior = model.posterior(points)
     assert value.shape == (3,)
-    assert torch.allclose(value, -mean.square().sum(-1).squeeze(-1))
+    assert torch.allclose(value, -(posterior.mean.square() + posterior.variance).sum(-1).squeeze(-1))
     assert int(value.argmax()) == 1
+    # Away from the readings the variance term counts: an extrapolated zero is not taken.
+    sparse_X = torch.tensor([[-14.0], [-12.0], [-10.0]], dtype=torch.double)
+    sparse = fit_model(multi_output_gp(sparse_X, _linear_residuals(sparse_X, torch.tensor([2.0], dtype=torch.double), 0.0, 0), bounds))
+    with torch.no_grad():
+        far = sparse.posterior(torch.tensor([[[14.0]]], dtype=torch.double))
+        assert float(NegativeExpectedSquaredResidualNorm(sparse)(torch.tensor([[[14.0]]], dtype=torch.double))) < -float(far.mean.square().sum())
 
 
 def _evaluation(i: int, residuals) -> Evaluation:
