@@ -15,6 +15,11 @@ still BoTorch's: the closure is handed to ``fit_gpytorch_mll(mll, closure=...)``
 Any other model (batched or multi-output, other kernels or likelihoods, learnable input
 transforms, active dimensions) gets ``None``, and the caller falls back to BoTorch's own closure.
 Tests check value and gradient against BoTorch's closure on random hyper-parameters.
+
+:func:`analytic_map_fit` goes one step further for the same models (and a ``LinearMean``): the
+gradient in closed form, in NumPy, under the same L-BFGS-B, bounds and starting point, without
+autograd or module calls per step; :func:`rusopt_mobo.fit_model` uses it first and falls
+back to ``fit_gpytorch_mll``. Tests check that it reaches BoTorch's optimum.
 """
 
 from __future__ import annotations
@@ -205,9 +210,10 @@ def analytic_map_fit(mll: ExactMarginalLogLikelihood) -> bool:
     which is left in eval mode, as ``fit_gpytorch_mll`` leaves it.
 
     Args:
-        mll: the exact marginal log likelihood of a model :func:`lean_mll_closure` covers, whose
-            constraints are lower bounds (identity or softplus) and whose priors are
-            LogNormal, Gamma or Normal with scalar parameters.
+        mll: the exact marginal log likelihood of a single-output ``SingleTaskGP`` with a
+            ``ConstantMean`` or ``LinearMean``, ``[ScaleKernel(]RBFKernel[)]`` and a
+            ``GaussianLikelihood``, whose constraints are lower bounds (identity or softplus)
+            and whose priors are LogNormal, Gamma or Normal with scalar parameters.
 
     Returns:
         ``True`` if the model was fitted; ``False`` if it is not covered or L-BFGS-B did not

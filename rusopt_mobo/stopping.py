@@ -30,8 +30,9 @@ class BOState:
         train_X: ``n x d`` angles of the successful evaluations, degrees.
         train_Y: ``n x 1`` their objective values.
         model: the model just fitted on ``train_X, train_Y``, or ``None`` (fewer than 2 points).
-        recommendations: ``d`` tensors, degrees: the posterior-mean argmax after each fit, one
-            per iteration that had a model, oldest first.
+        recommendations: ``d`` tensors, degrees: the recommended pose after each fit (the
+            posterior-mean argmax, or the residual rule's pose), one per iteration that had a
+            model, oldest first.
     """
 
     iteration: int
@@ -62,8 +63,8 @@ class StoppingRule(Protocol):
 class ConvergenceStop:
     r"""Stop once the recommended pose has settled.
 
-    The recommended pose is the argmax of the posterior mean over the bounds (what
-    ``recommend="posterior"`` would return). The rule stops when each of the last ``patience``
+    The recommended pose is what the run would return after each fit (``run_bo``'s
+    ``recommend`` rule: the posterior mean's argmax, or the residuals' zero). The rule stops when each of the last ``patience``
     recommendations before the latest lies within ``tol_deg`` (Euclidean, degrees) of the
     latest one, i.e. the recommendation moved less than ``tol_deg`` over the last ``patience``
     iterations. It therefore needs ``patience + 1`` fitted iterations before it can fire.
