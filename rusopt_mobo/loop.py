@@ -40,6 +40,9 @@ r"""What :func:`run_bo` returns as ``x_deg``: the best observed pose, the poster
 argmax, or where a GP per reported residual expects them to vanish
 (:mod:`rusopt_mobo.residuals`)."""
 
+INITIAL_DESIGNS: tuple[str, ...] = ("uniform", "sobol")
+r"""How :func:`run_bo` draws its initial poses."""
+
 _REPEAT_TOL_DEG = 1e-2
 r"""A proposal this close to a failed pose repeats it; the loop draws a random pose instead."""
 
@@ -209,6 +212,7 @@ def run_bo(
     *,
     budget: int,
     n_init: int = 3,
+    initial_design: str = "uniform",
     acquisition: str = "paper_ei",
     acquisition_options: Mapping[str, Any] | None = None,
     model_factory: ModelFactory = paper_gp,
@@ -240,7 +244,10 @@ def run_bo(
             double tensor of angles in degrees (``space.names`` order); larger is better.
         space: the search space.
         budget: the total number of objective calls, ``>= 1``.
-        n_init: random initial poses, ``>= 1``; clipped to ``budget``.
+        n_init: initial poses, ``>= 1``; clipped to ``budget``.
+        initial_design: ``"uniform"`` (independent uniform draws, the paper's random start) or
+            ``"sobol"`` (a scrambled Sobol' design, space-filling); ignored with a ``prior``,
+            which draws its own.
         acquisition: a registered acquisition name (default the paper's EI, xi = 0.45).
         acquisition_options: keyword options for the acquisition factory.
         model_factory: ``(train_X, train_Y, bounds) -> Model``, unfitted.
@@ -273,6 +280,10 @@ def run_bo(
     _validate(
         objective, space, budget, n_init, recommend, acquisition, acquisition_options, stopping, seed
     )
+    if initial_design not in INITIAL_DESIGNS:
+        raise InvalidArgumentError(
+            f"unknown initial_design {initial_design!r}; allowed: {', '.join(INITIAL_DESIGNS)}"
+        )
     if prior is not None:
         if not isinstance(prior, PriorGuidance):
             raise InvalidArgumentError(
@@ -304,11 +315,12 @@ def run_bo(
         Y = torch.tensor([[e.value] for e in ok], dtype=torch.double)
         return X, Y
 
-    initial = (
-        space.sample_uniform(n_init, seed)
-        if prior is None
-        else prior.initial_design(space, n_init, seed)
-    )
+    if prior is not None:
+        initial = prior.initial_design(space, n_init, seed)
+    elif initial_design == "sobol":
+        initial = space.sample_sobol(n_init, seed)
+    else:
+        initial = space.sample_uniform(n_init, seed)
     for x_deg in initial:
         evaluate(x_deg)
 

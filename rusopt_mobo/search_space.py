@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass
 
 import torch
+from botorch.utils.sampling import draw_sobol_samples
 from torch import Tensor
 
 from rusopt_mobo.errors import InvalidSearchSpaceError
@@ -112,6 +113,23 @@ class SearchSpace:
         for name, value in zip(self.names, x_deg.tolist()):
             angles[name] = float(value)
         return angles
+
+    def sample_sobol(self, n: int, seed: int) -> Tensor:
+        r"""A scrambled Sobol' design in the box (BoTorch's ``draw_sobol_samples``), seeded.
+
+        Space-filling where ``n`` uniform draws may cluster: with the few initial poses of a
+        probe normalisation, two close draws waste a reading.
+
+        Args:
+            n: the number of points, ``n >= 0``.
+            seed: seeds the scrambling; the global RNG is untouched.
+
+        Returns:
+            An ``n x d`` double tensor of angles, degrees.
+        """
+        if n == 0:
+            return torch.empty(0, self.dim, dtype=torch.double)
+        return draw_sobol_samples(self.bounds_deg, n=n, q=1, seed=int(seed)).reshape(n, self.dim)
 
     def sample_uniform(self, n: int, seed: int) -> Tensor:
         r"""Draw points uniformly in the box, deterministically for a seed.

@@ -40,6 +40,7 @@ METHODS = ("paper", "best")
 
 ABLATIONS: dict[str, str] = {
     "best-posterior": "the posterior mean's argmax of the objective returned instead of the residuals' zero",
+    "best-uniform-start": "uniform random initial poses instead of a scrambled Sobol' design",
     "best-ei": "EI instead of LogEI",
     "best-force-only": "the force-direction objective (lateral-ratio), no centre-of-pressure moment term, posterior argmax returned",
 }
@@ -59,7 +60,9 @@ class Method:
         recommend: ``"observed"`` (the paper), ``"posterior"`` or ``"residuals"``.
         residual_params: the residuals' parameters where they differ from the objective's
             (``None``: the objective's).
-        n_init: random initial poses.
+        n_init: initial poses.
+        initial_design: how they are drawn, ``"uniform"`` (the paper's random start) or
+            ``"sobol"`` (``run_bo``'s ``initial_design``).
     """
 
     name: str
@@ -70,6 +73,7 @@ class Method:
     recommend: str = "observed"
     n_init: int = 3
     residual_params: dict[str, Any] | None = None
+    initial_design: str = "uniform"
 
     def force_objective(self):
         return get_force_objective(self.objective, **self.objective_params)
@@ -95,6 +99,7 @@ class Method:
             "recommend": self.recommend,
             "residual_params": None if self.residual_params is None else dict(self.residual_params),
             "n_init": self.n_init,
+            "initial_design": self.initial_design,
         }
 
 
@@ -161,11 +166,18 @@ def get_method(
             # (2-D, 3 seeds x planar/tilted/rough, mean error at 15/30 readings: 0.80/1.25 deg
             # with the half-width lever, 0.68/0.72 with 1.25 mm).
             residual_params={"lever_x_m": lever_x, "lever_y_m": _flat_lever(width)},
+            # A scrambled Sobol' start: the residual GPs need readings on both sides of the
+            # normal, which three or five uniform draws often do not give (3 seeds x
+            # planar/tilted/rough, linear probe, mean error over budgets 5-30 and the three
+            # searches: 0.74 deg uniform, 0.56 deg Sobol').
+            initial_design="sobol",
         )
     elif name in ABLATIONS:
         base = get_method("best", dim=dim, probe=probe)
         if name == "best-posterior":
             m = replace(base, name=name, recommend="posterior")
+        elif name == "best-uniform-start":
+            m = replace(base, name=name, initial_design="uniform")
         elif name == "best-ei":
             m = replace(base, name=name, acquisition="ei")
         else:

@@ -91,6 +91,7 @@ def run_normalization(
             space,
             budget=budget,
             n_init=method.n_init,
+            initial_design=method.initial_design,
             acquisition=method.acquisition,
             acquisition_options=method.acquisition_options,
             recommend=method.recommend,

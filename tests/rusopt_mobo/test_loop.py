@@ -66,6 +66,14 @@ def test_initial_design_is_the_seeded_uniform_sample():
     assert [e.index for e in result.history] == list(range(6))
 
 
+def test_sobol_initial_design_and_bad_design_names():
+    result = run_bo(quadratic, SPACE_1D, budget=6, n_init=4, initial_design="sobol", seed=11)
+    initial = torch.stack([e.x_deg for e in result.history[:4]])
+    assert torch.equal(initial, SPACE_1D.sample_sobol(4, seed=11))
+    with pytest.raises(InvalidArgumentError, match="unknown initial_design 'lhs'; allowed: uniform, sobol"):
+        run_bo(quadratic, SPACE_1D, budget=6, initial_design="lhs")
+
+
 def test_same_seed_same_history_even_with_the_global_rng_disturbed():
     torch.manual_seed(123)
     first = run_bo(noisy_quadratic(OPT_2D), SPACE_2D, budget=9, seed=5)

@@ -104,3 +104,16 @@ def test_sample_uniform_is_deterministic_in_bounds_and_leaves_global_rng_alone()
 
 def test_sample_uniform_zero_points():
     assert SearchSpace("in-plane", (-1, 1)).sample_uniform(0, seed=0).shape == (0, 1)
+
+
+def test_sobol_design_is_seeded_inside_the_box_and_spread() -> None:
+    space = SearchSpace("both", (-15.0, 15.0))
+    a = space.sample_sobol(8, seed=3)
+    assert a.shape == (8, 2) and a.dtype == torch.double
+    assert torch.equal(a, space.sample_sobol(8, seed=3))
+    assert not torch.equal(a, space.sample_sobol(8, seed=4))
+    assert bool(((a >= -15.0) & (a <= 15.0)).all())
+    # Space-filling: each half of each axis holds half of the 8 points (a Sobol' net property).
+    for axis in range(2):
+        assert int((a[:, axis] < 0).sum()) == 4
+    assert space.sample_sobol(0, seed=0).shape == (0, 2)
