@@ -5,9 +5,9 @@
 * Force evaluation: one settled reading (``ProbeSimulator.measure``) per scene and probe, as the
   median over tilts in [-15, 15] deg.
 * BO overhead per iteration at n = 10, 25, 50 points: the time from a training set to the next
-  pose, without the evaluation. Ours: ``paper_gp`` refit by L-BFGS (warm-started, through the
-  lean marginal-likelihood closure of :mod:`rusopt_mobo.fitting`) + the paper's EI maximised on
-  a dense grid refined on finer local grids. Two baselines, measured in the same run on the same
+  pose, without the evaluation. Ours: ``paper_gp`` refit by L-BFGS-B (warm-started, with the
+  closed-form gradient of :func:`rusopt_mobo.fitting.analytic_map_fit`) + the paper's EI
+  maximised on a dense grid refined on finer local grids. Two baselines, measured in the same run on the same
   data: the previous loop (BoTorch's own closure, grid + L-BFGS polish: ``ours_before_ms``) and
   BoTorch's default loop, SingleTaskGP + fit_gpytorch_mll + LogEI through optimize_acqf (8
   restarts, 256 raw samples). Reported as medians and the ratios ours/baseline.

@@ -1,9 +1,13 @@
 """BO overhead per iteration of ``best``'s loop against BoTorch's default loop, in the same run.
 
 One iteration's overhead is the time from a training set of ``n`` points to the next pose, without
-the force reading. Ours: ``best``'s composition, :func:`rusopt_mobo.paper_gp` refit by L-BFGS from
-the previous fit's hyper-parameters (as :func:`rusopt_mobo.run_bo` does) and LogEI maximised by
-:func:`rusopt_mobo.maximize_acquisition` (dense grid plus an L-BFGS polish). The baseline, on the
+the force reading. Ours: ``best``'s composition, :func:`rusopt_mobo.paper_gp` refit by L-BFGS-B
+from the previous fit's hyper-parameters (as :func:`rusopt_mobo.run_bo` does; closed-form
+gradient, :func:`rusopt_mobo.fitting.analytic_map_fit`) and LogEI maximised by
+:func:`rusopt_mobo.maximize_acquisition` (dense grid refined on finer local grids). ``best``'s
+returned pose (the residual GPs, :mod:`rusopt_mobo.residuals`) is not needed to choose the next
+reading and is not part of it; the benchmark's ``ms_per_iteration`` includes it, since the study
+records the returned pose after every reading. The baseline, on the
 same data: SingleTaskGP + ``fit_gpytorch_mll`` + LogEI through ``optimize_acqf`` with 8 restarts
 from 256 raw samples (``benchmarks/loop_overhead.py`` measures the same baseline against the
 paper's EI). Seconds depend on the machine and its load; the ratio is measured side by side.
