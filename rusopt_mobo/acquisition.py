@@ -501,11 +501,15 @@ def build_acquisition(
 
 
 _GRID_DEFAULT: dict[int, int] = {1: 1001, 2: 101}
-# The refined grid's first level: 1/400 of the range in 1-D, 1/34 of it a side in 2-D (0.9 deg
+# The refined grid's first level: 1/1000 of the range in 1-D, 1/34 of it a side in 2-D (0.9 deg
 # on the paper's [-15, 15]), finer than the smallest length-scale the GP may take (2.5 % of the
 # range, models.paper_gp); the levels below refine the best five points. The sizes are chosen
 # so that the refinement reaches _REFINE_RESOLUTION in the fewest levels (2 in 1-D, 5 in 2-D).
-_GRID_DEFAULT_REFINED: dict[int, int] = {1: 401, 2: 35}
+# The 1-D grid also decides ties where EI is flat (zero far from the data), and the replica's
+# runs, which often meet such plateaus, depend on it: with 401 points instead of 1001 its
+# planar in-plane cell (test_accuracy, 5 seeds) went from 2.29 to 3.52 deg through different
+# tie-breaks alone.
+_GRID_DEFAULT_REFINED: dict[int, int] = {1: 1001, 2: 35}
 _GRID_CHUNK = 4096  # points per batched evaluation: bounds memory for 2-D grids
 _POLISH_STARTS = 5
 # Points per axis of a local grid, spanning +-1 spacing of the level above. Each level costs one
@@ -571,7 +575,7 @@ def maximize_acquisition(
     Args:
         acqf: an acquisition mapping ``b x 1 x d`` points to ``b`` values.
         bounds: ``2 x d`` bounds, the acquisition's input units (degrees here).
-        grid_points: points per axis of the first grid (default 401 in 1-D and 35 in 2-D with
+        grid_points: points per axis of the first grid (default 1001 in 1-D and 35 in 2-D with
             ``refine="grid"``; 1001 and 101 with ``"polish"``); ignored for ``d > 2``.
         seed: seeds the tie-break and ``optimize_acqf``'s raw samples; the global RNG is
             restored afterwards.
