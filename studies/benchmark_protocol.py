@@ -36,7 +36,7 @@ from studies import paper_protocol
 from studies.methods import ABLATIONS
 from studies.peers import PEERS
 
-PROTOCOL_VERSION = "3"  # 2: Table I runs use best's own rule, ablation section; 3: best's start uniform again
+PROTOCOL_VERSION = "2"  # 2: Table I runs use best's own recommendation rule; ablation section
 SECTIONS = ("main", "robustness", "table1", "ablation")
 SURFACES = ("planar", "tilted", "rough")
 PROBES = ("linear", "convex")

@@ -18,7 +18,7 @@ def _fields(m) -> dict:
 def test_best_recommends_from_its_residuals_and_reports_them() -> None:
     m = get_method("best", dim=1, probe=get_probe("linear"))
     assert m.recommend == "residuals" and m.residual_function() is not None
-    assert m.initial_design == "uniform" == get_method("paper").initial_design
+    assert m.initial_design == "sobol" and get_method("paper").initial_design == "uniform"
     assert get_method("best", recommend="posterior").residual_function() is None
     assert get_method("paper").residual_function() is None
 
@@ -33,7 +33,7 @@ def test_each_ablation_changes_one_idea_of_best(dim: int) -> None:
         changed[name] = {k for k, v in _fields(variant).items() if v != best[k]}
     assert changed["best-posterior"] == {"recommend"}
     assert changed["best-ei"] == {"acquisition"}
-    assert changed["best-sobol-start"] == {"initial_design"}
+    assert changed["best-uniform-start"] == {"initial_design"}
     # Force-only: another objective (so no residuals to recommend from).
     assert changed["best-force-only"] == {"objective", "objective_params", "recommend", "residual_params"}
 
