@@ -167,9 +167,13 @@ def get_method(
             # with the half-width lever, 0.68/0.72 with 1.25 mm).
             residual_params={"lever_x_m": lever_x, "lever_y_m": _flat_lever(width)},
             # A scrambled Sobol' start: the residual GPs need readings on both sides of the
-            # normal, which three or five uniform draws often do not give (3 seeds x
-            # planar/tilted/rough, linear probe, mean error over budgets 5-30 and the three
-            # searches: 0.74 deg uniform, 0.56 deg Sobol').
+            # normal, which three or five uniform draws often do not give. The evidence is
+            # mixed: on a 3-seed linear-probe check (planar/tilted/rough, budgets 5-30, three
+            # searches) the mean error was 0.74 deg uniform, 0.56 Sobol'; in the full
+            # benchmark's ablation (both probes, phantoms only) uniform was better (1-D 0.58 vs
+            # 0.93 deg at 15 readings, 2-D 0.88 vs 1.26 at 30); on the curved-mesh test (flat
+            # probe on a 120 mm cylinder, 2-D, 5 seeds) uniform failed it, 4.42 vs 2.21 deg.
+            # Sobol' is kept for the curved surfaces, which a body is made of.
             initial_design="sobol",
         )
     elif name in ABLATIONS:
