@@ -99,15 +99,24 @@ def test_analytic_fit_declines_what_it_does_not_cover() -> None:
 
 
 def test_analytic_fit_covers_a_linear_prior_mean() -> None:
+    torch.manual_seed(0)  # LinearMean draws its initial weights at random
     X, Y, bounds = _data(15, 2, 12)
     Y = Y + 0.05 * X.sum(-1, keepdim=True)
     ours = paper_gp(X, Y, bounds, mean_module=LinearMean(2))
-    assert analytic_map_fit(_mll(ours))
     reference = paper_gp(X, Y, bounds, mean_module=LinearMean(2))
-    mll = _mll(reference)
-    fit_gpytorch_mll(mll)
-    assert _loss(ours) <= _loss(reference) + 1e-7
-    for (name, a), (_, b) in zip(ours.named_parameters(), reference.named_parameters()):
-        assert torch.allclose(a, b, rtol=1e-3, atol=1e-4), name
+    reference.load_state_dict(ours.state_dict())  # the same start for both fits
+    assert analytic_map_fit(_mll(ours))
+    fit_gpytorch_mll(_mll(reference))
+    reference.eval()
+    assert abs(_loss(ours) - _loss(reference)) < 1e-6
+    # The likelihood is nearly flat along the linear mean's weights (the kernel absorbs part of
+    # a linear trend), so the two optimisers may stop a few 1e-4 apart along that valley; what
+    # the fit is for, the posterior, must agree.
+    test_X = torch.rand(50, 2, generator=torch.Generator().manual_seed(1), dtype=torch.double) * 30 - 15
+    with torch.no_grad():
+        a, b = ours.posterior(test_X), reference.posterior(test_X)
+    scale = float(Y.std())
+    assert torch.allclose(a.mean, b.mean, atol=1e-3 * scale)
+    assert torch.allclose(a.variance.sqrt(), b.variance.sqrt(), atol=1e-3 * scale)
     # The lean closure itself stays with the constant mean it was checked against.
     assert lean_mll_closure(_mll(paper_gp(X, Y, bounds, mean_module=LinearMean(2)))) is None
