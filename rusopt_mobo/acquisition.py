@@ -522,7 +522,8 @@ _REFINE_RESOLUTION = 1e-5  # stop refining below this spacing, relative to each 
 
 def _refine_on_grids(acqf: AcquisitionFunction, bounds: Tensor, points: Tensor, values: Tensor, spacing: Tensor) -> Tensor:
     """Refine the best grid points on ever finer local grids (each level 1/20 of the spacing
-    above in 1-D, 1/5 in 2-D) until the spacing is below ``_REFINE_RESOLUTION`` of the range; the best point seen."""
+    above in 1-D, 1/5 in 2-D) until the spacing is below ``_REFINE_RESOLUTION`` of the range;
+    returns the best point seen."""
     d = bounds.shape[-1]
     side = _REFINE_SIDE[d]
     offsets = torch.cartesian_prod(*[torch.linspace(-1.0, 1.0, side, dtype=bounds.dtype)] * d).reshape(-1, d)
@@ -562,9 +563,9 @@ def maximize_acquisition(
 
     In 1-D and 2-D a dense grid is evaluated (batched, without gradients) and its best few
     points are refined: by default (``refine="grid"``) on ever finer local grids around them
-    (each level 1/20 of the previous spacing in 1-D with 41 points, 1/5 in 2-D with 11 a side, until the spacing is 1e-5 of the
-    range; no gradients, so it also refines acquisitions without autograd, at a fraction of
-    the cost of L-BFGS restarts), or
+    (each level 1/20 of the previous spacing in 1-D with 41 points, 1/5 in 2-D with 11 a side,
+    until the spacing is 1e-5 of the range; no gradients, so it also refines acquisitions
+    without autograd, at a fraction of the cost of L-BFGS restarts), or
     (``refine="polish"``) by ``optimize_acqf`` (L-BFGS-B within the bounds; skipped if the
     acquisition has no gradient). A grid is exact
     enough at these dimensions and robust where EI is flat: gradient restarts from random

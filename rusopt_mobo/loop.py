@@ -259,7 +259,7 @@ def run_bo(
         stopping: an optional rule checked after each fit, before proposing. With a rule the
             loop also computes the recommendation after every fit
             (``BOState.recommendations``), one extra grid maximisation per iteration (and, with
-            ``"residuals"``, one multi-output fit).
+            ``"residuals"``, one fit per residual).
         warm_start: start each fit from the previous fit's hyper-parameters.
         seed: makes the run reproducible: same seed, same history.
         callback: called with each :class:`Evaluation` as it is recorded.
@@ -298,6 +298,8 @@ def run_bo(
 
     def evaluate(x_deg: Tensor) -> None:
         evaluation = _call(objective, x_deg.detach().clone().to(torch.double), len(history))
+        if recommend == "residuals" and evaluation.failed is None:
+            residuals_of([evaluation])  # fail at the first reading, not after the whole run
         history.append(evaluation)
         if callback is not None:
             callback(evaluation)

@@ -211,10 +211,20 @@ def get_residuals(name: str, **params: Any) -> Callable[[Tensor], Tensor] | None
         name: an objective name.
         **params: the objective's parameters; those the residuals do not take (``floor_deg``)
             are dropped.
+
+    Raises:
+        InvalidArgumentError: on a parameter the objective itself does not take (a typo would
+            otherwise be dropped silently).
     """
     function = RESIDUALS.get(name)
     if function is None:
         return None
+    objective = WRENCH_OBJECTIVES.get(name) or FORCE_OBJECTIVES[name]
+    unknown = sorted(set(params) - set(inspect.signature(objective).parameters))
+    if unknown:
+        raise InvalidArgumentError(
+            f"objective {name!r} has no parameter(s) {', '.join(unknown)} for its residuals"
+        )
     allowed = set(inspect.signature(function).parameters) - {"wrench"}
     return functools.partial(function, **{k: v for k, v in params.items() if k in allowed})
 

@@ -20,10 +20,10 @@ picks one; the paper's parameters (``--lambda``, ``--epsilon``, ``--xi``) reach 
   from the probe axis plus the squared offset of the centre of pressure on the face (from the
   moment about the tip). The first term has the same maximiser in 1-D and 2-D; the second removes
   the friction dead band and the insensitivity of a flat face on a convex surface. LogEI chooses
-  the readings. The returned pose is where a GP per signed residual of that objective (the two
-  force ratios and the two centre-of-pressure offsets, :mod:`rusopt_mobo.residuals`) predicts
-  them all to vanish: they cross zero with a slope at the normal, where the objective itself
-  only has a flat, noise-blurred bottom.
+  the readings, from a scrambled Sobol' start. The returned pose is where a GP per signed
+  residual of that objective (the two force ratios and the two centre-of-pressure offsets,
+  :mod:`rusopt_mobo.residuals`) expects them all to vanish: they cross zero with a slope at the
+  normal, where the objective itself only has a flat, noise-blurred bottom.
 
 ``ABLATIONS`` are ``best`` with one of those ideas taken out, for the benchmark's ablation.
 """
@@ -38,12 +38,22 @@ from rusopt_mobo import PAPER_XI, RusoptError, get_force_objective, get_residual
 
 METHODS = ("paper", "best")
 
-ABLATIONS: dict[str, str] = {
-    "best-posterior": "the posterior mean's argmax of the objective returned instead of the residuals' zero",
-    "best-uniform-start": "uniform random initial poses instead of a scrambled Sobol' design",
-    "best-ei": "EI instead of LogEI",
-    "best-force-only": "the force-direction objective (lateral-ratio), no centre-of-pressure moment term, posterior argmax returned",
+_ABLATION_TABLE: dict[str, tuple[str, dict[str, Any]]] = {
+    "best-posterior": (
+        "the posterior mean's argmax of the objective returned instead of the residuals' zero",
+        {"recommend": "posterior"},
+    ),
+    "best-uniform-start": (
+        "uniform random initial poses instead of a scrambled Sobol' design",
+        {"initial_design": "uniform"},
+    ),
+    "best-ei": ("EI instead of LogEI", {"acquisition": "ei"}),
+    "best-force-only": (
+        "the force-direction objective (lateral-ratio), no centre-of-pressure moment term, posterior argmax returned",
+        {"objective": "lateral-ratio", "objective_params": {}, "recommend": "posterior", "residual_params": None},
+    ),
 }
+ABLATIONS: dict[str, str] = {name: what for name, (what, _) in _ABLATION_TABLE.items()}
 r"""``best`` with one idea taken out, by name: what each variant changes (the benchmark's ablation)."""
 
 
@@ -176,16 +186,8 @@ def get_method(
             # Sobol' is kept for the curved surfaces, which a body is made of.
             initial_design="sobol",
         )
-    elif name in ABLATIONS:
-        base = get_method("best", dim=dim, probe=probe)
-        if name == "best-posterior":
-            m = replace(base, name=name, recommend="posterior")
-        elif name == "best-uniform-start":
-            m = replace(base, name=name, initial_design="uniform")
-        elif name == "best-ei":
-            m = replace(base, name=name, acquisition="ei")
-        else:
-            m = replace(base, name=name, objective="lateral-ratio", objective_params={}, recommend="posterior", residual_params=None)
+    elif name in _ABLATION_TABLE:
+        m = replace(get_method("best", dim=dim, probe=probe), name=name, **_ABLATION_TABLE[name][1])
     else:
         raise RusoptError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}")
     if recommend == "residuals" and get_residuals(m.objective) is None:

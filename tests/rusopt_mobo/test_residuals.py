@@ -13,6 +13,7 @@ from rusopt_mobo import (
     SearchSpace,
     centre_of_pressure_objective,
     centre_of_pressure_residuals,
+    get_residuals,
     residual_recommendation,
     run_bo,
 )
@@ -102,8 +103,22 @@ def test_run_bo_recommends_from_residuals_more_precisely_than_from_the_objective
 
 def test_run_bo_refuses_residuals_from_an_objective_without_them() -> None:
     space = SearchSpace("in-plane", (-15.0, 15.0))
+    calls = []
+
+    def objective(x: torch.Tensor) -> float:
+        calls.append(x)
+        return -float(x[0]) ** 2
+
     with pytest.raises(InvalidArgumentError, match="no 'residuals'"):
-        run_bo(lambda x: -float(x[0]) ** 2, space, budget=4, recommend="residuals")
+        run_bo(objective, space, budget=4, recommend="residuals")
+    assert len(calls) == 1  # at the first reading, not after the budget
+
+
+def test_residual_parameters_the_objective_does_not_take_are_refused() -> None:
+    assert get_residuals("centre-of-pressure", lever_x_m=0.02, floor_deg=0.1) is not None
+    with pytest.raises(InvalidArgumentError, match="no parameter.*lever_xm"):
+        get_residuals("centre-of-pressure", lever_xm=0.02)
+    assert get_residuals("paper") is None
 
 
 def test_centre_of_pressure_objective_is_minus_log_of_its_residuals_norm() -> None:
