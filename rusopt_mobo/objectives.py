@@ -118,6 +118,7 @@ def centre_of_pressure_objective(
     cop_weight_deg: float = 3.0,
     floor_deg: float = 0.1,
     min_axial_n: float = 1e-3,
+    axes: str = "xy",
 ) -> Tensor:
     r"""Minus the log of the squared force tilt plus the weighted squared centre-of-pressure offset.
 
@@ -146,6 +147,11 @@ def centre_of_pressure_objective(
         cop_weight_deg: the force lean, degrees, that a full-lever offset counts as.
         floor_deg: the misalignment, degrees, below which values stop growing.
         min_axial_n: the smallest axial force that counts as contact, newtons.
+        axes: the face axes whose terms count: ``"xy"`` (both, a joint search), ``"x"`` (along
+            the array: an in-plane search) or ``"y"`` (across it: an out-plane search). A 1-D
+            search rotates about one axis, so the other axis's terms do not vanish at its
+            optimum when that axis is misaligned; they only add a floor that flattens the
+            objective (and, on a line contact, the simulator's arbitrary moment across it).
 
     Returns:
         ``...`` objective values, larger is better (at most ``-2 log tan(floor)``).
@@ -153,7 +159,7 @@ def centre_of_pressure_objective(
     Raises:
         EvaluationFailed: if the wrench is not finite or ``f_z < min_axial_n``.
     """
-    residuals = centre_of_pressure_residuals(wrench, lever_x_m, lever_y_m, cop_weight_deg, min_axial_n)
+    residuals = centre_of_pressure_residuals(wrench, lever_x_m, lever_y_m, cop_weight_deg, min_axial_n, axes)
     floor2 = math.tan(math.radians(floor_deg)) ** 2
     return -torch.log(residuals.square().sum(-1) + floor2)
 
@@ -164,6 +170,7 @@ def centre_of_pressure_residuals(
     lever_y_m: float = 0.005,
     cop_weight_deg: float = 3.0,
     min_axial_n: float = 1e-3,
+    axes: str = "xy",
 ) -> Tensor:
     r"""The four signed residuals of :func:`centre_of_pressure_objective`, all zero at the normal.
 
@@ -174,15 +181,19 @@ def centre_of_pressure_residuals(
 
     Args:
         wrench: ``... x 6`` ``[fx, fy, fz, mx, my, mz]``, probe frame, moments about the tip.
-        lever_x_m, lever_y_m, cop_weight_deg, min_axial_n: as in
+        lever_x_m, lever_y_m, cop_weight_deg, min_axial_n, axes: as in
             :func:`centre_of_pressure_objective`.
 
     Returns:
-        ``... x 4`` residuals.
+        ``... x 4`` residuals; with ``axes="x"`` the two along the array ``[f_x / f_z, tan(w) x /
+        lever_x]``, with ``axes="y"`` the two across it.
 
     Raises:
+        InvalidArgumentError: on ``axes`` other than ``"xy"``, ``"x"``, ``"y"``.
         EvaluationFailed: if the wrench is not finite or ``f_z < min_axial_n``.
     """
+    if axes not in _AXES:
+        raise InvalidArgumentError(f"axes must be one of {', '.join(map(repr, _AXES))}; got {axes!r}")
     if wrench.shape[-1:] != (6,):
         raise ValueError(f"wrench must have shape ... x 6; got {tuple(wrench.shape)}")
     if not bool(torch.isfinite(wrench).all()):
@@ -192,7 +203,14 @@ def centre_of_pressure_residuals(
         raise EvaluationFailed(f"no contact: axial force fz = {float(fz.min()):.4g} N < min_axial_n = {min_axial_n:.4g} N")
     x, y = -my / fz, mx / fz
     w = math.tan(math.radians(cop_weight_deg))
+    if axes == "x":
+        return torch.stack([fx / fz, w * x / lever_x_m], dim=-1)
+    if axes == "y":
+        return torch.stack([fy / fz, w * y / lever_y_m], dim=-1)
     return torch.stack([fx / fz, fy / fz, w * x / lever_x_m, w * y / lever_y_m], dim=-1)
+
+
+_AXES = ("xy", "x", "y")
 
 
 WRENCH_OBJECTIVES: dict[str, Callable[..., Tensor]] = {"centre-of-pressure": centre_of_pressure_objective}
@@ -269,7 +287,14 @@ def get_force_objective(name: str, **params: Any) -> ForceObjective:
             f"force objective {name!r} has no parameter(s) {', '.join(unknown)}; "
             f"allowed: {', '.join(allowed)}"
         )
+    signature = inspect.signature(function).parameters
     for key, value in params.items():
+        if isinstance(signature[key].default, str):
+            if not isinstance(value, str):
+                raise InvalidArgumentError(
+                    f"parameter {key}={value!r} of force objective {name!r} must be a string"
+                )
+            continue  # the objective checks its own choices
         if not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
             raise InvalidArgumentError(
                 f"parameter {key}={value!r} of force objective {name!r} must be a finite number"

@@ -43,7 +43,7 @@ class ProbeGeometry:
     body_height_m: float = 0.06
     sensor_offset_m: float = 0.10
     mass_kg: float = 0.2
-    arc_segments: int = 16
+    arc_segments: int = 128
 
     @property
     def is_convex(self) -> bool:

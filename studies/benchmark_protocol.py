@@ -18,7 +18,8 @@ Choices, stated once and reported with the study (``summary.json`` ``settings``,
   at a budget of 15 readings per 1-D run, run by :func:`studies.paper_run.run_paper_config`.
 * **Ablation section.** ``best`` with one idea taken out (:data:`studies.methods.ABLATIONS`) on
   the main section's scenarios and seeds, compared with ``best``'s main-section runs; the
-  variants are not peers.
+  variants are not peers. Variants that change only 1-D searches
+  (:data:`studies.methods.ONE_D_ABLATIONS`) skip the 2-D ones.
 * **Initial design.** Model-based peers start from ``n_init`` = 3 random poses in 1-D and 5 in
   2-D (``best``'s own), drawn from the run's seed.
 * **Seeds.** Run ``r`` of every scenario has seed ``base_seed + r``; every peer sees the same
@@ -33,10 +34,10 @@ from typing import Any
 import numpy as np
 
 from studies import paper_protocol
-from studies.methods import ABLATIONS
+from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
 
-PROTOCOL_VERSION = "2"  # 2: Table I runs use best's own recommendation rule; ablation section
+PROTOCOL_VERSION = "3"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations
 SECTIONS = ("main", "robustness", "table1", "ablation")
 SURFACES = ("planar", "tilted", "rough")
 PROBES = ("linear", "convex")
@@ -177,5 +178,9 @@ def study_plan(settings: Settings, quick: bool, sections: tuple[str, ...] = SECT
             for probe in probes:
                 for rotation in rotations:
                     for r in range(settings.runs):
-                        configs += [peer_config(v, surface, probe, rotation, r, settings, section="ablation") for v in ABLATIONS]
+                        configs += [
+                            peer_config(v, surface, probe, rotation, r, settings, section="ablation")
+                            for v in ABLATIONS
+                            if rotation != "both" or v not in ONE_D_ABLATIONS
+                        ]
     return configs

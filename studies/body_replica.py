@@ -97,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
             for rotation in ROTATIONS:
                 scene = BodyScene(tissue=tissue, body=body, region=args.region, align=rotation, ground_truth=args.ground_truth)
                 space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
-                method = get_method(args.method, dim=1, probe=probe)
+                method = get_method(args.method, dim=1, probe=probe, rotation=rotation)
                 for seed in seeds:
                     rec = run_normalization(scene, probe, space, method, budget=args.budget, seed=seed, control=ControlConfig(), robot=args.robot)
                     rows.append(

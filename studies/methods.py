@@ -30,31 +30,49 @@ picks one; the paper's parameters (``--lambda``, ``--epsilon``, ``--xi``) reach 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Callable
 
 from sim.probes import ProbeGeometry
 from rusopt_mobo import PAPER_XI, RusoptError, get_force_objective, get_residuals, takes_wrench
 
 METHODS = ("paper", "best")
 
-_ABLATION_TABLE: dict[str, tuple[str, dict[str, Any]]] = {
+def _with_params(m: "Method", **params: Any) -> dict[str, Any]:
+    """``replace`` arguments that change the objective's and the residuals' parameters alike."""
+    residual = None if m.residual_params is None else {**m.residual_params, **params}
+    return {"objective_params": {**m.objective_params, **params}, "residual_params": residual}
+
+
+_ABLATION_TABLE: dict[str, tuple[str, Callable[["Method"], dict[str, Any]]]] = {
     "best-posterior": (
         "the posterior mean's argmax of the objective returned instead of the residuals' zero",
-        {"recommend": "posterior"},
+        lambda m: {"recommend": "posterior"},
     ),
     "best-uniform-start": (
         "uniform random initial poses instead of a scrambled Sobol' design",
-        {"initial_design": "uniform"},
+        lambda m: {"initial_design": "uniform"},
     ),
-    "best-ei": ("EI instead of LogEI", {"acquisition": "ei"}),
+    "best-ei": ("EI instead of LogEI", lambda m: {"acquisition": "ei"}),
     "best-force-only": (
         "the force-direction objective (lateral-ratio), no centre-of-pressure moment term, posterior argmax returned",
-        {"objective": "lateral-ratio", "objective_params": {}, "recommend": "posterior", "residual_params": None},
+        lambda m: {"objective": "lateral-ratio", "objective_params": {}, "recommend": "posterior", "residual_params": None},
+    ),
+    "best-both-axes": (
+        "1-D searches count both face axes' terms, not only the searched axis's",
+        lambda m: _with_params(m, axes="xy"),
+    ),
+    "best-cop-weight-3": (
+        "the centre-of-pressure offset weighted as a 3 deg force lean instead of 10 deg",
+        lambda m: _with_params(m, cop_weight_deg=3.0),
     ),
 }
 ABLATIONS: dict[str, str] = {name: what for name, (what, _) in _ABLATION_TABLE.items()}
 r"""``best`` with one idea taken out, by name: what each variant changes (the benchmark's ablation)."""
+
+ONE_D_ABLATIONS = frozenset({"best-both-axes"})
+r"""Ablations that differ from ``best`` only in 1-D searches (a joint search counts both axes)."""
 
 
 @dataclass(frozen=True)
@@ -123,6 +141,7 @@ def get_method(
     acquisition: str | None = None,
     probe: ProbeGeometry | None = None,
     recommend: str | None = None,
+    rotation: str | None = None,
 ) -> Method:
     """The method called ``name`` with its parameters bound.
 
@@ -135,7 +154,20 @@ def get_method(
         probe: the probe (sets the centre-of-pressure levers of ``best``).
         recommend: override the returned pose: ``"observed"``, ``"posterior"`` or
             ``"residuals"`` (objectives with residuals only).
+        rotation: the searched rotation (``SearchSpace.rotation``). A 1-D ``best`` search then
+            counts only the terms of the face axis it rotates (``axes`` of
+            :func:`rusopt_mobo.centre_of_pressure_objective`); ``None`` counts both axes.
+
+    Raises:
+        RusoptError: on an unknown method, a ``rotation`` that contradicts ``dim`` or a
+            ``recommend`` the method's objective cannot serve.
     """
+    if rotation is not None:
+        want = {"in-plane": 1, "out-plane": 1, "both": 2}.get(rotation)
+        if want is None:
+            raise RusoptError(f"unknown rotation {rotation!r}; allowed: in-plane, out-plane, both")
+        if want != dim:
+            raise RusoptError(f"rotation {rotation!r} searches {want} angle(s) but dim={dim}")
     if name == "paper":
         m = Method(
             name="paper",
@@ -152,8 +184,11 @@ def get_method(
         # sensitivity per degree: levers are (w/2)^2 / 20 mm, i.e. 20 mm along the linear
         # probe's 40 mm array and 1.25 mm across its 10 mm width. A half-width lever (5 mm) made
         # the across-array term 16x weaker, so the force term's spurious minima at +-atan(mu)
-        # (friction) won and out-plane runs ended 2-2.6 deg off. The convex face's curved axis
-        # keeps its tip radius.
+        # (friction) won and out-plane runs ended 2-2.6 deg off.
+        # A convex face rolls: its centre of pressure sits R sin(theta) off the tip whatever
+        # the friction, so the lever R tan(w) gives that term the force ratio's slope
+        # (sin(theta)) instead of a tan(w)-times weaker one (with lever R the friction-biased
+        # force term decided the convex in-plane runs).
         # In a joint 2-D search the across-array lever stays the half-width: a term 16x sharper
         # across the array than along it made the 2-D objective a knife-edge ridge that the
         # GP resolves badly from 40 readings (curved-mesh test, cylinder: 1.24 deg with the
@@ -161,12 +196,21 @@ def get_method(
         # sharp peak (1.78 -> 0.73 deg).
         length = probe.face_length_m if probe else 0.040
         width = probe.face_width_m if probe else 0.010
-        lever_x = probe.tip_radius_m if probe is not None and probe.is_convex else _flat_lever(length)
+        w = math.tan(math.radians(_BEST_COP_WEIGHT_DEG))
+        lever_x = probe.tip_radius_m * w if probe is not None and probe.is_convex else _flat_lever(length)
         lever_y = _flat_lever(width) if dim == 1 else width / 2
+        # The convex tip meets a surface along a line across the face; PyBullet's contact
+        # manifold spreads that line's load unevenly (the across-face centre of pressure reads up
+        # to 2.4 mm off on a flat phantom at the normal), so a 2-D convex search weighs that
+        # term by the half-width (2-D, 3 seeds x planar/tilted/rough, mean error at 30 readings
+        # 1.62 deg with 1.25 mm, 0.99 with 5 mm).
+        residual_lever_y = width / 2 if dim == 2 and probe is not None and probe.is_convex else _flat_lever(width)
+        # An in-plane search tilts the face along the array (x), an out-plane one across it (y).
+        axes = {"in-plane": "x", "out-plane": "y"}.get(rotation or "", "xy")
         m = Method(
             name="best",
             objective="centre-of-pressure",
-            objective_params={"lever_x_m": lever_x, "lever_y_m": lever_y},
+            objective_params={"lever_x_m": lever_x, "lever_y_m": lever_y, "axes": axes, "cop_weight_deg": _BEST_COP_WEIGHT_DEG},
             acquisition="logei",
             recommend="residuals",
             n_init=3 if dim == 1 else 5,
@@ -175,7 +219,7 @@ def get_method(
             # which friction does not bias, against the force ratios', which it does
             # (2-D, 3 seeds x planar/tilted/rough, mean error at 15/30 readings: 0.80/1.25 deg
             # with the half-width lever, 0.68/0.72 with 1.25 mm).
-            residual_params={"lever_x_m": lever_x, "lever_y_m": _flat_lever(width)},
+            residual_params={"lever_x_m": lever_x, "lever_y_m": residual_lever_y, "axes": axes, "cop_weight_deg": _BEST_COP_WEIGHT_DEG},
             # A scrambled Sobol' start: the residual GPs need readings on both sides of the
             # normal, which three or five uniform draws often do not give. The evidence is
             # mixed: on a 3-seed linear-probe check (planar/tilted/rough, budgets 5-30, three
@@ -187,7 +231,8 @@ def get_method(
             initial_design="sobol",
         )
     elif name in _ABLATION_TABLE:
-        m = replace(get_method("best", dim=dim, probe=probe), name=name, **_ABLATION_TABLE[name][1])
+        base = get_method("best", dim=dim, probe=probe, rotation=rotation)
+        m = replace(base, name=name, **_ABLATION_TABLE[name][1](base))
     else:
         raise RusoptError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}")
     if recommend == "residuals" and get_residuals(m.objective) is None:
@@ -203,9 +248,17 @@ def get_method(
     return m
 
 
+_BEST_COP_WEIGHT_DEG = 10.0
+# The force lean a full-lever centre-of-pressure offset counts as in ``best``. Friction leans
+# the force up to atan(mu) (2.9 deg at mu = 0.05) either way, the centre of pressure not at all,
+# so the offset term must outweigh that lean: 1-D, both probes, planar/tilted/rough, 3 seeds,
+# mean error at 15 readings 0.65 deg with 3 deg, 0.33 with 10, 0.64 with 30 (saturating edge
+# bearing then hides the force term's order far from the normal).
+
 _FLAT_LEVER_REFERENCE_M = 0.020  # the lever of the linear probe's 40 mm array: half its length
 
 
 def _flat_lever(extent_m: float) -> float:
     """Centre-of-pressure lever of a flat face extent: ``(extent / 2)^2 / 20 mm`` (see ``best``)."""
     return (extent_m / 2.0) ** 2 / _FLAT_LEVER_REFERENCE_M
+

@@ -56,7 +56,8 @@ def run_paper_config(config: dict[str, Any], plot_path: str | None = None) -> di
     m = config["method"]
     probe = get_probe(config["probe"])
     method = get_method(
-        m["name"], dim=1, lam=m["lambda"], epsilon=m["epsilon"], xi=m["xi"], probe=probe, recommend=m["recommend"]
+        m["name"], dim=1, lam=m["lambda"], epsilon=m["epsilon"], xi=m["xi"], probe=probe, recommend=m["recommend"],
+        rotation=config["rotation"],
     )
     if method.n_init != config["n_init"]:
         method = replace(method, n_init=int(config["n_init"]))

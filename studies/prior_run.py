@@ -72,7 +72,7 @@ def run_prior_config(config: dict[str, Any]) -> dict[str, Any]:
     space = SearchSpace(config["rotation"], tuple(config["limits_deg"]))
     probe = get_probe(config["probe"])
     scene = scene_for(config["surface"], float(config["friction"]))
-    method = get_method(config["method"], dim=space.dim, probe=probe)
+    method = get_method(config["method"], dim=space.dim, probe=probe, rotation=space.rotation)
     guidance = None
     prior_info = None
     if config["prior"] is not None:

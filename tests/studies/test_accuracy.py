@@ -37,7 +37,7 @@ def cell_errors(method_name: str, surface: str, rotation: str, probe_name: str) 
     configure_torch()
     space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
     probe = get_probe(probe_name)
-    method = get_method(method_name, dim=space.dim, probe=probe)
+    method = get_method(method_name, dim=space.dim, probe=probe, rotation=space.rotation)
     return [
         run_normalization(protocol_scene(surface, rotation, s), probe, space, method, budget=BUDGET, seed=s)["angular_error_deg"]
         for s in SEEDS

@@ -11,7 +11,7 @@ import pytest
 
 from studies.benchmark_protocol import QUICK, Settings, peer_config, study_plan, tilt_for_run
 from studies.benchmark_report import must_show
-from studies.methods import ABLATIONS
+from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.store import run_key
 
 PROG = [sys.executable, "-m", "studies.benchmark"]
@@ -75,7 +75,11 @@ def test_quick_plan_and_sections() -> None:
     scenario = lambda c: (str(c["surface"]), c["probe"], c["rotation"], c["seed"])
     main_best = {scenario(c) for c in configs if c["section"] == "main" and c["peer"] == "best"}
     assert {scenario(c) for c in ablation} == main_best
-    assert len(ablation) == len(ABLATIONS) * len(main_best)
+    # A 1-D-only variant skips the 2-D scenarios, every other variant runs them all.
+    for v in ABLATIONS:
+        runs = {scenario(c) for c in ablation if c["peer"] == v}
+        want = {s for s in main_best if s[2] != "both"} if v in ONE_D_ABLATIONS else main_best
+        assert runs == want, v
     assert not [c for c in study_plan(QUICK, quick=True, peers=("paper",)) if c["section"] == "ablation"]
     assert {c["paper_config"]["budget"] for c in t1} == {15}
     assert not study_plan(QUICK, quick=True, sections=("table1",), peers=("paper",))
