@@ -13,6 +13,7 @@ from rusopt_mobo import (
     SearchSpace,
     centre_of_pressure_objective,
     centre_of_pressure_residuals,
+    get_force_objective,
     get_residuals,
     residual_recommendation,
     run_bo,
@@ -135,3 +136,31 @@ def test_centre_of_pressure_objective_is_minus_log_of_its_residuals_norm() -> No
     assert torch.all(torch.sign(r[:, 3]) == torch.sign(wrench[:, 3]))
     axial = torch.tensor([0.0, 0.0, 5.0, 0.0, 0.0, 0.0], dtype=torch.double)
     assert torch.equal(centre_of_pressure_residuals(axial), torch.zeros(4, dtype=torch.double))
+
+
+def test_one_axis_keeps_that_axis_terms_and_ignores_the_other() -> None:
+    g = torch.Generator().manual_seed(4)
+    wrench = torch.randn(10, 6, generator=g, dtype=torch.double) * 0.1
+    wrench[:, 2] = 5.0
+    params = {"lever_x_m": 0.02, "lever_y_m": 0.005, "cop_weight_deg": 10.0}
+    both = centre_of_pressure_residuals(wrench, **params)
+    assert torch.equal(centre_of_pressure_residuals(wrench, **params, axes="x"), both[:, [0, 2]])
+    assert torch.equal(centre_of_pressure_residuals(wrench, **params, axes="y"), both[:, [1, 3]])
+    # Whatever the across-array force and moment, an along-array objective does not move.
+    other = wrench.clone()
+    other[:, 1] += 1.0
+    other[:, 3] += 0.02
+    f = get_force_objective("centre-of-pressure", **params, axes="x")
+    assert torch.equal(f(other), f(wrench))
+    assert not torch.equal(centre_of_pressure_objective(other, **params), centre_of_pressure_objective(wrench, **params))
+    assert get_residuals("centre-of-pressure", **params, axes="y")(wrench).shape == (10, 2)
+
+
+def test_axes_must_be_one_of_the_face_axes() -> None:
+    wrench = torch.tensor([0.0, 0.0, 5.0, 0.0, 0.0, 0.0], dtype=torch.double)
+    with pytest.raises(InvalidArgumentError, match="axes must be one of 'xy', 'x', 'y'; got 'z'"):
+        centre_of_pressure_residuals(wrench, axes="z")
+    with pytest.raises(InvalidArgumentError, match="axes=1.0 .* must be a string"):
+        get_force_objective("centre-of-pressure", axes=1.0)
+    with pytest.raises(InvalidArgumentError, match="lever_x_m='a' .* must be a finite number"):
+        get_force_objective("centre-of-pressure", lever_x_m="a")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from rusopt_mobo import RusoptError
@@ -49,3 +51,33 @@ def test_residuals_rule_needs_an_objective_with_residuals() -> None:
         get_method("paper", recommend="residuals")
     with pytest.raises(RusoptError, match="unknown method 'bestest'"):
         get_method("bestest")
+
+
+def test_best_counts_only_the_searched_axis_in_1d() -> None:
+    probe = get_probe("linear")
+    assert get_method("best", dim=1, probe=probe, rotation="in-plane").objective_params["axes"] == "x"
+    assert get_method("best", dim=1, probe=probe, rotation="out-plane").residual_params["axes"] == "y"
+    assert get_method("best", dim=2, probe=probe, rotation="both").objective_params["axes"] == "xy"
+    assert get_method("best", dim=1, probe=probe).objective_params["axes"] == "xy"  # rotation unknown
+    variant = get_method("best-both-axes", dim=1, probe=probe, rotation="in-plane")
+    assert variant.objective_params["axes"] == variant.residual_params["axes"] == "xy"
+    light = get_method("best-cop-weight-3", dim=1, probe=probe, rotation="in-plane")
+    assert light.objective_params["cop_weight_deg"] == light.residual_params["cop_weight_deg"] == 3.0
+    assert light.objective_params["axes"] == "x"
+
+
+def test_convex_lever_gives_the_rolling_offset_the_force_ratio_s_slope() -> None:
+    convex = get_probe("convex")
+    m = get_method("best", dim=1, probe=convex, rotation="in-plane")
+    w = math.tan(math.radians(m.objective_params["cop_weight_deg"]))
+    # Rolling on a plane the centre of pressure is R sin(theta) off the tip: residual sin(theta).
+    assert math.isclose(m.objective_params["lever_x_m"], convex.tip_radius_m * w)
+    two = get_method("best", dim=2, probe=convex, rotation="both")
+    assert two.residual_params["lever_y_m"] == convex.face_width_m / 2
+
+
+def test_rotation_must_match_the_dimension() -> None:
+    with pytest.raises(RusoptError, match="rotation 'both' searches 2 angle"):
+        get_method("best", dim=1, rotation="both")
+    with pytest.raises(RusoptError, match="unknown rotation 'sideways'"):
+        get_method("best", dim=1, rotation="sideways")
