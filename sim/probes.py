@@ -43,7 +43,7 @@ class ProbeGeometry:
     body_height_m: float = 0.06
     sensor_offset_m: float = 0.10
     mass_kg: float = 0.2
-    arc_segments: int = 128
+    arc_segments: int = 128  # 1.4-deg facets; 16 made the centre of pressure an 11-deg staircase
 
     @property
     def is_convex(self) -> bool:
