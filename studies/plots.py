@@ -17,6 +17,8 @@ from botorch.acquisition import ExpectedImprovement, LogExpectedImprovement  # n
 from rusopt_mobo import BOResult  # noqa: E402
 from rusopt_mobo.acquisition import build_acquisition  # noqa: E402
 
+_LOG_EI_RANGE = 30.0  # natural-log units of EI shown below its maximum (13 decades)
+
 
 def plot_bo_run(
     result: BOResult,
@@ -75,6 +77,10 @@ def plot_bo_run(
         lower.plot(g, values, color="C1", label=label)
         lower.axvline(g[int(np.argmax(values))], color="C1", ls="--", lw=1, label="its argmax (next reading)")
         lower.set_ylabel("acquisition")
+        if isinstance(acqf, LogExpectedImprovement) and values.max() - values.min() > _LOG_EI_RANGE:
+            # Log EI plunges by thousands at each reading (sigma -> noise): show the top decades.
+            lower.set_ylim(values.max() - _LOG_EI_RANGE, values.max() + 0.05 * _LOG_EI_RANGE)
+            lower.set_ylabel(f"acquisition (top {_LOG_EI_RANGE:g})")
         lower.legend(fontsize=8, loc="best")
     axes[-1, 0].set_xlabel(f"{result.space.rotation} angle (deg)")
     fig.tight_layout()
