@@ -19,11 +19,13 @@ picks one; the paper's parameters (``--lambda``, ``--epsilon``, ``--xi``) reach 
   :func:`rusopt_mobo.centre_of_pressure_objective`: minus the squared tangent of the force's tilt
   from the probe axis plus the squared offset of the centre of pressure on the face (from the
   moment about the tip). The first term has the same maximiser in 1-D and 2-D; the second removes
-  the friction dead band and the insensitivity of a flat face on a convex surface. LogEI chooses
-  the readings, from a scrambled Sobol' start. The returned pose is where a GP per signed
-  residual of that objective (the two force ratios and the two centre-of-pressure offsets,
-  :mod:`rusopt_mobo.residuals`) expects them all to vanish: they cross zero with a slope at the
-  normal, where the objective itself only has a flat, noise-blurred bottom.
+  the friction dead band and the insensitivity of a flat face on a convex surface. The offset
+  term outweighs friction's lean of the force (a full lever counts as 10 deg); a 1-D search
+  counts only the terms of the face axis it rotates (``rotation``). LogEI chooses the readings,
+  from a scrambled Sobol' start. The returned pose is where a GP per signed residual of that
+  objective (the force ratios and the centre-of-pressure offsets, :mod:`rusopt_mobo.residuals`)
+  expects them all to vanish: they cross zero with a slope at the normal, where the objective
+  itself only has a flat, noise-blurred bottom.
 
 ``ABLATIONS`` are ``best`` with one of those ideas taken out, for the benchmark's ablation.
 """
