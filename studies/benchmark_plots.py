@@ -10,6 +10,15 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib import ticker  # noqa: E402
+
+def _plain_log_axis(ax: Any) -> None:
+    """Log y axis labelled 0.2, 0.3, 0.5, 1, 2 ... instead of matplotlib's ``6 x 10^0``."""
+    ax.set_yscale("log")
+    ax.yaxis.set_major_locator(ticker.LogLocator(base=10.0, subs=(1.0, 2.0, 3.0, 5.0)))
+    ax.yaxis.set_major_formatter(ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    ax.yaxis.set_minor_formatter(ticker.NullFormatter())
+
 
 _STYLE = {"best": {"color": "k", "lw": 2.4, "marker": "o"}, "paper": {"color": "C3", "marker": "s"}}
 
@@ -27,7 +36,7 @@ def plot_error_vs_budget(summary: dict[str, Any], path: str) -> None:
             ax.plot(bs, np.maximum(mean, 1e-2), label=name, **style)
         ax.axhline(3.0, color="grey", ls=":", lw=1)
         ax.axhline(1.0, color="grey", ls="--", lw=0.8)
-        ax.set_yscale("log")
+        _plain_log_axis(ax)
         ax.set_xlabel("force readings (budget)")
         ax.set_ylabel("mean angular error (deg)")
         runs = max((m["runs"] for m in methods.values()), default=0)
@@ -53,7 +62,7 @@ def plot_overhead(rows: list[dict[str, Any]], path: str) -> None:
         ax.plot(n, [r["ours_ms"] for r in rs], "ko" + ls, label=f"best's loop, {dim}-D")
         ax.plot(n, [r["botorch_default_ms"] for r in rs], "s" + ls, color="C0", label=f"BoTorch default loop, {dim}-D")
     ax.axhline(30.0, color="grey", ls=":", lw=1, label="target 30 ms")
-    ax.set_yscale("log")
+    _plain_log_axis(ax)
     ax.set_xlabel("training points")
     ax.set_ylabel("overhead per iteration (ms), median")
     ax.set_title("fit + acquisition per iteration, same data, same run", fontsize=10)
