@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import ticker  # noqa: E402
 
+
 def _plain_log_axis(ax: Any) -> None:
     """Log y axis labelled 0.2, 0.3, 0.5, 1, 2 ... instead of matplotlib's ``6 x 10^0``."""
     ax.set_yscale("log")

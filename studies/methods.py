@@ -41,7 +41,8 @@ from rusopt_mobo import PAPER_XI, RusoptError, get_force_objective, get_residual
 
 METHODS = ("paper", "best")
 
-def _with_params(m: "Method", **params: Any) -> dict[str, Any]:
+
+def _with_params(m: Method, **params: Any) -> dict[str, Any]:
     """``replace`` arguments that change the objective's and the residuals' parameters alike."""
     residual = None if m.residual_params is None else {**m.residual_params, **params}
     return {"objective_params": {**m.objective_params, **params}, "residual_params": residual}
@@ -189,8 +190,9 @@ def get_method(
         # (friction) won and out-plane runs ended 2-2.6 deg off.
         # A convex face rolls: its centre of pressure sits R sin(theta) off the tip whatever
         # the friction, so the lever R tan(w) gives that term the force ratio's slope
-        # (sin(theta)) instead of a tan(w)-times weaker one (with lever R the friction-biased
-        # force term decided the convex in-plane runs).
+        # (sin(theta)) instead of a tan(w)-times weaker one, with which the friction-biased
+        # force term decided (1-D in-plane, convex, 3 seeds, mean error at 15 readings on
+        # planar/tilted/rough: 1.17/1.08/0.50 deg with lever R, 0.80/0.64/0.23 with R tan(w)).
         # In a joint 2-D search the across-array lever stays the half-width: a term 16x sharper
         # across the array than along it made the 2-D objective a knife-edge ridge that the
         # GP resolves badly from 40 readings (curved-mesh test, cylinder: 1.24 deg with the
@@ -253,9 +255,10 @@ def get_method(
 _BEST_COP_WEIGHT_DEG = 10.0
 # The force lean a full-lever centre-of-pressure offset counts as in ``best``. Friction leans
 # the force up to atan(mu) (2.9 deg at mu = 0.05) either way, the centre of pressure not at all,
-# so the offset term must outweigh that lean: 1-D, both probes, planar/tilted/rough, 3 seeds,
-# mean error at 15 readings 0.65 deg with 3 deg, 0.33 with 10, 0.64 with 30 (saturating edge
-# bearing then hides the force term's order far from the normal).
+# so the offset term must outweigh that lean. Full benchmark's ablation (session 4), mean error
+# at 15 readings: 1-D 0.56 deg with 3 deg, 0.28 with 10; 2-D 1.10 vs 0.91 (at 30 readings 0.63
+# vs 0.71). A 3-seed 1-D check with the 64-facet tip had 30 deg worse again (0.64 vs 0.33):
+# one edge bearing saturates the term and hides the force term's order far from the normal.
 
 _FLAT_LEVER_REFERENCE_M = 0.020  # the lever of the linear probe's 40 mm array: half its length
 
@@ -263,4 +266,3 @@ _FLAT_LEVER_REFERENCE_M = 0.020  # the lever of the linear probe's 40 mm array: 
 def _flat_lever(extent_m: float) -> float:
     """Centre-of-pressure lever of a flat face extent: ``(extent / 2)^2 / 20 mm`` (see ``best``)."""
     return (extent_m / 2.0) ** 2 / _FLAT_LEVER_REFERENCE_M
-
