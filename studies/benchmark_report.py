@@ -240,6 +240,30 @@ def _cell(v: Any) -> str:
     return "—" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
 
 
+WHY_PEERS_WIN: dict[str, str] = {
+    "force-model": (
+        "in this simulation the settled friction takes either sign inside the friction cone, so the "
+        "force ratio is tan(theta -+ atan(mu)), two parallel lines 2 atan(mu) apart; a symmetric sweep "
+        "puts readings on both sides at equal distances and its least-squares fit averages the two, "
+        "while LogEI puts best's readings near the lines' zeros at +-atan(mu), where the centre of "
+        "pressure must decide, and on the convex tip that is coarse (PyBullet's contact manifold)"
+    ),
+    "force-direction": (
+        "one reading at the centre of the limits, the pose along the measured force: exact where the "
+        "normal is at the centre and friction has nothing to lean on (the flat phantom)"
+    ),
+    "grid": (
+        "its grid contains 0 deg, the true normal of the flat phantom and of the rough phantom's mean "
+        "plane by construction: an artefact of the protocol, not of the method"
+    ),
+    "optuna-gp": (
+        "it optimises best's own objective; its wins are single scenario-budgets, mostly 2-D and on "
+        "the rough phantom, means of 3 runs"
+    ),
+}
+r"""Why a peer can be at or below ``best`` in a scenario, by peer (``report.md``)."""
+
+
 def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, figures: list[str]) -> str:
     """``report.md``: the headline table, error vs budget, robustness, Table I, overhead, targets."""
     h = summary["headline_budget"]
@@ -255,6 +279,14 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
     if summary["peer_wins"]:
         lines += ["", "## Where a peer is at or below best (per scenario, budget >= 10)", "", "| scenario | peer | budget | peer (deg) | best (deg) |", "|---|---|---|---|---|"]
         lines += [f"| {w['scenario']} | {w['peer']} | {w['budget']} | {w['peer_error_deg']} | {w['best_error_deg']} |" for w in summary["peer_wins"]]
+        counts: dict[str, int] = defaultdict(int)
+        for w in summary["peer_wins"]:
+            counts[w["peer"]] += 1
+        lines += ["", "Why:", ""]
+        lines += [
+            f"- `{peer}` ({n} scenario-budgets): {WHY_PEERS_WIN.get(peer, 'not analysed')}."
+            for peer, n in sorted(counts.items(), key=lambda kv: -kv[1])
+        ]
     if summary["robustness"]:
         lines += ["", "## Robustness (linear probe, phantoms, in-plane and 2-D)", "", "| condition | method | " + " | ".join(str(b) for b in summary["settings"]["budgets"]) + " |", "|---|---|" + "---|" * len(summary["settings"]["budgets"])]
         for cond, methods in summary["robustness"].items():

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from studies.benchmark_protocol import QUICK, Settings, peer_config, study_plan, tilt_for_run
-from studies.benchmark_report import must_show
+from studies.benchmark_report import WHY_PEERS_WIN, must_show, render_report
 from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.store import run_key
 
@@ -133,3 +133,19 @@ def test_small_benchmark_end_to_end_and_resumed(tmp_path) -> None:
     runs = json.loads(again.stdout)["runs"]
     assert runs["ran"] == 0 and runs["reused_from_store"] == runs["total"] == 12
     assert json.loads(again.stdout)["methods"]["best"]["by_budget"] == summary["methods"]["best"]["by_budget"]
+
+
+def test_report_says_why_each_winning_peer_wins() -> None:
+    wins = [
+        {"scenario": "planar/convex/in-plane", "peer": p, "budget": b, "peer_error_deg": 0.1, "best_error_deg": 0.2}
+        for p, b in (("force-model", 10), ("force-model", 15), ("grid", 10), ("newcomer", 20))
+    ]
+    summary = {"headline_budget": 15, "headline_note": "n", "methods": {}, "by_search": {}, "peer_wins": wins,
+               "robustness": {}, "ablation": None, "must_show": [], "settings": {"budgets": [10, 15]}}
+    report = render_report(summary, "protocol", "peers", [])
+    why = report.split("Why:", 1)[1]
+    assert f"- `force-model` (2 scenario-budgets): {WHY_PEERS_WIN['force-model']}." in why
+    assert f"- `grid` (1 scenario-budgets): {WHY_PEERS_WIN['grid']}." in why
+    assert "- `newcomer` (1 scenario-budgets): not analysed." in why
+    assert why.index("force-model") < why.index("grid")  # most wins first
+    assert "Why:" not in render_report({**summary, "peer_wins": []}, "protocol", "peers", [])
