@@ -231,7 +231,9 @@ def get_method(
             # benchmark's ablation (both probes, phantoms only) uniform was better (1-D 0.58 vs
             # 0.93 deg at 15 readings, 2-D 0.88 vs 1.26 at 30); on the curved-mesh test (flat
             # probe on a 120 mm cylinder, 2-D, 5 seeds) uniform failed it, 4.42 vs 2.21 deg.
-            # Sobol' is kept for the curved surfaces, which a body is made of.
+            # Sobol' is kept for the curved surfaces, which a body is made of. In session 4's
+            # benchmark (one-axis terms, 10-deg weight) Sobol' is better on the phantoms too:
+            # 1-D 0.28 vs 0.65 deg at 15 readings, 2-D 0.71 vs 0.80 at 30.
             initial_design="sobol",
         )
     elif name in _ABLATION_TABLE:
