@@ -111,6 +111,9 @@ def force_tilt_deg(force_n: Tensor) -> Tensor:
     return torch.rad2deg(torch.atan2(torch.hypot(fx, fy), fz))
 
 
+_AXES = ("xy", "x", "y")  # the face axes a centre-of-pressure objective may count
+
+
 def centre_of_pressure_objective(
     wrench: Tensor,
     lever_x_m: float = 0.02,
@@ -208,9 +211,6 @@ def centre_of_pressure_residuals(
     if axes == "y":
         return torch.stack([fy / fz, w * y / lever_y_m], dim=-1)
     return torch.stack([fx / fz, fy / fz, w * x / lever_x_m, w * y / lever_y_m], dim=-1)
-
-
-_AXES = ("xy", "x", "y")
 
 
 WRENCH_OBJECTIVES: dict[str, Callable[..., Tensor]] = {"centre-of-pressure": centre_of_pressure_objective}

@@ -257,8 +257,9 @@ WHY_PEERS_WIN: dict[str, str] = {
         "plane by construction: an artefact of the protocol, not of the method"
     ),
     "optuna-gp": (
-        "it optimises best's own objective; its wins are single scenario-budgets, mostly 2-D and on "
-        "the rough phantom, means of 3 runs"
+        "it optimises best's own objective with another optimiser and returns its best reading, so "
+        "it wins where a reading happens to land nearer the normal than best's estimate; each "
+        "scenario-budget is a mean of few runs"
     ),
 }
 r"""Why a peer can be at or below ``best`` in a scenario, by peer (``report.md``)."""

@@ -122,6 +122,11 @@ class _Clock:
         return Answer(budget, n, tuple(float(v) for v in x_deg), max(wall - ev, 0.0), ev)
 
 
+def _method(ctx: PeerContext, name: str) -> Method:
+    """The method ``name`` for this run's search and probe (its objective maps the readings)."""
+    return get_method(name, dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)
+
+
 def _best_observed(xs: list[Sequence[float]], values: list[float], n: int) -> Sequence[float]:
     i = int(np.argmax(values[:n]))  # first of equal values
     return xs[i]
@@ -141,7 +146,7 @@ class _Recorder:
 
 def _bo_peer(name: str) -> Callable[[PeerContext, Sequence[int]], list[Answer]]:
     def run(ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
-        method = get_method(name, dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)
+        method = _method(ctx, name)
         method = Method(**{**method.__dict__, "n_init": ctx.n_init})
         clock = _Clock(ctx.new_objective(method))
         recorder = _Recorder()
@@ -179,7 +184,7 @@ def _black_box_answers(clock: _Clock, xs: list[Sequence[float]], marks: dict[int
 
 
 def _random(ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
-    clock = _Clock(ctx.new_objective(get_method("best", dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)))
+    clock = _Clock(ctx.new_objective(_method(ctx, "best")))
     xs = ctx.space.sample_uniform(max(budgets), ctx.seed).tolist()
     marks = {}
     for i, x in enumerate(xs, start=1):
@@ -192,7 +197,7 @@ def _grid(ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
     out = []
     lo, hi = ctx.space.limits_deg
     for b in budgets:
-        clock = _Clock(ctx.new_objective(get_method("best", dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)))
+        clock = _Clock(ctx.new_objective(_method(ctx, "best")))
         k = b if ctx.space.dim == 1 else max(int(math.isqrt(b)), 1)
         axis = np.linspace(lo, hi, k) if k > 1 else np.array([(lo + hi) / 2])
         xs = [list(p) for p in (axis[:, None] if ctx.space.dim == 1 else np.array(np.meshgrid(axis, axis, indexing="ij")).reshape(2, -1).T)]
@@ -207,7 +212,7 @@ def _skopt(ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
         from skopt import gp_minimize
     except ImportError as exc:
         raise PeerUnavailableError(f"peer 'skopt' needs scikit-optimize (pip install 'rusopt_mobo[peers]'): {exc}") from None
-    clock = _Clock(ctx.new_objective(get_method("paper", dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)))
+    clock = _Clock(ctx.new_objective(_method(ctx, "paper")))
     xs: list[list[float]] = []
     marks: dict[int, float] = {}
 
@@ -245,7 +250,7 @@ def _optuna(kind: str) -> Callable[[PeerContext, Sequence[int]], list[Answer]]:
             sampler = optuna.samplers.GPSampler(seed=ctx.seed, n_startup_trials=ctx.n_init)
         else:
             sampler = optuna.samplers.TPESampler(seed=ctx.seed, n_startup_trials=ctx.n_init)
-        clock = _Clock(ctx.new_objective(get_method("best", dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)))
+        clock = _Clock(ctx.new_objective(_method(ctx, "best")))
         lo, hi = ctx.space.limits_deg
         xs: list[list[float]] = []
         marks: dict[int, float] = {}
@@ -293,7 +298,7 @@ def _sweep(clock: _Clock, ctx: PeerContext, rotation: str, n: int, fixed: dict[s
 def _force_model(ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
     out = []
     for b in budgets:
-        clock = _Clock(ctx.new_objective(get_method("best", dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)))
+        clock = _Clock(ctx.new_objective(_method(ctx, "best")))
         if ctx.space.dim == 1:
             theta = _sweep(clock, ctx, ctx.space.rotation, b, {"in_plane": 0.0, "out_plane": 0.0})
             x = [0.0 if theta is None else theta]
@@ -307,7 +312,7 @@ def _force_model(ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
 
 
 def _force_direction(ctx: PeerContext, budgets: Sequence[int]) -> list[Answer]:
-    clock = _Clock(ctx.new_objective(get_method("best", dim=ctx.space.dim, probe=ctx.probe, rotation=ctx.space.rotation)))
+    clock = _Clock(ctx.new_objective(_method(ctx, "best")))
     lo, hi = ctx.space.limits_deg
     centre = 0.5 * (lo + hi)
     x = [centre] * ctx.space.dim
