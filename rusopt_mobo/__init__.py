@@ -59,6 +59,11 @@ from rusopt_mobo.pareto import (
 from rusopt_mobo.plugins import load_plugin
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import NegativeExpectedSquaredResidualNorm, residual_recommendation
+from rusopt_mobo.friction_circle import (
+    FORCE_NORMAL_KEY,
+    friction_circle_centre,
+    friction_circle_recommendation,
+)
 from rusopt_mobo.priors import (
     TruncatedGaussianMixturePrior,
     fit_gaussian_prior,
@@ -85,6 +90,9 @@ __all__ = [
     "centre_of_pressure_residuals",
     "get_residuals",
     "residual_recommendation",
+    "FORCE_NORMAL_KEY",
+    "friction_circle_centre",
+    "friction_circle_recommendation",
     "NegativeExpectedSquaredResidualNorm",
     "takes_wrench",
     "InvalidArgumentError",

@@ -26,6 +26,7 @@ from rusopt_mobo.acquisition import (
     maximize_acquisition,
 )
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
+from rusopt_mobo.friction_circle import force_normals_of, friction_circle_recommendation
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import residual_recommendation, residuals_of
@@ -35,10 +36,11 @@ from rusopt_mobo.stopping import BOState, StoppingRule
 Objective = Callable[[Tensor], float | tuple[float, Mapping[str, Any]]]
 r"""``objective(x_deg (d,)) -> value`` or ``(value, info)``; larger values are better."""
 
-RECOMMENDATIONS: tuple[str, ...] = ("observed", "posterior", "residuals")
+RECOMMENDATIONS: tuple[str, ...] = ("observed", "posterior", "residuals", "friction-circle")
 r"""What :func:`run_bo` returns as ``x_deg``: the best observed pose, the posterior mean's
-argmax, or where a GP per reported residual expects them to vanish
-(:mod:`rusopt_mobo.residuals`)."""
+argmax, where a GP per reported residual expects them to vanish
+(:mod:`rusopt_mobo.residuals`), or the centre of the readings' friction circle
+(:mod:`rusopt_mobo.friction_circle`)."""
 
 INITIAL_DESIGNS: tuple[str, ...] = ("uniform", "sobol")
 r"""How :func:`run_bo` draws its initial poses."""
@@ -255,7 +257,10 @@ def run_bo(
             ``"posterior"`` the argmax of the final posterior mean; ``"residuals"`` the pose
             where a GP per residual (the objective's info ``"residuals"``, a ``k``-vector of
             signed quantities that vanish at the optimum) expects their squared norm to be
-            least (:func:`rusopt_mobo.residuals.residual_recommendation`).
+            least (:func:`rusopt_mobo.residuals.residual_recommendation`);
+            ``"friction-circle"`` the centre of the circle through the readings' force normals
+            (the objective's info ``"force_normal_deg"``,
+            :func:`rusopt_mobo.friction_circle.friction_circle_recommendation`).
         stopping: an optional rule checked after each fit, before proposing. With a rule the
             loop also computes the recommendation after every fit
             (``BOState.recommendations``), one extra grid maximisation per iteration (and, with
@@ -298,8 +303,11 @@ def run_bo(
 
     def evaluate(x_deg: Tensor) -> None:
         evaluation = _call(objective, x_deg.detach().clone().to(torch.double), len(history))
-        if recommend == "residuals" and evaluation.failed is None:
-            residuals_of([evaluation])  # fail at the first reading, not after the whole run
+        if evaluation.failed is None:  # fail at the first reading, not after the whole run
+            if recommend == "residuals":
+                residuals_of([evaluation])
+            elif recommend == "friction-circle":
+                force_normals_of([evaluation])
         history.append(evaluation)
         if callback is not None:
             callback(evaluation)
@@ -334,6 +342,8 @@ def run_bo(
     def recommendation(model: Model, train_X: Tensor, iteration: int) -> Tensor:
         nonlocal residual_state
         rec_seed = _seed_for(seed, "rec", iteration)
+        if recommend == "friction-circle":
+            return friction_circle_recommendation(history, space)
         if recommend != "residuals":
             return maximize_acquisition(PosteriorMean(model), bounds, seed=rec_seed)
         with torch.random.fork_rng():

@@ -37,7 +37,7 @@ from studies import paper_protocol
 from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
 
-PROTOCOL_VERSION = "3"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations
+PROTOCOL_VERSION = "4"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre
 SECTIONS = ("main", "robustness", "table1", "ablation")
 SURFACES = ("planar", "tilted", "rough")
 PROBES = ("linear", "convex")

@@ -17,11 +17,14 @@ import torch
 from torch import Tensor
 
 from rusopt_mobo import EvaluationFailed, SearchSpace
+from rusopt_mobo.friction_circle import FORCE_NORMAL_KEY
 from rusopt_mobo.residuals import RESIDUALS_KEY
 from sim.errors import MeasurementError
 from sim.probes import ProbeGeometry
 from sim.sensing import Reading
 from sim.simulator import ProbeSimulator
+from studies.errors import StudyConfigError
+from studies.force_model import normal_from_force_deg
 
 
 def tip_torque_nm(reading: Reading, probe: ProbeGeometry) -> np.ndarray:
@@ -45,6 +48,11 @@ class SimulatedForceObjective:
         residuals: optionally, the objective's signed residuals of the same input; each
             evaluation's info then carries them under ``"residuals"`` (for
             ``recommend="residuals"``).
+
+    Every evaluation's info carries the measured force and moment and the reading's force
+    normal under ``"force_normal_deg"`` (the in-plane and out-plane angles whose axis points
+    along the force, for ``recommend="friction-circle"``). A reading whose force does not press
+    (``f_z <= 0``) fails.
     """
 
     def __init__(
@@ -78,11 +86,20 @@ class SimulatedForceObjective:
             x = torch.as_tensor(np.r_[reading.force_n, tip_torque_nm(reading, self.simulator.probe)], dtype=torch.double)
         else:
             x = torch.as_tensor(reading.force_n, dtype=torch.double)
+        angles = self.space.angles_deg(x_deg)
+        try:
+            normal = normal_from_force_deg(
+                np.asarray(reading.force_n), angles["in_plane"], angles["out_plane"], self.simulator.scene.nominal
+            )
+        except StudyConfigError as exc:  # the force does not press: no usable reading
+            self.readings[-1] = None
+            raise EvaluationFailed(str(exc)) from exc
         value = float(self.force_objective(x))
         info = {
             "force_n": [float(v) for v in reading.force_n],
             "torque_nm": [float(v) for v in reading.torque_nm],
             "settle_steps": reading.settle_steps,
+            FORCE_NORMAL_KEY: [float(v) for v in normal],
         }
         if self.residuals is not None:
             info[RESIDUALS_KEY] = [float(v) for v in self.residuals(x)]

@@ -15,17 +15,18 @@ picks one; the paper's parameters (``--lambda``, ``--epsilon``, ``--xi``) reach 
   sign with the quadrant, the denominator can shrink off the normal, and the objective may peak
   away from it: we keep it as the paper wrote it and document the failure, the default method is
   the well-posed alternative.
-* ``best`` (default) — a better-posed objective of the whole wrist wrench,
-  :func:`rusopt_mobo.centre_of_pressure_objective`: minus the squared tangent of the force's tilt
-  from the probe axis plus the squared offset of the centre of pressure on the face (from the
-  moment about the tip). The first term has the same maximiser in 1-D and 2-D; the second removes
-  the friction dead band and the insensitivity of a flat face on a convex surface. The offset
-  term outweighs friction's lean of the force (a full lever counts as 10 deg); a 1-D search
-  counts only the terms of the face axis it rotates (``rotation``). LogEI chooses the readings,
-  from a scrambled Sobol' start. The returned pose is where a GP per signed residual of that
-  objective (the force ratios and the centre-of-pressure offsets, :mod:`rusopt_mobo.residuals`)
-  expects them all to vanish: they cross zero with a slope at the normal, where the objective
-  itself only has a flat, noise-blurred bottom.
+* ``best`` (default) — LogEI, from a scrambled Sobol' start, on a better-posed objective of the
+  whole wrist wrench, :func:`rusopt_mobo.centre_of_pressure_objective`: minus the squared tangent
+  of the force's tilt from the probe axis plus the squared offset of the centre of pressure on
+  the face (from the moment about the tip). The first term has the same maximiser in 1-D and
+  2-D; the second removes the friction dead band and the insensitivity of a flat face on a
+  convex surface. The offset term outweighs friction's lean of the force (a full lever counts
+  as 10 deg); a 1-D search counts only the terms of the face axis it rotates (``rotation``).
+  Those choose the readings. The returned pose is the centre of the readings' friction circle
+  (:mod:`rusopt_mobo.friction_circle`): each reading's force points along the normal leaned by
+  friction up to ``atan(mu)``, so the poses along the measured forces lie on a circle around
+  the normal, whose centre a fit of all readings finds to a small fraction of the lean, where
+  the objective's maximiser (and a GP's zero of the lateral force) is off by up to the lean.
 
 ``ABLATIONS`` are ``best`` with one of those ideas taken out, for the benchmark's ablation.
 """
@@ -49,6 +50,10 @@ def _with_params(m: Method, **params: Any) -> dict[str, Any]:
 
 
 _ABLATION_TABLE: dict[str, tuple[str, Callable[["Method"], dict[str, Any]]]] = {
+    "best-residuals": (
+        "the pose where a GP per signed residual expects them to vanish returned instead of the friction circle's centre",
+        lambda m: {"recommend": "residuals"},
+    ),
     "best-posterior": (
         "the posterior mean's argmax of the objective returned instead of the residuals' zero",
         lambda m: {"recommend": "posterior"},
@@ -59,8 +64,8 @@ _ABLATION_TABLE: dict[str, tuple[str, Callable[["Method"], dict[str, Any]]]] = {
     ),
     "best-ei": ("EI instead of LogEI", lambda m: {"acquisition": "ei"}),
     "best-force-only": (
-        "the force-direction objective (lateral-ratio), no centre-of-pressure moment term, posterior argmax returned",
-        lambda m: {"objective": "lateral-ratio", "objective_params": {}, "recommend": "posterior", "residual_params": None},
+        "the force-direction objective (lateral-ratio) chooses the readings, no centre-of-pressure moment term",
+        lambda m: {"objective": "lateral-ratio", "objective_params": {}, "residual_params": None},
     ),
     "best-both-axes": (
         "1-D searches count both face axes' terms, not only the searched axis's",
@@ -88,7 +93,8 @@ class Method:
         objective_params: its parameters.
         acquisition: registered acquisition name.
         acquisition_options: options for the acquisition factory.
-        recommend: ``"observed"`` (the paper), ``"posterior"`` or ``"residuals"``.
+        recommend: ``"observed"`` (the paper), ``"posterior"``, ``"residuals"`` or
+            ``"friction-circle"`` (``run_bo``'s ``recommend``).
         residual_params: the residuals' parameters where they differ from the objective's
             (``None``: the objective's).
         n_init: initial poses.
@@ -155,8 +161,8 @@ def get_method(
         xi: EI's exploration offset (replica only).
         acquisition: override the method's acquisition with a registered name.
         probe: the probe (sets the centre-of-pressure levers of ``best``).
-        recommend: override the returned pose: ``"observed"``, ``"posterior"`` or
-            ``"residuals"`` (objectives with residuals only).
+        recommend: override the returned pose: ``"observed"``, ``"posterior"``,
+            ``"friction-circle"`` or ``"residuals"`` (objectives with residuals only).
         rotation: the searched rotation (``SearchSpace.rotation``). A 1-D ``best`` search then
             counts only the terms of the face axis it rotates (``axes`` of
             :func:`rusopt_mobo.centre_of_pressure_objective`); ``None`` counts both axes.
@@ -216,9 +222,16 @@ def get_method(
             objective="centre-of-pressure",
             objective_params={"lever_x_m": lever_x, "lever_y_m": lever_y, "axes": axes, "cop_weight_deg": _BEST_COP_WEIGHT_DEG},
             acquisition="logei",
-            recommend="residuals",
+            # The friction circle's centre, not the residual GPs' zero: session 4's benchmark had
+            # the residual rule at 1-D 0.52/0.28/0.22 and 2-D 1.39/0.91/0.71 deg at 10/15/30
+            # readings, the force-model sweep at 0.29/0.26/0.30 and 0.39/0.48/0.33; the circle
+            # over the same readings (3 seeds x every phantom cell, seeds 0-2) 0.11/0.11/0.11 and
+            # 0.18/0.19/0.19. Pinning the unsearched angle in 1-D: unpinned (and unpenalised),
+            # 0.19/0.59/0.23 deg, with runs 5 deg off (a cluster of readings leaning across the
+            # searched axis fits circles anywhere).
+            recommend="friction-circle",
             n_init=3 if dim == 1 else 5,
-            # The residuals keep the 1-D levers in 2-D too: their scale does not shape the
+            # For the best-residuals ablation's rule. The residuals keep the 1-D levers in 2-D too: their scale does not shape the
             # acquisition's landscape (no ridge), it only weighs the centre-of-pressure zero,
             # which friction does not bias, against the force ratios', which it does
             # (2-D, 3 seeds x planar/tilted/rough, mean error at 15/30 readings: 0.80/1.25 deg

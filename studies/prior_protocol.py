@@ -28,7 +28,7 @@ import numpy as np
 
 from rusopt_mobo import Demonstration
 
-PROTOCOL_VERSION = "1"
+PROTOCOL_VERSION = "2"  # 2: best returns the friction circle's centre
 CONDITIONS: tuple[str, ...] = ("none", "expert", "misleading")
 SURFACES: tuple[str, ...] = ("planar", "tilted", "rough", "sphere")
 SPHERE_RADIUS_M = 0.15

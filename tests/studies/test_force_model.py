@@ -1,4 +1,5 @@
-"""studies.force_model: the sinusoid zero crossing and the force-direction normal, against exact data."""
+"""studies.force_model: the sinusoid zero crossing and the force-direction normal, against exact data;
+the simulator's force normals on the friction circle."""
 
 from __future__ import annotations
 
@@ -6,8 +7,16 @@ import math
 
 import numpy as np
 import pytest
+import torch
 
+from rusopt_mobo import FORCE_NORMAL_KEY, SearchSpace, get_force_objective
+from sim.control import ControlConfig
 from sim.frames import R_NOMINAL, probe_rotation
+from sim.probes import get_probe
+from sim.sensing import NoiseModel
+from sim.simulator import ProbeSimulator
+from studies.force_objective import SimulatedForceObjective
+from studies.paper_run import scene_for
 from studies.errors import StudyConfigError
 from studies.force_model import normal_from_force_deg, sinusoid_zero_crossing_deg
 
@@ -55,3 +64,24 @@ def test_normal_from_force_refuses_a_pulling_force() -> None:
     with pytest.raises(StudyConfigError, match="pressing"):
         normal_from_force_deg(np.array([0.1, 0.0, -1.0]), 0.0, 0.0, R_NOMINAL)
     assert math.isfinite(normal_from_force_deg(np.array([0.1, 0.0, 1.0]), 0.0, 0.0, R_NOMINAL)[0])
+
+
+def _force_normals(friction: float, poses) -> list[tuple[float, float]]:
+    """Noiseless force normals of the linear probe on the flat phantom (true normal (0, 0))."""
+    scene = scene_for({"kind": "planar"}, friction)
+    space = SearchSpace("both", (-15.0, 15.0))
+    noiseless = NoiseModel(force_sd_n=0.0, torque_sd_nm=0.0)
+    with ProbeSimulator(scene, get_probe("linear"), ControlConfig(force_n=5.0), noiseless, seed=0) as sim:
+        objective = SimulatedForceObjective(sim, space, get_force_objective("lateral-ratio"))
+        return [tuple(objective(torch.tensor(p, dtype=torch.double))[1][FORCE_NORMAL_KEY]) for p in poses]
+
+
+def test_force_normals_lie_on_the_friction_circle_on_the_side_of_the_tilt() -> None:
+    # Coulomb friction: pressed along a tilted axis the face slips down-tilt as it settles, so
+    # the force leans atan(mu) off the normal towards the tilt, whatever the tilt's size.
+    poses = [(-6.0, 0.0), (-2.0, 0.0), (1.0, 0.0), (4.0, 0.0), (0.0, 3.0), (0.0, -5.0), (3.0, 3.0)]
+    for mu in (0.05, 0.1):
+        radius = math.degrees(math.atan(mu))
+        for pose, normal in zip(poses, _force_normals(mu, poses)):
+            assert math.hypot(*normal) == pytest.approx(radius, abs=0.1 * radius)
+            assert np.dot(normal, pose) > 0  # on the side the probe is tilted to

@@ -17,11 +17,13 @@ def _fields(m) -> dict:
     return d
 
 
-def test_best_recommends_from_its_residuals_and_reports_them() -> None:
+def test_best_returns_the_friction_circle_s_centre() -> None:
     m = get_method("best", dim=1, probe=get_probe("linear"))
-    assert m.recommend == "residuals" and m.residual_function() is not None
+    assert m.recommend == "friction-circle" and m.residual_function() is None
     assert m.initial_design == "sobol" and get_method("paper").initial_design == "uniform"
-    assert get_method("best", recommend="posterior").residual_function() is None
+    # The residual rule (the best-residuals ablation) still has the objective's residuals.
+    assert get_method("best", recommend="residuals").residual_function() is not None
+    assert get_method("best-residuals").residual_function() is not None
     assert get_method("paper").residual_function() is None
 
 
@@ -34,10 +36,11 @@ def test_each_ablation_changes_one_idea_of_best(dim: int) -> None:
         assert variant.name == name
         changed[name] = {k for k, v in _fields(variant).items() if v != best[k]}
     assert changed["best-posterior"] == {"recommend"}
+    assert changed["best-residuals"] == {"recommend"}
     assert changed["best-ei"] == {"acquisition"}
     assert changed["best-uniform-start"] == {"initial_design"}
-    # Force-only: another objective (so no residuals to recommend from).
-    assert changed["best-force-only"] == {"objective", "objective_params", "recommend", "residual_params"}
+    # Force-only: another objective (which has no residuals); the same friction-circle rule.
+    assert changed["best-force-only"] == {"objective", "objective_params", "residual_params"}
 
 
 def test_best_s_residuals_keep_the_1d_levers_in_2d() -> None:

@@ -1,0 +1,133 @@
+"""The friction circle: force normals on a circle around the true normal, its fitted centre."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from rusopt_mobo import (
+    FORCE_NORMAL_KEY,
+    Evaluation,
+    InvalidArgumentError,
+    SearchSpace,
+    friction_circle_centre,
+    friction_circle_recommendation,
+    run_bo,
+)
+from rusopt_mobo.friction_circle import force_normals_of
+
+
+def _on_circle(centre, radius: float, directions_deg, noise: float = 0.0, seed: int = 0) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    a = torch.tensor(directions_deg, dtype=torch.double).deg2rad()
+    p = torch.tensor(centre, dtype=torch.double) + radius * torch.stack([a.cos(), a.sin()], dim=-1)
+    return p + noise * torch.randn(p.shape, generator=g, dtype=torch.double)
+
+
+def test_recovers_the_centre_of_noisy_points_all_round() -> None:
+    p = _on_circle([1.5, -2.0], 2.86, torch.linspace(0, 330, 12).tolist(), noise=0.05)
+    c = friction_circle_centre(p)
+    assert torch.allclose(c, torch.tensor([1.5, -2.0], dtype=torch.double), atol=0.1)  # 3 SD of 12 points
+
+
+def test_two_clusters_either_side_give_their_midpoint() -> None:
+    # The linear probe on a flat phantom: the force leans atan(mu) to the side of the tilt.
+    p = _on_circle([-3.0, 0.0], 2.86, [0.0] * 5 + [180.0] * 5, noise=0.05, seed=1)
+    assert abs(float(friction_circle_centre(p)[0]) + 3.0) < 0.05
+    # Unbalanced counts move it by a fraction of the radius only (the radius penalty's pull).
+    p = _on_circle([-3.0, 0.0], 2.86, [0.0] * 9 + [180.0] * 3, noise=0.0)
+    assert abs(float(friction_circle_centre(p)[0]) + 3.0) < 0.15
+
+
+def test_a_cluster_is_its_own_centre_when_the_other_axis_is_pinned() -> None:
+    # Every reading leant across the searched axis (+y): the in-plane coordinate is the cluster's.
+    p = _on_circle([0.7, 0.0], 2.7, [90.0] * 8, noise=0.1, seed=2)
+    c = friction_circle_centre(p, pinned={1: 0.0})
+    assert abs(float(c[0]) - 0.7) < 0.1 and float(c[1]) == 0.0
+    # Without the penalty a cluster fits circles of any radius: the answer is arbitrary.
+    loose = friction_circle_centre(p, pinned={1: 0.0}, radius_penalty=0.0)
+    assert abs(float(loose[0]) - 0.7) > abs(float(c[0]) - 0.7)
+
+
+def test_arc_on_one_side_is_pulled_less_than_the_radius() -> None:
+    p = _on_circle([2.0, 1.0], 2.86, torch.linspace(-60, 60, 9).tolist(), noise=0.02)
+    err = float((friction_circle_centre(p) - torch.tensor([2.0, 1.0], dtype=torch.double)).norm())
+    assert err < 0.5 * 2.86
+
+
+@pytest.mark.parametrize(
+    "points, kwargs, match",
+    [
+        (torch.zeros(3, 3), {}, "n x 2"),
+        (torch.tensor([[0.0, float("nan")]]), {}, "finite"),
+        (torch.zeros(2, 2), {"radius_penalty": -1.0}, "radius_penalty"),
+        (torch.zeros(2, 2), {"pinned": {2: 0.0}}, "pinned"),
+    ],
+)
+def test_bad_input_is_refused(points, kwargs, match) -> None:
+    with pytest.raises(InvalidArgumentError, match=match):
+        friction_circle_centre(points, **kwargs)
+
+
+def _evaluation(i: int, info) -> Evaluation:
+    return Evaluation(index=i, x_deg=torch.zeros(1, dtype=torch.double), value=0.0, info=info)
+
+
+def test_force_normals_need_two_finite_angles_per_successful_reading() -> None:
+    ok = _evaluation(0, {FORCE_NORMAL_KEY: [1.0, 2.0]})
+    assert force_normals_of([ok]).tolist() == [[1.0, 2.0]]
+    with pytest.raises(InvalidArgumentError, match="no 'force_normal_deg'"):
+        force_normals_of([ok, _evaluation(1, {})])
+    with pytest.raises(InvalidArgumentError, match="two finite angles"):
+        force_normals_of([_evaluation(1, {FORCE_NORMAL_KEY: [1.0]})])
+    with pytest.raises(InvalidArgumentError, match="no successful evaluation"):
+        force_normals_of([])
+
+
+def test_recommendation_pins_the_unsearched_angle_and_clips_to_the_bounds() -> None:
+    space = SearchSpace("out-plane", (-5.0, 5.0))
+    # Centre (in, out) = (4, 3): the out-plane coordinate is returned, the in-plane one pinned at 0.
+    hist = [_evaluation(i, {FORCE_NORMAL_KEY: p.tolist()}) for i, p in enumerate(_on_circle([0.0, 3.0], 2.0, [0, 90, 180, 270]))]
+    x = friction_circle_recommendation(hist, space)
+    assert x.shape == (1,) and abs(float(x[0]) - 3.0) < 0.2
+    far = [_evaluation(i, {FORCE_NORMAL_KEY: [0.0, 9.0 + 0.1 * i]}) for i in range(3)]
+    assert float(friction_circle_recommendation(far, space)[0]) == 5.0
+
+
+class _FrictionalContact:
+    """A toy contact: the force normal is the true normal plus atan(mu) towards the tilt."""
+
+    def __init__(self, normal_deg, mu: float, seed: int) -> None:
+        self.normal = torch.tensor(normal_deg, dtype=torch.double)
+        self.lean = math.degrees(math.atan(mu))
+        self.g = torch.Generator().manual_seed(seed)
+
+    def __call__(self, x_deg: torch.Tensor):
+        d = x_deg - self.normal
+        lean = self.lean * d / d.norm().clamp_min(1e-9)
+        value = -float(d.square().sum())  # peaks at the normal
+        noise = 0.05 * torch.randn(2, generator=self.g, dtype=torch.double)
+        return value, {FORCE_NORMAL_KEY: (self.normal + lean + noise).tolist()}
+
+
+def test_run_bo_returns_the_circle_s_centre_not_the_lean() -> None:
+    space = SearchSpace("both", (-10.0, 10.0))
+    objective = _FrictionalContact([3.0, -2.0], 0.05, seed=0)
+    result = run_bo(objective, space, budget=10, n_init=5, initial_design="sobol", acquisition="logei", recommend="friction-circle", seed=0)
+    err = float((result.x_deg - objective.normal).norm())
+    lean_only = min(float((torch.tensor(e.info[FORCE_NORMAL_KEY]) - objective.normal).norm()) for e in result.history)
+    assert err < 0.15 < lean_only  # each reading alone is off by about atan(mu) = 2.86 deg
+
+
+def test_run_bo_fails_at_the_first_reading_without_force_normals() -> None:
+    calls = []
+
+    def objective(x):
+        calls.append(x)
+        return 0.0, {}
+
+    with pytest.raises(InvalidArgumentError, match="force_normal_deg"):
+        run_bo(objective, SearchSpace("in-plane", (-5.0, 5.0)), budget=6, recommend="friction-circle", seed=0)
+    assert len(calls) == 1
