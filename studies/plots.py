@@ -16,6 +16,7 @@ from botorch.acquisition import ExpectedImprovement, LogExpectedImprovement  # n
 
 from rusopt_mobo import BOResult  # noqa: E402
 from rusopt_mobo.acquisition import build_acquisition  # noqa: E402
+from rusopt_mobo.friction_circle import force_normals_of, friction_circle_centre  # noqa: E402
 
 _LOG_EI_RANGE = 30.0  # natural-log units of EI shown below its maximum (13 decades)
 
@@ -29,6 +30,9 @@ def plot_bo_run(
 ) -> None:
     """GP posterior (mean, 2 sd), observations and the returned pose of a 1-D run.
 
+    A run that returns the friction circle's centre gets a panel on the right: every reading's
+    force normal (in-plane vs out-plane), the fitted circle and its centre, and the true normal.
+
     Args:
         result: the BO result (1-D search space).
         true_deg: the angle at which the probe is normal to the surface, if known.
@@ -38,8 +42,12 @@ def plot_bo_run(
             model in a panel below (where the loop would probe next).
     """
     panels = 2 if acquisition is not None and result.model is not None else 1
-    fig, axes = plt.subplots(panels, 1, figsize=(7.0, 4.0 + 2.0 * (panels - 1)), dpi=120, sharex=True, squeeze=False,
-                             gridspec_kw={"height_ratios": [2, 1][:panels]})
+    circle = result.recommendation == "friction-circle" and any(e.failed is None for e in result.history)
+    fig = plt.figure(figsize=(7.0 + 4.5 * circle, 4.0 + 2.0 * (panels - 1)), dpi=120)
+    grid_spec = fig.add_gridspec(panels, 1 + circle, height_ratios=[2, 1][:panels], width_ratios=[7.0, 4.5][: 1 + circle])
+    axes = np.array([[fig.add_subplot(grid_spec[i, 0])] for i in range(panels)])
+    if panels == 2:
+        axes[1, 0].sharex(axes[0, 0])
     ax = axes[0, 0]
     lo, hi = result.space.limits_deg
     ok = [e for e in result.history if e.failed is None]
@@ -83,6 +91,30 @@ def plot_bo_run(
             lower.set_ylabel(f"acquisition (top {_LOG_EI_RANGE:g})")
         lower.legend(fontsize=8, loc="best")
     axes[-1, 0].set_xlabel(f"{result.space.rotation} angle (deg)")
+    if circle:
+        _friction_circle_panel(fig.add_subplot(grid_spec[:, 1]), result, true_deg)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
+
+
+def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None) -> None:
+    """The readings' force normals, their fitted circle and its centre (1-D: other angle 0)."""
+    points = force_normals_of(result.history)
+    searched = result.space.names[0]
+    pinned = {1 if searched == "in_plane" else 0: 0.0}
+    centre = friction_circle_centre(points, pinned=pinned).numpy()
+    p = points.numpy()
+    radius = float(np.linalg.norm(p - centre, axis=1).mean())
+    t = np.linspace(0, 2 * np.pi, 200)
+    ax.scatter(p[:, 0], p[:, 1], color="k", s=14, zorder=3, label="force normals (one per reading)")
+    ax.plot(centre[0] + radius * np.cos(t), centre[1] + radius * np.sin(t), color="C3", lw=1, label=f"fitted circle (r = {radius:.2f} deg)")
+    ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre (returned)")
+    if true_deg is not None:
+        truth = (true_deg, 0.0) if searched == "in_plane" else (0.0, true_deg)
+        ax.scatter([truth[0]], [truth[1]], facecolors="none", edgecolors="C2", s=90, lw=2, zorder=4, label="true normal")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("in-plane (deg)")
+    ax.set_ylabel("out-plane (deg)")
+    ax.set_title("friction circle: pose along each measured force", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
