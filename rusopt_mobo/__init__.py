@@ -61,7 +61,9 @@ from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import NegativeExpectedSquaredResidualNorm, residual_recommendation
 from rusopt_mobo.friction_circle import (
     FORCE_NORMAL_KEY,
-    friction_circle_centre,
+    PRESSURE_CENTRE_KEY,
+    FrictionCircle,
+    fit_friction_circle,
     friction_circle_recommendation,
 )
 from rusopt_mobo.priors import (
@@ -91,7 +93,9 @@ __all__ = [
     "get_residuals",
     "residual_recommendation",
     "FORCE_NORMAL_KEY",
-    "friction_circle_centre",
+    "PRESSURE_CENTRE_KEY",
+    "FrictionCircle",
+    "fit_friction_circle",
     "friction_circle_recommendation",
     "NegativeExpectedSquaredResidualNorm",
     "takes_wrench",

@@ -1,35 +1,47 @@
-r"""Recommend the centre of the friction circle of the readings' force directions.
+r"""Recommend the centre of the friction circle of the readings' force normals.
 
 Pressed along its axis onto a surface, a probe feels the contact force along the surface normal
-tilted by friction. Each reading therefore gives a *force normal*: the pose whose axis points
-along the measured force (exact without friction, :func:`studies.force_model.normal_from_force_deg`
-computes it from a reading). With Coulomb friction the force leans off the normal by at most
-``atan(mu)``, towards wherever the contact slipped as it settled, so the force normals of many
-readings lie on (sliding) or inside (sticking) a circle of radius ``atan(mu)`` in angle space
-around the true normal, whichever pose each was read at. On a flat phantom and the linear probe
-every reading slides (2.86 deg at mu = 0.05, on the side of its tilt; ``tests/studies``): the
-force-direction peer is off by that radius, a sinusoid fit of the lateral force averages the
-two sides only when the sweep is symmetric about the normal, and a GP of the lateral force sees
-two lines ``atan(mu)`` either side of the true one.
+*where the face bears*, tilted by friction. Each reading therefore gives a *force normal*: the
+pose whose axis points along the measured force (exact without friction;
+:func:`studies.force_model.normal_from_force_deg` computes it from a reading). With Coulomb
+friction the force leans off the normal by at most ``atan(mu)``, towards wherever the contact
+slipped as it settled, so on a flat surface the force normals of many readings lie on (sliding)
+or inside (sticking) a circle of radius ``atan(mu)`` in angle space around the true normal,
+whichever pose each was read at. On a flat phantom every linear-probe reading slides (2.86 deg at
+mu = 0.05, on the side of its tilt; ``tests/studies/test_force_model.py``): the force-direction
+peer is off by that radius, a sinusoid fit of the lateral force averages the two sides only when
+the sweep is symmetric about the normal, and a GP of the lateral force sees two lines
+``atan(mu)`` either side of the true one.
 
-:func:`friction_circle_centre` fits the circle (centre and radius, geometric least squares) and
-returns its centre; :func:`friction_circle_recommendation` does so for a run's history, as
-``run_bo(recommend="friction-circle")``. Two things make the fit well posed on few readings:
+On a curved surface the face bears off the target point, where the normal differs: a flat face
+rolls on a sphere so that the force stays along its axis, whatever the tilt. The moment gives
+where it bears, the centre of pressure ``s`` on the face; near the target the normal turns
+linearly with it (the surface's curvature). The model of reading ``i`` is therefore
 
-* A small penalty on the radius: readings that all slipped the same way give a cluster, which
-  circles of any radius through it fit equally well; the penalty takes the smallest, whose
-  centre is the cluster (there the friction lean is across the searched axis, so the searched
-  coordinate is right). Balanced clusters either side of the normal keep their midpoint.
-* In a 1-D search the unsearched angle is pinned where the search holds it (0, the axis is
-  taken as aligned): the friction lean still goes in two dimensions (on a rough phantom it is
-  often across the searched axis), so the circle is fitted in both, with one centre coordinate
-  known.
+    p_i = c + K s_i + r u_i,   |u_i| = 1,
 
-It needs no model of the objective: the acquisition that chose the readings is unchanged.
+with ``c`` the normal at the target (the answer), ``K`` a symmetric ``2 x 2`` curvature in
+degrees per millimetre (0 on a flat surface), ``r`` the friction radius and ``u_i`` each
+reading's unknown slip direction. :func:`fit_friction_circle` fits ``c``, ``K`` and ``r`` by
+least squares of ``|p_i - c - K s_i| - r`` (scipy's trust-region solver, from the points' mean):
+
+* a small penalty on the radius: readings that all slipped the same way form a cluster, which
+  circles of any radius fit equally well; the penalty takes the smallest, whose centre is the
+  cluster (there the lean is across the searched axis, so the searched coordinate is right);
+* a small ridge on the curvature: a flat surface's centres of pressure (on a flat face, a step
+  with the sign of the tilt, as friction's lean) must not be read as curvature;
+* in a 1-D search the unsearched angle is pinned where the search holds it (0, the axis is taken
+  as aligned); the circle is still fitted in both angles, since the lean goes in both (on a rough
+  phantom it is often across the searched axis).
+
+:func:`friction_circle_recommendation` does this for a run's history, as
+``run_bo(recommend="friction-circle")``. It needs no model of the objective: the acquisition that
+chose the readings is unchanged.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -44,15 +56,76 @@ FORCE_NORMAL_KEY = "force_normal_deg"
 r"""The key of an evaluation's info that holds its force normal: the ``(in_plane, out_plane)``
 angles, degrees, at which the probe axis would point along the measured force."""
 
+PRESSURE_CENTRE_KEY = "centre_of_pressure_mm"
+r"""The key of an evaluation's info that holds where the force acts on the face: the centre of
+pressure ``(x, y)`` in the probe frame, millimetres from the tip (optional: without it the fit
+takes the surface as flat)."""
+
 RADIUS_PENALTY = 0.25
 r"""Weight of the squared radius against the sum of squared distances to the circle (both in
 degrees squared). Enough to pick the smallest circle through a cluster, small against the data
 term: with ``n_1`` and ``n_2`` readings on the two sides it moves the centre by about
 ``(n_1 - n_2) / n * r * penalty / (n + penalty)``. A 3-seed check of every benchmark phantom
-cell (best's readings, seeds 0-2), mean error over 10-50 readings: 0.13-0.18 deg in 1-D and
-0.18-0.20 in 2-D with 0, 0.11 and 0.18-0.19 with 0.25, 0.11-0.16 and 0.19-0.21 with 1."""
+cell (best's readings, seeds 0-2, flat model), mean error over 10-50 readings: 0.13-0.18 deg in
+1-D and 0.18-0.20 in 2-D with 0, 0.11 and 0.18-0.19 with 0.25, 0.11-0.16 and 0.19-0.21 with 1."""
+
+CURVATURE_PENALTY = 0.01
+r"""Ridge weight on ``(REFERENCE_OFFSET_MM * K)^2`` per curvature entry, degrees squared: the
+curvature of a 150 mm sphere (0.38 deg/mm, 7.6 deg over 20 mm) costs 0.58 deg^2 an entry, so
+the fit still finds it (``tests/rusopt_mobo/test_friction_circle.py``; with 0.25 it found half
+of it). Measured on best's readings: the slow test's curved meshes (sphere, cylinder, 5 seeds,
+40 readings) 1.58 and 0.73 deg with 0.01, 1.63 and 0.63 with 0.25, 2.23 and 2.78 with 1, 10.3
+and 14.4 with no curvature term; the phantom cells (3 seeds, as ``RADIUS_PENALTY``) at 10/15/30
+readings 1-D 0.16/0.16/0.12 and 2-D 0.21/0.20/0.18 deg with 0.01, 0.14/0.13/0.10 and
+0.20/0.20/0.19 with 0.25."""
+
+REFERENCE_OFFSET_MM = 20.0
+r"""The offset the curvature ridge is measured over: half the linear probe's 40 mm array."""
 
 _ANGLES = ("in_plane", "out_plane")
+
+
+@dataclass(frozen=True)
+class FrictionCircle:
+    """A fitted friction circle.
+
+    Attributes:
+        centre: ``2``: the normal at the target, ``(in_plane, out_plane)`` degrees.
+        radius: the friction lean, degrees.
+        curvature: ``2 x 2``: how the normal turns per millimetre of centre-of-pressure offset,
+            degrees per millimetre (zeros when fitted without offsets).
+    """
+
+    centre: Tensor
+    radius: float
+    curvature: Tensor
+
+    def corrected(self, points_deg: Tensor, offsets_mm: Tensor | None = None) -> Tensor:
+        """The force normals moved back to the target: ``p_i - K s_i`` (on the circle)."""
+        p = torch.as_tensor(points_deg, dtype=torch.double)
+        return p if offsets_mm is None else p - torch.as_tensor(offsets_mm, dtype=torch.double) @ self.curvature.T
+
+
+def _info_rows(history: Sequence[Any], key: str, required: bool) -> Tensor | None:
+    rows, missing = [], []
+    for e in history:
+        if e.failed is not None:
+            continue
+        info: Mapping[str, Any] = e.info or {}
+        if key not in info:
+            missing.append(e.index)
+            continue
+        row = torch.as_tensor(info[key], dtype=torch.double).reshape(-1)
+        if row.numel() != 2 or not bool(torch.isfinite(row).all()):
+            raise InvalidArgumentError(f"evaluation {e.index} has {key} {row.tolist()}; need two finite values")
+        rows.append(row)
+    if missing and (required or rows):
+        raise InvalidArgumentError(
+            f"evaluation {missing[0]} has no {key!r} in its info; "
+            "recommend='friction-circle' needs an objective that reports it"
+            + ("" if required else " for every reading or none")
+        )
+    return torch.stack(rows) if rows else None
 
 
 def force_normals_of(history: Sequence[Any]) -> Tensor:
@@ -65,98 +138,111 @@ def force_normals_of(history: Sequence[Any]) -> Tensor:
         InvalidArgumentError: if a successful evaluation has no force normal, it is not two
             finite angles, or there is no successful evaluation.
     """
-    rows = []
-    for e in history:
-        if e.failed is not None:
-            continue
-        info: Mapping[str, Any] = e.info or {}
-        if FORCE_NORMAL_KEY not in info:
-            raise InvalidArgumentError(
-                f"evaluation {e.index} has no {FORCE_NORMAL_KEY!r} in its info; "
-                "recommend='friction-circle' needs an objective that reports it"
-            )
-        row = torch.as_tensor(info[FORCE_NORMAL_KEY], dtype=torch.double).reshape(-1)
-        if row.numel() != 2 or not bool(torch.isfinite(row).all()):
-            raise InvalidArgumentError(
-                f"evaluation {e.index} has {FORCE_NORMAL_KEY} {row.tolist()}; need two finite angles (in-plane, out-plane)"
-            )
-        rows.append(row)
-    if not rows:
+    points = _info_rows(history, FORCE_NORMAL_KEY, required=True)
+    if points is None:
         raise InvalidArgumentError("no successful evaluation to take force normals from")
-    return torch.stack(rows)
+    return points
 
 
-def friction_circle_centre(
+def pressure_centres_of(history: Sequence[Any]) -> Tensor | None:
+    r"""The ``n x 2`` centres of pressure (mm) of the successful evaluations, or ``None`` if none
+    reports one.
+
+    Raises:
+        InvalidArgumentError: if some successful evaluations report one and others do not, or
+            one is not two finite values.
+    """
+    return _info_rows(history, PRESSURE_CENTRE_KEY, required=False)
+
+
+def fit_friction_circle(
     points_deg: Tensor,
+    offsets_mm: Tensor | None = None,
     *,
     pinned: Mapping[int, float] | None = None,
     radius_penalty: float = RADIUS_PENALTY,
-) -> Tensor:
-    r"""The centre of the circle that best fits ``points_deg``, with a penalty on its radius.
+    curvature_penalty: float = CURVATURE_PENALTY,
+) -> FrictionCircle:
+    r"""Fit ``p_i = c + K s_i + r u_i`` to force normals (module docstring).
 
-    Minimises ``sum_i (|p_i - c| - r)^2 + radius_penalty * r^2`` over the centre ``c`` and the
-    radius ``r`` (scipy's trust-region least squares from the points' mean).
+    Minimises ``sum_i (|p_i - c - K s_i| - r)^2 + radius_penalty r^2 + curvature_penalty
+    sum (REFERENCE_OFFSET_MM K)^2`` over ``c``, the symmetric ``K`` (only with ``offsets_mm``)
+    and ``r``.
 
     Args:
-        points_deg: ``n x 2`` points (force normals), degrees, ``n >= 1``.
+        points_deg: ``n x 2`` force normals, degrees, ``n >= 1``.
+        offsets_mm: ``n x 2`` centres of pressure on the face, mm; ``None``: a flat surface.
         pinned: centre coordinates held fixed, ``{index: value}`` (a 1-D search's unsearched
             angle).
-        radius_penalty: ``>= 0``; 0 is the plain geometric fit, ill-posed for a cluster.
-
-    Returns:
-        The ``2``-vector centre, double.
+        radius_penalty, curvature_penalty: ``>= 0``; 0 is the plain geometric fit, ill-posed
+            for a cluster.
 
     Raises:
-        InvalidArgumentError: on a shape other than ``n x 2``, non-finite points, a negative
+        InvalidArgumentError: on shapes other than ``n x 2``, non-finite values, a negative
             penalty or a pinned index other than 0 or 1.
     """
     p = torch.as_tensor(points_deg, dtype=torch.double)
     if p.dim() != 2 or p.shape[-1] != 2 or p.shape[0] < 1:
         raise InvalidArgumentError(f"points_deg must be n x 2 with n >= 1; got shape {tuple(p.shape)}")
-    if not bool(torch.isfinite(p).all()):
-        raise InvalidArgumentError("points_deg must be finite")
-    if not (radius_penalty >= 0.0 and np.isfinite(radius_penalty)):
-        raise InvalidArgumentError(f"radius_penalty must be finite and >= 0; got {radius_penalty}")
+    s = None if offsets_mm is None else torch.as_tensor(offsets_mm, dtype=torch.double)
+    if s is not None and s.shape != p.shape:
+        raise InvalidArgumentError(f"offsets_mm must have the points' shape {tuple(p.shape)}; got {tuple(s.shape)}")
+    if not bool(torch.isfinite(p).all()) or (s is not None and not bool(torch.isfinite(s).all())):
+        raise InvalidArgumentError("points_deg and offsets_mm must be finite")
+    for name, v in (("radius_penalty", radius_penalty), ("curvature_penalty", curvature_penalty)):
+        if not (np.isfinite(v) and v >= 0.0):
+            raise InvalidArgumentError(f"{name} must be finite and >= 0; got {v}")
     pinned = dict(pinned or {})
     if any(k not in (0, 1) for k in pinned) or len(pinned) > 1:
         raise InvalidArgumentError(f"pinned takes one coordinate index, 0 or 1; got {sorted(pinned)}")
     pts = p.numpy()
+    offsets = None if s is None else s.numpy()
     free = [j for j in (0, 1) if j not in pinned]
+    n_k = 0 if offsets is None else 3  # K = [[k0, k1], [k1, k2]]
     centre0 = pts.mean(axis=0)
     for j, v in pinned.items():
         centre0[j] = float(v)
     radius0 = float(np.linalg.norm(pts - centre0, axis=1).mean())
 
-    def centre_of(q: np.ndarray) -> np.ndarray:
+    def unpack(q: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
         c = centre0.copy()
         c[free] = q[: len(free)]
-        return c
+        k = q[len(free) : len(free) + n_k]
+        K = np.array([[k[0], k[1]], [k[1], k[2]]]) if n_k else np.zeros((2, 2))
+        return c, K, float(q[-1])
 
     def residuals(q: np.ndarray) -> np.ndarray:
-        distance = np.linalg.norm(pts - centre_of(q), axis=1)
-        return np.r_[distance - q[-1], np.sqrt(radius_penalty) * q[-1]]
+        c, K, r = unpack(q)
+        moved = pts - c if offsets is None else pts - c - offsets @ K.T
+        ridge = np.sqrt(curvature_penalty) * REFERENCE_OFFSET_MM * q[len(free) : len(free) + n_k]
+        return np.r_[np.linalg.norm(moved, axis=1) - r, np.sqrt(radius_penalty) * r, ridge]
 
-    fit = least_squares(residuals, np.r_[centre0[free], radius0], method="trf")
-    return torch.as_tensor(centre_of(fit.x), dtype=torch.double)
+    fit = least_squares(residuals, np.r_[centre0[free], np.zeros(n_k), radius0], method="trf")
+    c, K, r = unpack(fit.x)
+    return FrictionCircle(
+        centre=torch.as_tensor(c, dtype=torch.double),
+        radius=abs(r),
+        curvature=torch.as_tensor(K, dtype=torch.double),
+    )
 
 
-def friction_circle_recommendation(
-    history: Sequence[Any], space: SearchSpace, *, radius_penalty: float = RADIUS_PENALTY
-) -> Tensor:
+def friction_circle_recommendation(history: Sequence[Any], space: SearchSpace) -> Tensor:
     r"""The searched angles of the friction circle's centre over a run's readings, in the bounds.
 
     Args:
         history: the run's :class:`rusopt_mobo.Evaluation` records (their info carries
-            :data:`FORCE_NORMAL_KEY`).
+            :data:`FORCE_NORMAL_KEY` and, optionally, :data:`PRESSURE_CENTRE_KEY`).
         space: the search space; in 1-D the unsearched angle is pinned at 0.
-        radius_penalty: see :func:`friction_circle_centre`.
 
     Returns:
         A ``d`` double tensor in ``space.names`` order, clipped to the bounds.
     """
-    points = force_normals_of(history)
-    pinned = {i: 0.0 for i, name in enumerate(_ANGLES) if name not in space.names}
-    centre = friction_circle_centre(points, pinned=pinned, radius_penalty=radius_penalty)
-    x = torch.stack([centre[_ANGLES.index(name)] for name in space.names])
+    circle = fit_friction_circle(force_normals_of(history), pressure_centres_of(history), pinned=pinned_angles(space))
+    x = torch.stack([circle.centre[_ANGLES.index(name)] for name in space.names])
     bounds = space.bounds_deg
     return torch.minimum(torch.maximum(x, bounds[0]), bounds[1])
+
+
+def pinned_angles(space: SearchSpace) -> dict[int, float]:
+    r"""``{index: 0.0}`` of the angle a search does not move (``(in_plane, out_plane)`` order)."""
+    return {i: 0.0 for i, name in enumerate(_ANGLES) if name not in space.names}

@@ -17,7 +17,7 @@ import torch
 from torch import Tensor
 
 from rusopt_mobo import EvaluationFailed, SearchSpace
-from rusopt_mobo.friction_circle import FORCE_NORMAL_KEY
+from rusopt_mobo.friction_circle import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY
 from rusopt_mobo.residuals import RESIDUALS_KEY
 from sim.errors import MeasurementError
 from sim.probes import ProbeGeometry
@@ -51,8 +51,9 @@ class SimulatedForceObjective:
 
     Every evaluation's info carries the measured force and moment and the reading's force
     normal under ``"force_normal_deg"`` (the in-plane and out-plane angles whose axis points
-    along the force, for ``recommend="friction-circle"``). A reading whose force does not press
-    (``f_z <= 0``) fails.
+    along the force) and its centre of pressure on the face under ``"centre_of_pressure_mm"``,
+    for ``recommend="friction-circle"``. A reading whose force does not press (``f_z <= 0``)
+    fails.
     """
 
     def __init__(
@@ -82,8 +83,9 @@ class SimulatedForceObjective:
             self.readings.append(None)
             raise EvaluationFailed(str(exc)) from exc
         self.readings.append(reading)
+        tip_torque = tip_torque_nm(reading, self.simulator.probe)
         if self.wrench:
-            x = torch.as_tensor(np.r_[reading.force_n, tip_torque_nm(reading, self.simulator.probe)], dtype=torch.double)
+            x = torch.as_tensor(np.r_[reading.force_n, tip_torque], dtype=torch.double)
         else:
             x = torch.as_tensor(reading.force_n, dtype=torch.double)
         angles = self.space.angles_deg(x_deg)
@@ -100,6 +102,8 @@ class SimulatedForceObjective:
             "torque_nm": [float(v) for v in reading.torque_nm],
             "settle_steps": reading.settle_steps,
             FORCE_NORMAL_KEY: [float(v) for v in normal],
+            # Where the force acts on the face, from the moment about the tip: x = -m_y / f_z, y = m_x / f_z.
+            PRESSURE_CENTRE_KEY: [-1e3 * float(tip_torque[1] / reading.force_n[2]), 1e3 * float(tip_torque[0] / reading.force_n[2])],
         }
         if self.residuals is not None:
             info[RESIDUALS_KEY] = [float(v) for v in self.residuals(x)]

@@ -16,7 +16,7 @@ from botorch.acquisition import ExpectedImprovement, LogExpectedImprovement  # n
 
 from rusopt_mobo import BOResult  # noqa: E402
 from rusopt_mobo.acquisition import build_acquisition  # noqa: E402
-from rusopt_mobo.friction_circle import force_normals_of, friction_circle_centre  # noqa: E402
+from rusopt_mobo.friction_circle import fit_friction_circle, force_normals_of, pinned_angles, pressure_centres_of  # noqa: E402
 
 _LOG_EI_RANGE = 30.0  # natural-log units of EI shown below its maximum (13 decades)
 
@@ -99,22 +99,24 @@ def plot_bo_run(
 
 
 def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None) -> None:
-    """The readings' force normals, their fitted circle and its centre (1-D: other angle 0)."""
-    points = force_normals_of(result.history)
-    searched = result.space.names[0]
-    pinned = {1 if searched == "in_plane" else 0: 0.0}
-    centre = friction_circle_centre(points, pinned=pinned).numpy()
-    p = points.numpy()
-    radius = float(np.linalg.norm(p - centre, axis=1).mean())
+    """The readings' force normals (moved back by the fitted curvature), the circle, its centre."""
+    points, offsets = force_normals_of(result.history), pressure_centres_of(result.history)
+    circle = fit_friction_circle(points, offsets, pinned=pinned_angles(result.space))
+    p = circle.corrected(points, offsets).numpy()
+    centre = circle.centre.numpy()
     t = np.linspace(0, 2 * np.pi, 200)
     ax.scatter(p[:, 0], p[:, 1], color="k", s=14, zorder=3, label="force normals (one per reading)")
-    ax.plot(centre[0] + radius * np.cos(t), centre[1] + radius * np.sin(t), color="C3", lw=1, label=f"fitted circle (r = {radius:.2f} deg)")
+    ax.plot(centre[0] + circle.radius * np.cos(t), centre[1] + circle.radius * np.sin(t), color="C3", lw=1,
+            label=f"fitted circle (r = {circle.radius:.2f} deg)")
     ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre (returned)")
     if true_deg is not None:
-        truth = (true_deg, 0.0) if searched == "in_plane" else (0.0, true_deg)
+        truth = (true_deg, 0.0) if result.space.names[0] == "in_plane" else (0.0, true_deg)
         ax.scatter([truth[0]], [truth[1]], facecolors="none", edgecolors="C2", s=90, lw=2, zorder=4, label="true normal")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("in-plane (deg)")
     ax.set_ylabel("out-plane (deg)")
-    ax.set_title("friction circle: pose along each measured force", fontsize=10)
+    title = "friction circle: pose along each measured force"
+    if float(circle.curvature.abs().max()) > 0.0:
+        title += "\n(less the fitted curvature times the centre of pressure)"
+    ax.set_title(title, fontsize=10)
     ax.legend(fontsize=7, loc="best")

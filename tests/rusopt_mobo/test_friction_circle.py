@@ -12,11 +12,12 @@ from rusopt_mobo import (
     Evaluation,
     InvalidArgumentError,
     SearchSpace,
-    friction_circle_centre,
+    fit_friction_circle,
     friction_circle_recommendation,
     run_bo,
 )
-from rusopt_mobo.friction_circle import force_normals_of
+from rusopt_mobo import PRESSURE_CENTRE_KEY
+from rusopt_mobo.friction_circle import force_normals_of, pressure_centres_of
 
 
 def _on_circle(centre, radius: float, directions_deg, noise: float = 0.0, seed: int = 0) -> torch.Tensor:
@@ -28,33 +29,59 @@ def _on_circle(centre, radius: float, directions_deg, noise: float = 0.0, seed: 
 
 def test_recovers_the_centre_of_noisy_points_all_round() -> None:
     p = _on_circle([1.5, -2.0], 2.86, torch.linspace(0, 330, 12).tolist(), noise=0.05)
-    c = friction_circle_centre(p)
+    c = fit_friction_circle(p).centre
     assert torch.allclose(c, torch.tensor([1.5, -2.0], dtype=torch.double), atol=0.1)  # 3 SD of 12 points
 
 
 def test_two_clusters_either_side_give_their_midpoint() -> None:
     # The linear probe on a flat phantom: the force leans atan(mu) to the side of the tilt.
     p = _on_circle([-3.0, 0.0], 2.86, [0.0] * 5 + [180.0] * 5, noise=0.05, seed=1)
-    assert abs(float(friction_circle_centre(p)[0]) + 3.0) < 0.05
+    assert abs(float(fit_friction_circle(p).centre[0]) + 3.0) < 0.05
     # Unbalanced counts move it by a fraction of the radius only (the radius penalty's pull).
     p = _on_circle([-3.0, 0.0], 2.86, [0.0] * 9 + [180.0] * 3, noise=0.0)
-    assert abs(float(friction_circle_centre(p)[0]) + 3.0) < 0.15
+    assert abs(float(fit_friction_circle(p).centre[0]) + 3.0) < 0.15
 
 
 def test_a_cluster_is_its_own_centre_when_the_other_axis_is_pinned() -> None:
     # Every reading leant across the searched axis (+y): the in-plane coordinate is the cluster's.
     p = _on_circle([0.7, 0.0], 2.7, [90.0] * 8, noise=0.1, seed=2)
-    c = friction_circle_centre(p, pinned={1: 0.0})
+    c = fit_friction_circle(p, pinned={1: 0.0}).centre
     assert abs(float(c[0]) - 0.7) < 0.1 and float(c[1]) == 0.0
     # Without the penalty a cluster fits circles of any radius: the answer is arbitrary.
-    loose = friction_circle_centre(p, pinned={1: 0.0}, radius_penalty=0.0)
+    loose = fit_friction_circle(p, pinned={1: 0.0}, radius_penalty=0.0).centre
     assert abs(float(loose[0]) - 0.7) > abs(float(c[0]) - 0.7)
 
 
 def test_arc_on_one_side_is_pulled_less_than_the_radius() -> None:
     p = _on_circle([2.0, 1.0], 2.86, torch.linspace(-60, 60, 9).tolist(), noise=0.02)
-    err = float((friction_circle_centre(p) - torch.tensor([2.0, 1.0], dtype=torch.double)).norm())
+    err = float((fit_friction_circle(p).centre - torch.tensor([2.0, 1.0], dtype=torch.double)).norm())
     assert err < 0.5 * 2.86
+
+
+def test_curvature_term_recovers_the_normal_of_a_rolling_contact() -> None:
+    # A flat face rolling on a sphere of radius 150 mm: it bears R * (theta - c) off the tip, the
+    # normal there is the face's own, so each force normal is the pose itself (plus friction).
+    g = torch.Generator().manual_seed(3)
+    c = torch.tensor([2.0, -4.0], dtype=torch.double)
+    poses = c + 4.0 * torch.randn(12, 2, generator=g, dtype=torch.double)
+    k_deg_per_mm = 180.0 / torch.pi / 150.0
+    offsets = (poses - c) / k_deg_per_mm
+    a = torch.rand(12, generator=g, dtype=torch.double) * 2 * torch.pi
+    points = poses + 0.3 * torch.stack([a.cos(), a.sin()], dim=-1)
+    circle = fit_friction_circle(points, offsets)
+    assert float((circle.centre - c).norm()) < 0.3
+    assert torch.allclose(circle.curvature, k_deg_per_mm * torch.eye(2, dtype=torch.double), atol=0.05)
+    assert circle.corrected(points, offsets).sub(c).norm(dim=-1).sub(0.3).abs().max() < 0.3
+    # Taken as flat, the same readings put the centre wherever the poses were.
+    assert float((fit_friction_circle(points).centre - c).norm()) > 1.0
+
+
+def test_flat_centres_of_pressure_are_not_read_as_curvature() -> None:
+    # The linear probe on a flat phantom: the face bears on the edge down-tilt (+-20 mm) and the
+    # force leans 2.86 deg the same way; the ridge keeps the centre at the midpoint.
+    points = _on_circle([-3.0, 0.0], 2.86, [0.0] * 5 + [180.0] * 4, noise=0.05, seed=4)
+    offsets = torch.tensor([[-20.0, 0.0]] * 5 + [[20.0, 0.0]] * 4, dtype=torch.double)
+    assert abs(float(fit_friction_circle(points, offsets).centre[0]) + 3.0) < 0.15
 
 
 @pytest.mark.parametrize(
@@ -64,11 +91,13 @@ def test_arc_on_one_side_is_pulled_less_than_the_radius() -> None:
         (torch.tensor([[0.0, float("nan")]]), {}, "finite"),
         (torch.zeros(2, 2), {"radius_penalty": -1.0}, "radius_penalty"),
         (torch.zeros(2, 2), {"pinned": {2: 0.0}}, "pinned"),
+        (torch.zeros(2, 2), {"offsets_mm": torch.zeros(3, 2)}, "offsets_mm"),
+        (torch.zeros(2, 2), {"curvature_penalty": float("inf")}, "curvature_penalty"),
     ],
 )
 def test_bad_input_is_refused(points, kwargs, match) -> None:
     with pytest.raises(InvalidArgumentError, match=match):
-        friction_circle_centre(points, **kwargs)
+        fit_friction_circle(points, **kwargs).centre
 
 
 def _evaluation(i: int, info) -> Evaluation:
@@ -80,10 +109,16 @@ def test_force_normals_need_two_finite_angles_per_successful_reading() -> None:
     assert force_normals_of([ok]).tolist() == [[1.0, 2.0]]
     with pytest.raises(InvalidArgumentError, match="no 'force_normal_deg'"):
         force_normals_of([ok, _evaluation(1, {})])
-    with pytest.raises(InvalidArgumentError, match="two finite angles"):
+    with pytest.raises(InvalidArgumentError, match="need two finite values"):
         force_normals_of([_evaluation(1, {FORCE_NORMAL_KEY: [1.0]})])
     with pytest.raises(InvalidArgumentError, match="no successful evaluation"):
         force_normals_of([])
+    # Centres of pressure are optional, but for every reading or none.
+    assert pressure_centres_of([ok]) is None
+    both = _evaluation(1, {FORCE_NORMAL_KEY: [1.0, 2.0], PRESSURE_CENTRE_KEY: [3.0, 4.0]})
+    assert pressure_centres_of([both]).tolist() == [[3.0, 4.0]]
+    with pytest.raises(InvalidArgumentError, match="every reading or none"):
+        pressure_centres_of([both, ok])
 
 
 def test_recommendation_pins_the_unsearched_angle_and_clips_to_the_bounds() -> None:
