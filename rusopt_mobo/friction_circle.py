@@ -20,8 +20,9 @@ linearly with it (the surface's curvature). The model of reading ``i`` is theref
 
     p_i = c + K s_i + r u_i,   |u_i| = 1,
 
-with ``c`` the normal at the target (the answer), ``K`` a symmetric ``2 x 2`` curvature in
-degrees per millimetre (0 on a flat surface), ``r`` the friction radius and ``u_i`` each
+with ``c`` the normal at the target (the answer), ``K`` a ``2 x 2`` curvature in degrees per
+millimetre (0 on a flat surface; a full matrix, since the angles and the face axes have opposite
+handedness on one axis and the surface's principal directions need not be the face's), ``r`` the friction radius and ``u_i`` each
 reading's unknown slip direction. :func:`fit_friction_circle` fits ``c``, ``K`` and ``r`` by
 least squares of ``|p_i - c - K s_i| - r`` (scipy's trust-region solver, from the points' mean):
 
@@ -73,11 +74,12 @@ CURVATURE_PENALTY = 0.01
 r"""Ridge weight on ``(REFERENCE_OFFSET_MM * K)^2`` per curvature entry, degrees squared: the
 curvature of a 150 mm sphere (0.38 deg/mm, 7.6 deg over 20 mm) costs 0.58 deg^2 an entry, so
 the fit still finds it (``tests/rusopt_mobo/test_friction_circle.py``; with 0.25 it found half
-of it). Measured on best's readings: the slow test's curved meshes (sphere, cylinder, 5 seeds,
-40 readings) 1.58 and 0.73 deg with 0.01, 1.63 and 0.63 with 0.25, 2.23 and 2.78 with 1, 10.3
-and 14.4 with no curvature term; the phantom cells (3 seeds, as ``RADIUS_PENALTY``) at 10/15/30
-readings 1-D 0.16/0.16/0.12 and 2-D 0.21/0.20/0.18 deg with 0.01, 0.14/0.13/0.10 and
-0.20/0.20/0.19 with 0.25."""
+of it). Measured on best's readings with a symmetric ``K`` (before the full matrix): the slow
+test's curved meshes (sphere, cylinder, 5 seeds, 40 readings) 1.58 and 0.73 deg with 0.01, 1.63
+and 0.63 with 0.25, 2.23 and 2.78 with 1, 10.3 and 14.4 with no curvature term; the phantom
+cells (3 seeds, as ``RADIUS_PENALTY``) at 10/15/30 readings 1-D 0.16/0.16/0.12 and 2-D
+0.21/0.20/0.18 deg with 0.01, 0.14/0.13/0.10 and 0.20/0.20/0.19 with 0.25. The full ``K``, 0.01:
+sphere 1.88, cylinder 0.79."""
 
 REFERENCE_OFFSET_MM = 20.0
 r"""The offset the curvature ridge is measured over: half the linear probe's 40 mm array."""
@@ -166,8 +168,7 @@ def fit_friction_circle(
     r"""Fit ``p_i = c + K s_i + r u_i`` to force normals (module docstring).
 
     Minimises ``sum_i (|p_i - c - K s_i| - r)^2 + radius_penalty r^2 + curvature_penalty
-    sum (REFERENCE_OFFSET_MM K)^2`` over ``c``, the symmetric ``K`` (only with ``offsets_mm``)
-    and ``r``.
+    sum (REFERENCE_OFFSET_MM K)^2`` over ``c``, ``K`` (only with ``offsets_mm``) and ``r``.
 
     Args:
         points_deg: ``n x 2`` force normals, degrees, ``n >= 1``.
@@ -198,7 +199,7 @@ def fit_friction_circle(
     pts = p.numpy()
     offsets = None if s is None else s.numpy()
     free = [j for j in (0, 1) if j not in pinned]
-    n_k = 0 if offsets is None else 3  # K = [[k0, k1], [k1, k2]]
+    n_k = 0 if offsets is None else 4
     centre0 = pts.mean(axis=0)
     for j, v in pinned.items():
         centre0[j] = float(v)
@@ -208,7 +209,7 @@ def fit_friction_circle(
         c = centre0.copy()
         c[free] = q[: len(free)]
         k = q[len(free) : len(free) + n_k]
-        K = np.array([[k[0], k[1]], [k[1], k[2]]]) if n_k else np.zeros((2, 2))
+        K = k.reshape(2, 2) if n_k else np.zeros((2, 2))
         return c, K, float(q[-1])
 
     def residuals(q: np.ndarray) -> np.ndarray:

@@ -166,3 +166,18 @@ def test_run_bo_fails_at_the_first_reading_without_force_normals() -> None:
     with pytest.raises(InvalidArgumentError, match="force_normal_deg"):
         run_bo(objective, SearchSpace("in-plane", (-5.0, 5.0)), budget=6, recommend="friction-circle", seed=0)
     assert len(calls) == 1
+
+
+def test_curvature_need_not_be_symmetric() -> None:
+    # Out-plane angles turn the axis towards -y: a surface curved along a diagonal maps the
+    # centre of pressure to angles through an antisymmetric off-diagonal.
+    g = torch.Generator().manual_seed(5)
+    c = torch.tensor([-1.0, 3.0], dtype=torch.double)
+    K = torch.tensor([[0.1, 0.25], [-0.25, -0.1]], dtype=torch.double)
+    offsets = 8.0 * torch.randn(14, 2, generator=g, dtype=torch.double)
+    a = torch.rand(14, generator=g, dtype=torch.double) * 2 * torch.pi
+    points = c + offsets @ K.T + 1.5 * torch.stack([a.cos(), a.sin()], dim=-1)
+    circle = fit_friction_circle(points, offsets)
+    assert float((circle.centre - c).norm()) < 0.2
+    # The friction circle absorbs part of a curvature this weak (K s ~ r); its sign pattern stays.
+    assert float(circle.curvature[0, 1]) > 0.1 and float(circle.curvature[1, 0]) < -0.1
