@@ -31,8 +31,8 @@ class BOState:
         train_Y: ``n x 1`` their objective values.
         model: the model just fitted on ``train_X, train_Y``, or ``None`` (fewer than 2 points).
         recommendations: ``d`` tensors, degrees: the recommended pose after each fit (the
-            posterior-mean argmax, or the residual rule's pose), one per iteration that had a
-            model, oldest first.
+            posterior-mean argmax, the residual rule's or the friction circle's pose), one per
+            iteration that had a model, oldest first.
     """
 
     iteration: int
@@ -64,7 +64,8 @@ class ConvergenceStop:
     r"""Stop once the recommended pose has settled.
 
     The recommended pose is what the run would return after each fit (``run_bo``'s
-    ``recommend`` rule: the posterior mean's argmax, or the residuals' zero). The rule stops when each of the last ``patience``
+    ``recommend`` rule: the posterior mean's argmax, the residuals' zero or the friction circle's
+    centre). The rule stops when each of the last ``patience``
     recommendations before the latest lies within ``tol_deg`` (Euclidean, degrees) of the
     latest one, i.e. the recommendation moved less than ``tol_deg`` over the last ``patience``
     iterations. It therefore needs ``patience + 1`` fitted iterations before it can fire.

@@ -242,11 +242,11 @@ def _cell(v: Any) -> str:
 
 WHY_PEERS_WIN: dict[str, str] = {
     "force-model": (
-        "in this simulation the settled friction takes either sign inside the friction cone, so the "
-        "force ratio is tan(theta -+ atan(mu)), two parallel lines 2 atan(mu) apart; a symmetric sweep "
-        "puts readings on both sides at equal distances and its least-squares fit averages the two, "
-        "while LogEI puts best's readings near the lines' zeros at +-atan(mu), where the centre of "
-        "pressure must decide, and on the convex tip that is coarse (PyBullet's contact manifold)"
+        "its sweep covers the limits symmetrically about their centre, and on the flat phantom the "
+        "normal is the centre: the lateral force's two friction lines (the lean of atan(mu) either "
+        "way) then average out exactly in its fit, and each scenario-budget is a mean of few runs; "
+        "best's friction circle removes the lean wherever the normal is, from readings its "
+        "acquisition chose near it, and is within a few hundredths of a degree there too"
     ),
     "force-direction": (
         "one reading at the centre of the limits, the pose along the measured force: exact where the "

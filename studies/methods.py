@@ -23,10 +23,11 @@ picks one; the paper's parameters (``--lambda``, ``--epsilon``, ``--xi``) reach 
   convex surface. The offset term outweighs friction's lean of the force (a full lever counts
   as 10 deg); a 1-D search counts only the terms of the face axis it rotates (``rotation``).
   Those choose the readings. The returned pose is the centre of the readings' friction circle
-  (:mod:`rusopt_mobo.friction_circle`): each reading's force points along the normal leaned by
-  friction up to ``atan(mu)``, so the poses along the measured forces lie on a circle around
-  the normal, whose centre a fit of all readings finds to a small fraction of the lean, where
-  the objective's maximiser (and a GP's zero of the lateral force) is off by up to the lean.
+  (:mod:`rusopt_mobo.friction_circle`): each reading's force points along the normal where the
+  face bears, leaned by friction up to ``atan(mu)``, so the poses along the measured forces,
+  less a fitted curvature times the centre of pressure, lie on a circle around the normal, whose
+  centre a fit of all readings finds to a small fraction of the lean, where the objective's
+  maximiser (and a GP's zero of the lateral force) is off by up to the lean.
 
 ``ABLATIONS`` are ``best`` with one of those ideas taken out, for the benchmark's ablation.
 """

@@ -5,9 +5,9 @@ the force reading. Ours: ``best``'s composition, :func:`rusopt_mobo.paper_gp` re
 from the previous fit's hyper-parameters (as :func:`rusopt_mobo.run_bo` does; closed-form
 gradient, :func:`rusopt_mobo.fitting.analytic_map_fit`) and LogEI maximised by
 :func:`rusopt_mobo.maximize_acquisition` (dense grid refined on finer local grids). ``best``'s
-returned pose (the residual GPs, :mod:`rusopt_mobo.residuals`) is not needed to choose the next
-reading and is not part of it; the benchmark's ``ms_per_iteration`` includes it, since the study
-records the returned pose after every reading. The baseline, on the
+returned pose (the friction circle's fit, :mod:`rusopt_mobo.friction_circle`) is not needed to
+choose the next reading and is not part of it; the benchmark's ``ms_per_iteration`` includes it,
+since the study records the returned pose after every reading. The baseline, on the
 same data: SingleTaskGP + ``fit_gpytorch_mll`` + LogEI through ``optimize_acqf`` with 8 restarts
 from 256 raw samples (``benchmarks/loop_overhead.py`` measures the same baseline against the
 paper's EI). Seconds depend on the machine and its load; the ratio is measured side by side.

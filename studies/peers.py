@@ -8,7 +8,7 @@ with); methods whose design depends on the budget (``grid``, ``force-model``) ru
 on a fresh noise stream.
 
 * ``best`` — ours (:func:`studies.methods.get_method` ``"best"``): centre-of-pressure wrench
-  objective, LogEI maximised on a dense grid, the zero of a GP per signed residual returned.
+  objective, LogEI maximised on a dense grid, the centre of the readings' friction circle returned.
 * ``paper`` — the RUSOpt replica: eq. 6, EI with xi = 0.45, the GP's top pose returned.
 * ``skopt`` — scikit-optimize's ``gp_minimize`` as the paper's wording suggests it was used: eq. 6
   (lambda = 0.3, epsilon = 1), ``acq_func="EI"``, ``xi = 0.45``, the best observed pose returned.

@@ -3,7 +3,7 @@
 Three conditions at equal budgets, on every surface and seed (``studies.priors``):
 
 * ``none`` — the default method (``best``: the centre-of-pressure wrench objective, LogEI, the
-  zero of its residual GPs returned) with its scrambled Sobol' initial design;
+  centre of the readings' friction circle returned) with its scrambled Sobol' initial design;
 * ``expert`` — the same, guided by a prior fitted from a :class:`~studies.experts.SimulatedExpert`'s
   demonstrations (or from a demonstrations file): a prior-informed initial design and LogEI
   weighted by the prior with exponent ``beta / n`` in log space (piBO);

@@ -3,8 +3,8 @@
 Definitions (also in ``report.md``):
 
 * ``error_by_evaluation``: after ``k`` force readings, the angular error of the pose the method
-  returns from those ``k`` readings (``best``: the zero of its residual GPs,
-  :mod:`rusopt_mobo.residuals`); from the first fit, after the initial design (``n_init``
+  returns from those ``k`` readings (``best``: the centre of their friction circle,
+  :mod:`rusopt_mobo.friction_circle`); from the first fit, after the initial design (``n_init``
   readings), to the budget. Mean and SD over runs.
 * ``evaluations_to_1deg`` / ``evaluations_to_3deg``: the first ``k`` at which that error is
   within 1 (3) deg. A run that never gets there counts as ``budget + 1`` (censored) in the mean
