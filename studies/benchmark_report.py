@@ -242,11 +242,12 @@ def _cell(v: Any) -> str:
 
 WHY_PEERS_WIN: dict[str, str] = {
     "force-model": (
-        "its sweep covers the limits symmetrically about their centre, and on the flat phantom the "
-        "normal is the centre: the lateral force's two friction lines (the lean of atan(mu) either "
-        "way) then average out exactly in its fit, and each scenario-budget is a mean of few runs; "
-        "best's friction circle removes the lean wherever the normal is, from readings its "
-        "acquisition chose near it, and is within a few hundredths of a degree there too"
+        "on the flat phantom its sweep is symmetric about the normal (the centre of the limits), so "
+        "the lateral force's two friction lines (the lean of atan(mu) either way) average out exactly "
+        "in its fit, where best's friction circle is a few hundredths of a degree off; on the rough "
+        "phantom the force gives the normal of the bumps the face rests on, not the mean plane's, and "
+        "a sweep over the whole limits averages more of them than best's readings, which its "
+        "acquisition puts near the normal; each scenario-budget is a mean of few runs"
     ),
     "force-direction": (
         "one reading at the centre of the limits, the pose along the measured force: exact where the "
