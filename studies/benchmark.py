@@ -59,7 +59,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--budgets", nargs="+", type=positive_int, default=None, metavar="N", help=f"budgets to answer at (default: {' '.join(map(str, Settings.budgets))})")
     p.add_argument("--headline-budget", type=positive_int, default=None, help=f"budget of the top-level numbers (default: {Settings.headline_budget}); must be one of --budgets")
     p.add_argument("--peers", nargs="+", choices=tuple(peers.PEERS), default=list(peers.PEERS), help="which methods to run (default: all)")
-    p.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="main (every peer), robustness (best vs paper), table1 (best on Table I), ablation (best with one idea taken out)")
+    p.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="main (every peer), robustness (best vs paper), table1 (best on Table I), ablation (best with one idea taken out), bodies (every peer on the anny bodies, when installed)")
     p.add_argument("--overhead-repeats", type=int, default=None, help="data sets per overhead point (default 3, --quick 2; 0 skips the overhead measurement)")
     add_executor_arguments(p)
     p.add_argument("--json", action="store_true", help="print summary.json on stdout (no tables, no progress bar)")

@@ -20,6 +20,11 @@ Choices, stated once and reported with the study (``summary.json`` ``settings``,
   the main section's scenarios and seeds, compared with ``best``'s main-section runs; the
   variants are not peers. Variants that change only 1-D searches
   (:data:`studies.methods.ONE_D_ABLATIONS`) skip the 2-D ones.
+* **Bodies section** (when the ``bodies`` extra, anny, is installed; not in ``--quick``). Every
+  peer on the anny bodies H0, H1 and H2 at the suprapubic region (the paper's bladder scan), the
+  linear probe, the three searches, ``body_runs`` seeds each. A 1-D search holds the unsearched
+  axis aligned with the normal (the body scene's ``align``), a 2-D one starts vertical. Ground
+  truth: the body scene's ray-cast normal.
 * **Initial design.** Model-based peers start from ``n_init`` = 3 random poses in 1-D and 5 in
   2-D (``best``'s own), drawn from the run's seed.
 * **Seeds.** Run ``r`` of every scenario has seed ``base_seed + r``; every peer sees the same
@@ -27,6 +32,8 @@ Choices, stated once and reported with the study (``summary.json`` ``settings``,
 """
 
 from __future__ import annotations
+
+import importlib.util
 
 from dataclasses import dataclass, replace
 from typing import Any
@@ -38,7 +45,9 @@ from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
 
 PROTOCOL_VERSION = "4"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre
-SECTIONS = ("main", "robustness", "table1", "ablation")
+SECTIONS = ("main", "robustness", "table1", "ablation", "bodies")
+BODIES = ("H0", "H1", "H2")
+BODY_REGION = "suprapubic"
 SURFACES = ("planar", "tilted", "rough")
 PROBES = ("linear", "convex")
 ROTATIONS = ("in-plane", "out-plane", "both")
@@ -60,6 +69,7 @@ class Settings:
         limits_deg: search limits on every searched axis, degrees.
         runs: seeds per scenario (main and robustness sections).
         table1_runs: runs per cell of the Table I section (the paper: 5).
+        body_runs: seeds per body and search of the bodies section.
         table1_budget: readings per 1-D run in the Table I section.
         force_n: desired contact force, newtons.
         base_seed: run ``r`` has seed ``base_seed + r``.
@@ -70,6 +80,7 @@ class Settings:
     limits_deg: tuple[float, float] = (-15.0, 15.0)
     runs: int = 3
     table1_runs: int = 5
+    body_runs: int = 1
     table1_budget: int = 15
     force_n: float = 5.0
     base_seed: int = 0
@@ -102,6 +113,8 @@ def surface_for(surface: str, rotation: str, limits: tuple[float, float], run: i
         return {"kind": "planar"}
     if surface == "tilted":
         return {"kind": "tilted", "tilt_deg": list(tilt_for_run(limits, rotation, seed))}
+    if surface.startswith("body-"):
+        return {"kind": "body", "body": surface[len("body-") :], "region": BODY_REGION, "align": None if rotation == "both" else rotation}
     return {"kind": "rough", "seed": run}
 
 
@@ -173,6 +186,11 @@ def study_plan(settings: Settings, quick: bool, sections: tuple[str, ...] = SECT
                         ]
     if "table1" in sections and "best" in peers:
         configs += table1_configs(settings, quick)
+    if "bodies" in sections and not quick and bodies_available():
+        for body in BODIES:
+            for rotation in ROTATIONS:
+                for r in range(settings.body_runs):
+                    configs += [peer_config(p, f"body-{body}", "linear", rotation, r, settings, section="bodies") for p in peers]
     if "ablation" in sections and "best" in peers:
         for surface in surfaces:
             for probe in probes:
@@ -184,3 +202,8 @@ def study_plan(settings: Settings, quick: bool, sections: tuple[str, ...] = SECT
                             if rotation != "both" or v not in ONE_D_ABLATIONS
                         ]
     return configs
+
+
+def bodies_available() -> bool:
+    """Whether the anny bodies can be built (the ``bodies`` extra)."""
+    return importlib.util.find_spec("anny") is not None

@@ -199,6 +199,11 @@ def build_summary(configs: list[dict[str, Any]], store: ResultStore, settings: A
         for cond, rs in sorted(_group(robust, lambda c: c["condition"]).items())
     }
     summary["table1"] = table1_summary(t1)
+    bodies = [r for r in rows if r.config.get("section") == "bodies"]
+    summary["bodies"] = {
+        s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()}
+        for s, rs in sorted(_group(bodies, lambda c: _search(c["rotation"])).items())
+    }
     ablation = [r for r in rows if r.config.get("section") == "ablation"]
     best_main = [r for r in main if r.config["peer"] == "best"]
     summary["ablation"] = (
@@ -294,6 +299,13 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
         for cond, methods in summary["robustness"].items():
             for name, m in sorted(methods.items()):
                 lines.append(f"| {cond} | {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in summary["settings"]["budgets"]) + " |")
+    if summary.get("bodies"):
+        lines += ["", "## Bodies (anny H0-H2, suprapubic, linear probe; mean error, deg)", ""]
+        for search, methods in summary["bodies"].items():
+            budgets = sorted({int(b) for m in methods.values() for b in m["by_budget"]})
+            lines += ["", f"### {search} searches", "", "| method | " + " | ".join(map(str, budgets)) + " | runs |", "|---|" + "---|" * (len(budgets) + 1)]
+            for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
+                lines.append(f"| {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in budgets) + f" | {m['runs']} |")
     if summary.get("ablation"):
         lines += ["", "## Ablation: best with one idea taken out (mean error, deg, main-section scenarios)", ""]
         lines += [f"- `{name}`: {what}." for name, what in ABLATIONS.items()]

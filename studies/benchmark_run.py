@@ -46,8 +46,8 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
     section = config.get("section")
     if section == "table1":
         return run_paper_config(config["paper_config"])
-    if section not in ("main", "robustness", "ablation"):
-        raise StudyConfigError(f"unknown benchmark section {section!r}; allowed: main, robustness, table1, ablation")
+    if section not in ("main", "robustness", "ablation", "bodies"):
+        raise StudyConfigError(f"unknown benchmark section {section!r}; allowed: main, robustness, table1, ablation, bodies")
     probe = get_probe(config["probe"])
     scene = scene_for(config["surface"], float(config["friction"]))
     space = SearchSpace(config["rotation"], tuple(config["limits_deg"]))

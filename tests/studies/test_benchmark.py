@@ -30,7 +30,7 @@ def _run(args) -> subprocess.CompletedProcess:
         (["--budgets", "5", "10", "--headline-budget", "15"], "--headline-budget 15 is not one of the budgets [5, 10]"),
         (["--address", "ray://x:1"], "--address needs --executor ray"),
         (["--overhead-repeats", "-1"], "--overhead-repeats must be >= 0"),
-        (["--sections", "bodies"], "invalid choice: 'bodies'"),
+        (["--sections", "everything"], "invalid choice: 'everything'"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle) -> None:
@@ -149,3 +149,18 @@ def test_report_says_why_each_winning_peer_wins() -> None:
     assert "- `newcomer` (1 scenario-budgets): not analysed." in why
     assert why.index("force-model") < why.index("grid")  # most wins first
     assert "Why:" not in render_report({**summary, "peer_wins": []}, "protocol", "peers", [])
+
+
+def test_bodies_section_runs_every_peer_on_every_body_and_search() -> None:
+    from studies.benchmark_protocol import BODIES, ROTATIONS, bodies_available, study_plan
+    from studies.peers import PEERS
+
+    if not bodies_available():
+        pytest.skip("the bodies extra (anny) is not installed")
+    settings = Settings()
+    configs = study_plan(settings, False, ("bodies",))
+    assert len(configs) == len(BODIES) * len(ROTATIONS) * settings.body_runs * len(PEERS)
+    assert {c["surface"]["body"] for c in configs} == set(BODIES)
+    # A 1-D search holds its unsearched axis aligned with the normal; a 2-D one starts vertical.
+    assert all(c["surface"]["align"] == (None if c["rotation"] == "both" else c["rotation"]) for c in configs)
+    assert study_plan(settings, True, ("bodies",)) == []  # not in --quick
