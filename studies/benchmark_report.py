@@ -8,7 +8,8 @@ and ``overhead_ratio_vs_botorch_default`` (how many times faster than BoTorch's 
 ``best``'s loop is at 50 points, 1-D); ``must_show`` (each target, measured, holds or not);
 ``peer_wins`` (where a peer's mean error is at or below ``best``'s at a budget >= 10);
 ``ablation`` (``best`` and its variants with one idea taken out, per search, on the main
-section's scenarios; ``None`` if the section did not run).
+section's scenarios; ``None`` if the section did not run); ``bodies`` (every peer per search on
+the anny bodies; empty if the section did not run). The targets are checked on the main section.
 
 Per budget: ``mean_error_deg``, ``sd_error_deg``, ``share_below_3deg``, ``evaluations`` (mean
 readings taken), ``ms_per_iteration`` (the method's own compute per reading: fits, acquisition,
