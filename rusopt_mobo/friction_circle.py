@@ -180,7 +180,7 @@ def fit_friction_circle(
 
     Raises:
         InvalidArgumentError: on shapes other than ``n x 2``, non-finite values, a negative
-            penalty or a pinned index other than 0 or 1.
+            penalty, or a pinned index other than 0 or 1 or a non-finite pinned value.
     """
     p = torch.as_tensor(points_deg, dtype=torch.double)
     if p.dim() != 2 or p.shape[-1] != 2 or p.shape[0] < 1:
@@ -196,6 +196,8 @@ def fit_friction_circle(
     pinned = dict(pinned or {})
     if any(k not in (0, 1) for k in pinned) or len(pinned) > 1:
         raise InvalidArgumentError(f"pinned takes one coordinate index, 0 or 1; got {sorted(pinned)}")
+    if not all(np.isfinite(float(v)) for v in pinned.values()):
+        raise InvalidArgumentError(f"pinned values must be finite; got {pinned}")
     pts = p.numpy()
     offsets = None if s is None else s.numpy()
     free = [j for j in (0, 1) if j not in pinned]

@@ -114,6 +114,20 @@ def force_tilt_deg(force_n: Tensor) -> Tensor:
 _AXES = ("xy", "x", "y")  # the face axes a centre-of-pressure objective may count
 
 
+def centre_of_pressure_m(wrench: Tensor) -> Tensor:
+    r"""Where the force acts on the face: ``(x, y) = (-m_y / f_z, m_x / f_z)``, metres.
+
+    Args:
+        wrench: ``... x 6`` ``[fx, fy, fz, mx, my, mz]``, probe frame, moments about the tip,
+            ``f_z > 0`` (callers check contact).
+
+    Returns:
+        ``... x 2`` offsets from the tip along the array (``x``) and across it (``y``).
+    """
+    fz, mx, my = wrench[..., 2], wrench[..., 3], wrench[..., 4]
+    return torch.stack([-my / fz, mx / fz], dim=-1)
+
+
 def centre_of_pressure_objective(
     wrench: Tensor,
     lever_x_m: float = 0.02,
@@ -201,10 +215,10 @@ def centre_of_pressure_residuals(
         raise ValueError(f"wrench must have shape ... x 6; got {tuple(wrench.shape)}")
     if not bool(torch.isfinite(wrench).all()):
         raise EvaluationFailed(f"wrench reading is not finite: {wrench.tolist()}")
-    fx, fy, fz, mx, my, _ = wrench.unbind(-1)
+    fx, fy, fz = wrench[..., 0], wrench[..., 1], wrench[..., 2]
     if bool((fz < min_axial_n).any()):
         raise EvaluationFailed(f"no contact: axial force fz = {float(fz.min()):.4g} N < min_axial_n = {min_axial_n:.4g} N")
-    x, y = -my / fz, mx / fz
+    x, y = centre_of_pressure_m(wrench).unbind(-1)
     w = math.tan(math.radians(cop_weight_deg))
     if axes == "x":
         return torch.stack([fx / fz, w * x / lever_x_m], dim=-1)

@@ -17,6 +17,7 @@ import torch
 from torch import Tensor
 
 from rusopt_mobo import EvaluationFailed, SearchSpace
+from rusopt_mobo.objectives import centre_of_pressure_m
 from rusopt_mobo.friction_circle import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY
 from rusopt_mobo.residuals import RESIDUALS_KEY
 from sim.errors import MeasurementError
@@ -83,11 +84,8 @@ class SimulatedForceObjective:
             self.readings.append(None)
             raise EvaluationFailed(str(exc)) from exc
         self.readings.append(reading)
-        tip_torque = tip_torque_nm(reading, self.simulator.probe)
-        if self.wrench:
-            x = torch.as_tensor(np.r_[reading.force_n, tip_torque], dtype=torch.double)
-        else:
-            x = torch.as_tensor(reading.force_n, dtype=torch.double)
+        wrench = torch.as_tensor(np.r_[reading.force_n, tip_torque_nm(reading, self.simulator.probe)], dtype=torch.double)
+        x = wrench if self.wrench else wrench[:3]
         angles = self.space.angles_deg(x_deg)
         try:
             normal = normal_from_force_deg(
@@ -102,8 +100,7 @@ class SimulatedForceObjective:
             "torque_nm": [float(v) for v in reading.torque_nm],
             "settle_steps": reading.settle_steps,
             FORCE_NORMAL_KEY: [float(v) for v in normal],
-            # Where the force acts on the face, from the moment about the tip: x = -m_y / f_z, y = m_x / f_z.
-            PRESSURE_CENTRE_KEY: [-1e3 * float(tip_torque[1] / reading.force_n[2]), 1e3 * float(tip_torque[0] / reading.force_n[2])],
+            PRESSURE_CENTRE_KEY: [1e3 * float(v) for v in centre_of_pressure_m(wrench)],
         }
         if self.residuals is not None:
             info[RESIDUALS_KEY] = [float(v) for v in self.residuals(x)]

@@ -226,8 +226,10 @@ def get_method(
             # The friction circle's centre, not the residual GPs' zero: session 4's benchmark had
             # the residual rule at 1-D 0.52/0.28/0.22 and 2-D 1.39/0.91/0.71 deg at 10/15/30
             # readings, the force-model sweep at 0.29/0.26/0.30 and 0.39/0.48/0.33; the circle
-            # over the same readings (3 seeds x every phantom cell, seeds 0-2) 0.11/0.11/0.11 and
-            # 0.18/0.19/0.19. Pinning the unsearched angle in 1-D: unpinned (and unpenalised),
+            # over the same readings (3 seeds x every phantom cell, seeds 0-2; the circle without
+            # its curvature term) 0.11/0.11/0.11 and 0.18/0.19/0.19; with the curvature term (the
+            # method as it is) 0.20/0.21/0.19 and 0.22/0.20/0.19, and in the full benchmark the
+            # same. Pinning the unsearched angle in 1-D: unpinned (and unpenalised, no curvature),
             # 0.19/0.59/0.23 deg, with runs 5 deg off (a cluster of readings leaning across the
             # searched axis fits circles anywhere).
             recommend="friction-circle",

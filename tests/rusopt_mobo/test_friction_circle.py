@@ -91,6 +91,7 @@ def test_flat_centres_of_pressure_are_not_read_as_curvature() -> None:
         (torch.tensor([[0.0, float("nan")]]), {}, "finite"),
         (torch.zeros(2, 2), {"radius_penalty": -1.0}, "radius_penalty"),
         (torch.zeros(2, 2), {"pinned": {2: 0.0}}, "pinned"),
+        (torch.zeros(2, 2), {"pinned": {1: float("nan")}}, "pinned values must be finite"),
         (torch.zeros(2, 2), {"offsets_mm": torch.zeros(3, 2)}, "offsets_mm"),
         (torch.zeros(2, 2), {"curvature_penalty": float("inf")}, "curvature_penalty"),
     ],
