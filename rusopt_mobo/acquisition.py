@@ -504,7 +504,7 @@ _GRID_DEFAULT: dict[int, int] = {1: 1001, 2: 101}
 # The refined grid's first level: 1/1000 of the range in 1-D, 1/34 of it a side in 2-D (0.9 deg
 # on the paper's [-15, 15]), finer than the smallest length-scale the GP may take (2.5 % of the
 # range, models.paper_gp); the levels below refine the best five points. The sizes are chosen
-# so that the refinement reaches _REFINE_RESOLUTION in the fewest levels (2 in 1-D, 5 in 2-D).
+# so that the refinement reaches _REFINE_RESOLUTION in the fewest levels (2 in 1-D, 2 in 2-D).
 # The 1-D grid also decides ties where EI is flat (zero far from the data), and the replica's
 # runs, which often meet such plateaus, depend on it: with 401 points instead of 1001 its
 # planar in-plane cell (test_accuracy, 5 seeds) went from 2.29 to 3.52 deg through different
@@ -517,18 +517,24 @@ _POLISH_STARTS = 5
 # (1/20 of the spacing each); 2-D keeps 11 (121 points per candidate).
 _REFINE_SIDE: dict[int, int] = {1: 41, 2: 11}
 _REFINE_KEEP = 2  # candidates kept after the first refinement level
-_REFINE_RESOLUTION = 1e-5  # stop refining below this spacing, relative to each axis' range
+# Stop refining below this spacing, relative to each axis' range. 2-D stops at 2e-3 (0.06 deg on
+# the paper's [-15, 15]; two levels, the last one 0.035 deg apart, far below a pose's
+# repeatability): each level there is one posterior call of 242-605 points, 3-5 ms at 50 training
+# points (2.6 ms of it fixed GPyTorch overhead), and 1e-5 took 5 levels, 24 ms of a 33 ms
+# iteration (the overhead study's 50-point data). 1-D keeps 1e-5: two 41-point levels, and the
+# replica's measured cells were taken with it.
+_REFINE_RESOLUTION: dict[int, float] = {1: 1e-5, 2: 2e-3}
 
 
 def _refine_on_grids(acqf: AcquisitionFunction, bounds: Tensor, points: Tensor, values: Tensor, spacing: Tensor) -> Tensor:
     """Refine the best grid points on ever finer local grids (each level 1/20 of the spacing
-    above in 1-D, 1/5 in 2-D) until the spacing is below ``_REFINE_RESOLUTION`` of the range;
+    above in 1-D, 1/5 in 2-D) until the spacing is below ``_REFINE_RESOLUTION[d]`` of the range;
     returns the best point seen."""
     d = bounds.shape[-1]
     side = _REFINE_SIDE[d]
     offsets = torch.cartesian_prod(*[torch.linspace(-1.0, 1.0, side, dtype=bounds.dtype)] * d).reshape(-1, d)
     best_x, best_value = points[0], values[0]
-    floor = _REFINE_RESOLUTION * (bounds[1] - bounds[0])
+    floor = _REFINE_RESOLUTION[d] * (bounds[1] - bounds[0])
     while bool((spacing > floor).any()):
         local = (points.unsqueeze(-2) + offsets * spacing).reshape(-1, d)
         local = torch.maximum(torch.minimum(local, bounds[1]), bounds[0])
@@ -564,7 +570,7 @@ def maximize_acquisition(
     In 1-D and 2-D a dense grid is evaluated (batched, without gradients) and its best few
     points are refined: by default (``refine="grid"``) on ever finer local grids around them
     (each level 1/20 of the previous spacing in 1-D with 41 points, 1/5 in 2-D with 11 a side,
-    until the spacing is 1e-5 of the range; no gradients, so it also refines acquisitions
+    until the spacing is 1e-5 of the range in 1-D, 2e-3 in 2-D; no gradients, so it also refines acquisitions
     without autograd, at a fraction of the cost of L-BFGS restarts), or
     (``refine="polish"``) by ``optimize_acqf`` (L-BFGS-B within the bounds; skipped if the
     acquisition has no gradient). A grid is exact

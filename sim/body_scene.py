@@ -189,6 +189,13 @@ class BodyScene(_MeshSurface):
         near = np.linalg.norm(mesh.triangles_center - self._contact, axis=1) < 0.1
         return mesh.submesh([np.nonzero(near)[0]], append=True)
 
+    def collision_normal(self) -> np.ndarray:
+        """The patch's facet normal on the nominal axis (``collision="patch"``); with the whole
+        mesh or its V-HACD pieces, the mesh's own triangle there (:meth:`ray_cast_normal`)."""
+        if self.collision == "patch":
+            return super().collision_normal()
+        return self.ray_cast_normal()
+
     def _collision_shapes(self, client):
         shapes = []
         if self.collision == "patch":

@@ -64,6 +64,17 @@ class Scene(ABC):
         axis = self.nominal[:, 2]
         return ray_cast_surface(self.surface_mesh, self.contact_point_m, axis)[1]
 
+    def collision_normal(self) -> np.ndarray:
+        """``(3,)`` outward normal of the collision geometry where the nominal axis meets it.
+
+        What a flat face pressed at the contact point can feel: the phantoms' boxes are their
+        analytic surfaces, so this is :meth:`true_normal`; a mesh scene collides with a convex
+        patch whose facet there may lean off the mesh's own normal (the rough phantom's highest
+        bumps, a body's bridged skin), and the angle between the two bounds how close any
+        force-based method can come to the ground truth.
+        """
+        return self.true_normal()
+
     @abstractmethod
     def _collision_shapes(self, client) -> list[tuple[int, tuple, tuple]]:
         """``[(collision shape id, base position, base orientation), ...]`` in ``client``."""
@@ -196,7 +207,11 @@ class _MeshSurface(Scene):
         """The mesh the collision patch is cut from (a subclass may hand a local crop)."""
         return self.surface_mesh
 
-    def _collision_shapes(self, client):
+    def _patch_hull(self) -> trimesh.Trimesh:
+        """The collision patch: the convex hull described in the class docstring (cached)."""
+        hull = getattr(self, "_hull", None)
+        if hull is not None:
+            return hull
         mesh = self._patch_mesh()
         c = self.contact_point_m
         n = self.nominal[:, 2]  # nominal probe axis (into the body)
@@ -216,10 +231,19 @@ class _MeshSurface(Scene):
             raise SceneError("fewer than 3 mesh vertices lie near the contact point")
         top = verts[near]
         pts = np.vstack([top, top + PRISM_THICKNESS_M * n])
-        hull = trimesh.convex.convex_hull(pts)
+        self._hull = trimesh.convex.convex_hull(pts)
+        return self._hull
+
+    def _collision_shapes(self, client):
+        hull = self._patch_hull()
         centre = hull.vertices.mean(axis=0)
         shape = client.createCollisionShape(client.GEOM_MESH, vertices=(hull.vertices - centre).tolist())
         return [(shape, tuple(centre), (0.0, 0.0, 0.0, 1.0))]
+
+    def collision_normal(self) -> np.ndarray:
+        """Outward normal of the collision patch's facet on the nominal axis through the contact."""
+        n = self.nominal[:, 2]  # into the body
+        return ray_cast_surface(self._patch_hull(), self.contact_point_m, n)[1]
 
 
 @dataclass

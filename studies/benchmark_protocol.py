@@ -44,7 +44,7 @@ from studies import paper_protocol
 from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
 
-PROTOCOL_VERSION = "4"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre
+PROTOCOL_VERSION = "5"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre. 5: the 2-D acquisition maximiser refines to 2e-3 of the range; runs report the collision normal's error; 3 body seeds
 SECTIONS = ("main", "robustness", "table1", "ablation", "bodies")
 BODIES = ("H0", "H1", "H2")
 BODY_REGION = "suprapubic"
@@ -80,7 +80,7 @@ class Settings:
     limits_deg: tuple[float, float] = (-15.0, 15.0)
     runs: int = 3
     table1_runs: int = 5
-    body_runs: int = 1
+    body_runs: int = 3
     table1_budget: int = 15
     force_n: float = 5.0
     base_seed: int = 0

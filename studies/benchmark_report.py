@@ -9,7 +9,9 @@ and ``overhead_ratio_vs_botorch_default`` (how many times faster than BoTorch's 
 ``peer_wins`` (where a peer's mean error is at or below ``best``'s at a budget >= 10);
 ``ablation`` (``best`` and its variants with one idea taken out, per search, on the main
 section's scenarios; ``None`` if the section did not run); ``bodies`` (every peer per search on
-the anny bodies; empty if the section did not run). The targets are checked on the main section.
+the anny bodies; empty if the section did not run) and ``bodies_collision_normal_error_deg``
+(per search and body, the angle between the collision patch's normal at the contact and the
+ground truth: what a force reading can sense there). The targets are checked on the main section.
 
 Per budget: ``mean_error_deg``, ``sd_error_deg``, ``share_below_3deg``, ``evaluations`` (mean
 readings taken), ``ms_per_iteration`` (the method's own compute per reading: fits, acquisition,
@@ -205,6 +207,15 @@ def build_summary(configs: list[dict[str, Any]], store: ResultStore, settings: A
         s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()}
         for s, rs in sorted(_group(bodies, lambda c: _search(c["rotation"])).items())
     }
+    # Every peer sees the same scene in a run, so best's rows give each body's contact geometry.
+    summary["bodies_collision_normal_error_deg"] = {
+        s: {
+            r.config["surface_name"]: r.result["collision_normal_error_deg"]
+            for r in rs
+            if r.config["peer"] == "best" and "collision_normal_error_deg" in r.result
+        }
+        for s, rs in sorted(_group(bodies, lambda c: _search(c["rotation"])).items())
+    }
     ablation = [r for r in rows if r.config.get("section") == "ablation"]
     best_main = [r for r in main if r.config["peer"] == "best"]
     summary["ablation"] = (
@@ -307,6 +318,12 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
             lines += ["", f"### {search} searches", "", "| method | " + " | ".join(map(str, budgets)) + " | runs |", "|---|" + "---|" * (len(budgets) + 1)]
             for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
                 lines.append(f"| {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in budgets) + f" | {m['runs']} |")
+            floors = summary.get("bodies_collision_normal_error_deg", {}).get(search)
+            if floors:
+                lines += ["", "What the probe can feel: the collision patch's facet on the nominal axis leans "
+                          + ", ".join(f"{k.removeprefix('body-')} {v:.2f}" for k, v in sorted(floors.items()))
+                          + " deg from the ray-cast ground truth (`Scene.collision_normal`). A force reading senses the patch, "
+                          "so differences between methods of that size are not resolved by these runs."]
     if summary.get("ablation"):
         lines += ["", "## Ablation: best with one idea taken out (mean error, deg, main-section scenarios)", ""]
         lines += [f"- `{name}`: {what}." for name, what in ABLATIONS.items()]

@@ -13,6 +13,7 @@ from typing import Any
 
 from rusopt_mobo import SearchSpace
 from sim.control import ControlConfig
+from sim.frames import angle_between_deg
 from sim.probes import get_probe
 from sim.sensing import NoiseModel
 from sim.simulator import ProbeSimulator
@@ -36,7 +37,9 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
 
     Returns:
         For a peer run: ``by_budget`` (budget -> ``angular_error_deg``, ``evaluations``,
-        ``angles_deg``, ``compute_ms``, ``evaluation_ms``). For a Table I run: the paper run's
+        ``angles_deg``, ``compute_ms``, ``evaluation_ms``) and ``collision_normal_error_deg``
+        (the angle between the scene's collision normal at the contact and its ground truth,
+        :meth:`sim.scenes.Scene.collision_normal`). For a Table I run: the paper run's
         record (``angular_error_deg``, ``evaluations`` ...).
 
     Raises:
@@ -72,4 +75,7 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
             "compute_ms": round(1e3 * a.compute_s, 3),
             "evaluation_ms": round(1e3 * a.evaluation_s, 3),
         }
-    return {"by_budget": by_budget}
+    # What the probe can feel against the ground truth: the collision geometry's normal where the
+    # nominal axis meets it (0 on the box phantoms; a convex patch's facet on meshes and bodies).
+    floor = angle_between_deg(scene.collision_normal(), scene.true_normal())
+    return {"by_budget": by_budget, "collision_normal_error_deg": round(float(floor), 6)}

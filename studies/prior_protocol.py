@@ -28,7 +28,7 @@ import numpy as np
 
 from rusopt_mobo import Demonstration
 
-PROTOCOL_VERSION = "2"  # 2: best returns the friction circle's centre
+PROTOCOL_VERSION = "3"  # 2: best returns the friction circle's centre. 3: the 2-D acquisition maximiser refines to 2e-3 of the range
 CONDITIONS: tuple[str, ...] = ("none", "expert", "misleading")
 SURFACES: tuple[str, ...] = ("planar", "tilted", "rough", "sphere")
 SPHERE_RADIUS_M = 0.15

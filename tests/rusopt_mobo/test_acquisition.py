@@ -240,6 +240,13 @@ def test_good_plugin_with_options(fitted, plugin_names):
 # --- maximiser ------------------------------------------------------------------------------
 
 
+def _refined_to(bounds):
+    # The refinement stops once its spacing is below the documented share of the range, so the
+    # answer is within half of that spacing of the maximum on every axis.
+    d = bounds.shape[-1]
+    return 0.5 * acquisition._REFINE_RESOLUTION[d] * float((bounds[1] - bounds[0]).max())
+
+
 @pytest.mark.parametrize(
     "center, bounds",
     [([4.2137], BOUNDS_1D), ([-14.3], BOUNDS_1D), ([-3.31, 6.07], BOUNDS_2D)],
@@ -247,12 +254,12 @@ def test_good_plugin_with_options(fitted, plugin_names):
 def test_maximize_finds_a_known_maximum(center, bounds):
     x = maximize_acquisition(known(center), bounds)
     assert x.shape == (bounds.shape[-1],)
-    assert torch.allclose(x, torch.tensor(center, dtype=torch.double), atol=1e-3)  # polished
+    assert torch.allclose(x, torch.tensor(center, dtype=torch.double), atol=_refined_to(bounds))  # refined
 
 
 def test_maximize_with_a_coarse_grid_still_polishes():
     x = maximize_acquisition(known([-3.31, 6.07]), BOUNDS_2D, grid_points=5)
-    assert torch.allclose(x, torch.tensor([-3.31, 6.07], dtype=torch.double), atol=1e-3)
+    assert torch.allclose(x, torch.tensor([-3.31, 6.07], dtype=torch.double), atol=_refined_to(BOUNDS_2D))
 
 
 def test_maximize_above_two_dims_uses_restarts():

@@ -9,7 +9,7 @@ import pytest
 import trimesh
 
 from sim.errors import SceneError
-from sim.frames import angle_between_deg, angles_for_axis, probe_axis
+from sim.frames import angle_between_deg, angles_for_axis, probe_axis, probe_rotation
 from sim.scenes import MeshScene, PlanarPhantom, RoughPhantom, TiltedPhantom
 from sim.tissue import TissueContact
 
@@ -76,3 +76,37 @@ def test_bad_tilt(tilt):
 def test_bad_tissue(kw):
     with pytest.raises(ValueError):
         TissueContact(**kw)
+
+
+def test_collision_normal_of_a_box_phantom_is_its_true_normal():
+    scene = TiltedPhantom(tilt_deg=(6.0, -3.0))
+    assert np.allclose(scene.collision_normal(), scene.true_normal())
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_rough_phantom_collision_normal_is_what_a_frictionless_reading_feels(seed):
+    # The probe meets the convex patch, not the mean plane: pressed untilted, without friction or
+    # noise, the force points along the patch's facet under the contact, which leans off the
+    # ground truth (the mean plane's +z).
+    from sim.probes import get_probe
+    from sim.sensing import NOISELESS
+    from sim.simulator import ProbeSimulator
+
+    scene = RoughPhantom(seed=seed, tissue=TissueContact(friction=0.0))
+    with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
+        reading = sim.measure(0.0, 0.0)
+    # The reading is the force the probe exerts on the tissue: the tissue pushes back along -f.
+    push = -probe_rotation(0.0, 0.0, scene.nominal) @ np.asarray(reading.true_force_n)
+    normal = scene.collision_normal()
+    assert angle_between_deg(push, normal) < 0.05
+    assert angle_between_deg(normal, scene.true_normal()) > 0.3
+
+
+def test_sphere_collision_normal_follows_the_sphere():
+    mesh = trimesh.creation.icosphere(subdivisions=5, radius=0.15)
+    mesh.apply_translation((0.0, 0.0, -0.15))
+    point = np.array([0.15 * math.sin(math.radians(6.0)), 0.0, 0.15 * math.cos(math.radians(6.0)) - 0.15])
+    scene = MeshScene(mesh=mesh, point_m=tuple(point))
+    # The patch is the sphere's surface itself (locally convex): its facet is within a facet's
+    # angular size (0.5 deg at 4 mm on a 150 mm sphere) of the analytic normal.
+    assert angle_between_deg(scene.collision_normal(), (point - np.array([0.0, 0.0, -0.15])) / 0.15) < 1.0

@@ -164,3 +164,15 @@ def test_bodies_section_runs_every_peer_on_every_body_and_search() -> None:
     # A 1-D search holds its unsearched axis aligned with the normal; a 2-D one starts vertical.
     assert all(c["surface"]["align"] == (None if c["rotation"] == "both" else c["rotation"]) for c in configs)
     assert study_plan(settings, True, ("bodies",)) == []  # not in --quick
+
+
+def test_report_gives_what_the_probe_can_feel_on_each_body() -> None:
+    stats = {"runs": 1, "by_budget": {"10": {"mean_error_deg": 1.2}}}
+    summary = {"headline_budget": 15, "headline_note": "n", "methods": {}, "by_search": {}, "peer_wins": [],
+               "robustness": {}, "ablation": None, "must_show": [], "settings": {"budgets": [10]},
+               "bodies": {"1-D": {"best": stats, "grid": stats}},
+               "bodies_collision_normal_error_deg": {"1-D": {"body-H0": 0.62, "body-H2": 2.5}}}
+    report = render_report(summary, "protocol", "peers", [])
+    assert "leans H0 0.62, H2 2.50 deg from the ray-cast ground truth" in report
+    del summary["bodies_collision_normal_error_deg"]
+    assert "ray-cast ground truth" not in render_report(summary, "protocol", "peers", [])
