@@ -59,7 +59,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--budgets", nargs="+", type=positive_int, default=None, metavar="N", help=f"budgets to answer at (default: {' '.join(map(str, Settings.budgets))})")
     p.add_argument("--headline-budget", type=positive_int, default=None, help=f"budget of the top-level numbers (default: {Settings.headline_budget}); must be one of --budgets")
     p.add_argument("--peers", nargs="+", choices=tuple(peers.PEERS), default=list(peers.PEERS), help="which methods to run (default: all)")
-    p.add_argument("--sections", nargs="+", choices=SECTIONS, default=list(SECTIONS), help="main (every peer), robustness (best vs paper), table1 (best on Table I), ablation (best with one idea taken out), bodies (every peer on the anny bodies, when installed)")
+    p.add_argument("--sections", nargs="+", choices=SECTIONS, default=None, help="main (every peer), robustness (best vs paper), table1 (best on Table I), ablation (best with one idea taken out), bodies (every peer on the anny bodies; not in --quick). Default: all, bodies only when the bodies extra is installed")
     p.add_argument("--overhead-repeats", type=int, default=None, help="data sets per overhead point (default 3, --quick 2; 0 skips the overhead measurement)")
     add_executor_arguments(p)
     p.add_argument("--json", action="store_true", help="print summary.json on stdout (no tables, no progress bar)")
@@ -86,11 +86,18 @@ def main(argv: list[str] | None = None) -> int:
     check_executor_arguments(args)
     if args.overhead_repeats is not None and args.overhead_repeats < 0:
         raise StudyError(f"--overhead-repeats must be >= 0; got {args.overhead_repeats}")
+    sections = tuple(args.sections) if args.sections else SECTIONS
+    if args.sections and "bodies" in sections:
+        # Asked for by name, the bodies section must not plan nothing without saying so.
+        if args.quick:
+            raise StudyError("--sections bodies does not run with --quick (the bodies are not part of the quick benchmark)")
+        if not benchmark_protocol.bodies_available():
+            raise StudyError("--sections bodies needs the anny bodies: pip install -e '.[bodies]'")
     configure_torch()
     t0 = time.perf_counter()
     settings = _settings(args)
     out = prepare_out(args.out)
-    configs = study_plan(settings, args.quick, tuple(args.sections), tuple(args.peers))
+    configs = study_plan(settings, args.quick, sections, tuple(args.peers))
     with ResultStore(os.path.join(out, STORE_FILE), study="benchmark", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(run_benchmark_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="benchmark runs")
         # Timed after the runs, in this process alone, so that the two loops share the machine's state.

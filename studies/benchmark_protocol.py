@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from studies import paper_protocol
+from studies.errors import StudyConfigError
 from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
 
@@ -115,7 +116,9 @@ def surface_for(surface: str, rotation: str, limits: tuple[float, float], run: i
         return {"kind": "tilted", "tilt_deg": list(tilt_for_run(limits, rotation, seed))}
     if surface.startswith("body-"):
         return {"kind": "body", "body": surface[len("body-") :], "region": BODY_REGION, "align": None if rotation == "both" else rotation}
-    return {"kind": "rough", "seed": run}
+    if surface == "rough":
+        return {"kind": "rough", "seed": run}
+    raise StudyConfigError(f"unknown benchmark surface {surface!r}; allowed: planar, tilted, rough, body-NAME")
 
 
 def peer_config(

@@ -31,6 +31,7 @@ def _run(args) -> subprocess.CompletedProcess:
         (["--address", "ray://x:1"], "--address needs --executor ray"),
         (["--overhead-repeats", "-1"], "--overhead-repeats must be >= 0"),
         (["--sections", "everything"], "invalid choice: 'everything'"),
+        (["--quick", "--sections", "main", "bodies"], "--sections bodies does not run with --quick"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle) -> None:
@@ -59,6 +60,13 @@ def test_plan_is_every_peer_on_every_scenario_and_keys_are_distinct() -> None:
     # Every peer sees the same scene and seed in a run.
     tilts = {(c["seed"], c["rotation"], str(c["surface"])) for c in configs if c["surface_name"] == "tilted" and c["probe"] == "linear"}
     assert len(tilts) == 2 * 3
+
+
+def test_an_unknown_surface_is_refused_not_taken_for_rough() -> None:
+    from studies.errors import StudyConfigError
+
+    with pytest.raises(StudyConfigError, match="unknown benchmark surface 'sphere'"):
+        peer_config("best", "sphere", "linear", "in-plane", 0, Settings())
 
 
 def test_quick_plan_and_sections() -> None:
@@ -176,3 +184,19 @@ def test_report_gives_what_the_probe_can_feel_on_each_body() -> None:
     assert "leans H0 0.62, H2 2.50 deg from the ray-cast ground truth" in report
     del summary["bodies_collision_normal_error_deg"]
     assert "ray-cast ground truth" not in render_report(summary, "protocol", "peers", [])
+
+
+def test_bodies_asked_for_without_anny_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch) -> None:
+    from rusopt_mobo import RusoptError
+    from sim.cli import run_cli
+    from sim.errors import SimError
+    from studies import benchmark_protocol
+    from studies.benchmark import PROG as NAME, main
+    from studies.errors import StudyError
+
+    monkeypatch.setattr(benchmark_protocol, "bodies_available", lambda: False)
+    with pytest.raises(SystemExit) as exc:
+        run_cli(NAME, main, ["--out", str(tmp_path / "o"), "--sections", "bodies"], errors=(SimError, RusoptError, StudyError))
+    assert exc.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "--sections bodies needs the anny bodies" in lines[0], lines
