@@ -31,6 +31,8 @@ least squares of ``|p_i - c - K s_i| - r`` (scipy's trust-region solver, from th
   cluster (there the lean is across the searched axis, so the searched coordinate is right);
 * a small ridge on the curvature: a flat surface's centres of pressure (on a flat face, a step
   with the sign of the tilt, as friction's lean) must not be read as curvature;
+* no curvature along a face axis on which the centre of pressure hardly moves (every reading
+  bearing at the same place): there ``K s`` would only shift the centre;
 * in a 1-D search the unsearched angle is pinned where the search holds it (0, the axis is taken
   as aligned); the circle is still fitted in both angles, since the lean goes in both (on a rough
   phantom it is often across the searched axis).
@@ -84,6 +86,19 @@ sphere 1.88, cylinder 0.79."""
 REFERENCE_OFFSET_MM = 20.0
 r"""The offset the curvature ridge is measured over: half the linear probe's 40 mm array."""
 
+MIN_OFFSET_SPREAD_MM = 2.0
+r"""A curvature column is fitted only where the centre of pressure varies: the SD of the offsets
+along a face axis must reach this, else that column of ``K`` is held at 0. Where every reading
+bears at the same place (the face's end, in a run whose readings bunch away from the normal; the
+unsearched axis of a 1-D search), ``K s`` is a constant and the fit used it as a free shift of the
+centre: a misleading prior's 40 readings bunched 9 deg off a 150 mm sphere, all at the array's
+end (SD 0.3 mm), ran the centre 15 deg off (``studies.priors``, sphere, seed 0). Over best's
+readings of session 6 (the benchmark's phantom cells, 3 seeds, and the anny bodies, 2 seeds), 1-D
+mean error at 10 / 15 / 30 / 50 readings, phantoms 0.20 / 0.21 / 0.19 / 0.12 deg without the rule,
+0.17 / 0.16 / 0.12 / 0.11 with 2 mm; bodies out-plane 0.98 / 1.06 / 1.20 / 1.64 -> 0.93 / 0.92 /
+0.97 / 0.72, in-plane 1.32 / 1.53 / 1.06 / 1.36 -> 1.27 / 1.53 / 1.21 / 1.65; 2-D unchanged
+(its offsets spread on both axes). With 0.5 and 1 mm the 1-D numbers fell between."""
+
 _ANGLES = ("in_plane", "out_plane")
 
 
@@ -95,7 +110,8 @@ class FrictionCircle:
         centre: ``2``: the normal at the target, ``(in_plane, out_plane)`` degrees.
         radius: the friction lean, degrees.
         curvature: ``2 x 2``: how the normal turns per millimetre of centre-of-pressure offset,
-            degrees per millimetre (zeros when fitted without offsets).
+            degrees per millimetre (zeros when fitted without offsets, and in the column of a
+            face axis whose offsets did not spread).
     """
 
     centre: Tensor
@@ -164,11 +180,13 @@ def fit_friction_circle(
     pinned: Mapping[int, float] | None = None,
     radius_penalty: float = RADIUS_PENALTY,
     curvature_penalty: float = CURVATURE_PENALTY,
+    min_offset_spread_mm: float = MIN_OFFSET_SPREAD_MM,
 ) -> FrictionCircle:
     r"""Fit ``p_i = c + K s_i + r u_i`` to force normals (module docstring).
 
     Minimises ``sum_i (|p_i - c - K s_i| - r)^2 + radius_penalty r^2 + curvature_penalty
-    sum (REFERENCE_OFFSET_MM K)^2`` over ``c``, ``K`` (only with ``offsets_mm``) and ``r``.
+    sum (REFERENCE_OFFSET_MM K)^2`` over ``c``, ``K`` (only with ``offsets_mm``, and only its
+    columns whose offsets spread by ``min_offset_spread_mm``) and ``r``.
 
     Args:
         points_deg: ``n x 2`` force normals, degrees, ``n >= 1``.
@@ -177,6 +195,8 @@ def fit_friction_circle(
             angle).
         radius_penalty, curvature_penalty: ``>= 0``; 0 is the plain geometric fit, ill-posed
             for a cluster.
+        min_offset_spread_mm: ``>= 0``; a face axis whose offsets have a smaller SD gets no
+            curvature (:data:`MIN_OFFSET_SPREAD_MM`); 0 fits every column.
 
     Raises:
         InvalidArgumentError: on shapes other than ``n x 2``, non-finite values, a negative
@@ -190,7 +210,7 @@ def fit_friction_circle(
         raise InvalidArgumentError(f"offsets_mm must have the points' shape {tuple(p.shape)}; got {tuple(s.shape)}")
     if not bool(torch.isfinite(p).all()) or (s is not None and not bool(torch.isfinite(s).all())):
         raise InvalidArgumentError("points_deg and offsets_mm must be finite")
-    for name, v in (("radius_penalty", radius_penalty), ("curvature_penalty", curvature_penalty)):
+    for name, v in (("radius_penalty", radius_penalty), ("curvature_penalty", curvature_penalty), ("min_offset_spread_mm", min_offset_spread_mm)):
         if not (np.isfinite(v) and v >= 0.0):
             raise InvalidArgumentError(f"{name} must be finite and >= 0; got {v}")
     pinned = dict(pinned or {})
@@ -200,6 +220,8 @@ def fit_friction_circle(
         raise InvalidArgumentError(f"pinned values must be finite; got {pinned}")
     pts = p.numpy()
     offsets = None if s is None else s.numpy()
+    # An axis on which the face bears at one place carries no curvature, only a shift (above).
+    spread = np.ones(2) if offsets is None else (offsets.std(axis=0) >= min_offset_spread_mm).astype(float)
     free = [j for j in (0, 1) if j not in pinned]
     n_k = 0 if offsets is None else 4
     centre0 = pts.mean(axis=0)
@@ -211,7 +233,7 @@ def fit_friction_circle(
         c = centre0.copy()
         c[free] = q[: len(free)]
         k = q[len(free) : len(free) + n_k]
-        K = k.reshape(2, 2) if n_k else np.zeros((2, 2))
+        K = k.reshape(2, 2) * spread if n_k else np.zeros((2, 2))
         return c, K, float(q[-1])
 
     def residuals(q: np.ndarray) -> np.ndarray:

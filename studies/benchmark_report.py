@@ -322,8 +322,8 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
             if floors:
                 lines += ["", "What the probe can feel: the collision patch's facet on the nominal axis leans "
                           + ", ".join(f"{k.removeprefix('body-')} {v:.2f}" for k, v in sorted(floors.items()))
-                          + " deg from the ray-cast ground truth (`Scene.collision_normal`). A force reading senses the patch, "
-                          "so differences between methods of that size are not resolved by these runs."]
+                          + " deg from the ray-cast ground truth (`Scene.collision_normal`): a force reading senses the patch, "
+                          "not the mesh triangle the ground truth is taken from."]
     if summary.get("ablation"):
         lines += ["", "## Ablation: best with one idea taken out (mean error, deg, main-section scenarios)", ""]
         lines += [f"- `{name}`: {what}." for name, what in ABLATIONS.items()]

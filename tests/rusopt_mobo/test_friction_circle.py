@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import csv
 import math
+import os
 
 import pytest
 import torch
@@ -84,6 +86,39 @@ def test_flat_centres_of_pressure_are_not_read_as_curvature() -> None:
     assert abs(float(fit_friction_circle(points, offsets).centre[0]) + 3.0) < 0.15
 
 
+def test_an_axis_where_the_face_bears_at_one_place_carries_no_curvature() -> None:
+    # Recorded: best's 40 readings under a misleading prior on a 150 mm sphere (studies.priors,
+    # seed 0), bunched 9 deg off the normal, all bearing at the array's end (SD 0.4 mm). There
+    # ``K s`` is a constant: fitted anyway, the along-array curvature shifted the centre 7 deg
+    # past every reading; held at 0, the centre stays among them.
+    path = os.path.join(os.path.dirname(__file__), "data", "sphere_bunched_readings.csv")
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    points = torch.tensor([[float(r["force_normal_in_plane_deg"]), float(r["force_normal_out_plane_deg"])] for r in rows], dtype=torch.double)
+    offsets = torch.tensor([[float(r["cop_x_mm"]), float(r["cop_y_mm"])] for r in rows], dtype=torch.double)
+    assert float(offsets[:, 0].std()) < 0.5
+    mean = points.mean(dim=0)
+    held = fit_friction_circle(points, offsets)
+    assert torch.all(held.curvature[:, 0] == 0.0)
+    assert float((held.centre - mean).norm()) < 1.5
+    free = fit_friction_circle(points, offsets, min_offset_spread_mm=0.0)
+    assert float((free.centre - mean).norm()) > 5.0
+
+
+def test_a_spread_axis_keeps_its_curvature_beside_a_bunched_one() -> None:
+    g = torch.Generator().manual_seed(5)
+    n = 30
+    across = 3.0 * torch.randn(n, generator=g, dtype=torch.double)
+    offsets = torch.stack([19.0 + 0.3 * torch.randn(n, generator=g, dtype=torch.double), across], dim=-1)
+    a = torch.rand(n, generator=g, dtype=torch.double) * 2 * torch.pi
+    bearing = torch.stack([torch.full((n,), -4.0, dtype=torch.double), -5.0 + 0.38 * across], dim=-1)
+    points = bearing + 2.5 * torch.stack([a.cos(), a.sin()], dim=-1)
+    circle = fit_friction_circle(points, offsets)
+    assert torch.all(circle.curvature[:, 0] == 0.0)
+    assert abs(float(circle.curvature[1, 1]) - 0.38) < 0.1
+    assert float((circle.centre - torch.tensor([-4.0, -5.0], dtype=torch.double)).norm()) < 0.5
+
+
 @pytest.mark.parametrize(
     "points, kwargs, match",
     [
@@ -94,6 +129,7 @@ def test_flat_centres_of_pressure_are_not_read_as_curvature() -> None:
         (torch.zeros(2, 2), {"pinned": {1: float("nan")}}, "pinned values must be finite"),
         (torch.zeros(2, 2), {"offsets_mm": torch.zeros(3, 2)}, "offsets_mm"),
         (torch.zeros(2, 2), {"curvature_penalty": float("inf")}, "curvature_penalty"),
+        (torch.zeros(2, 2), {"min_offset_spread_mm": -1.0}, "min_offset_spread_mm"),
     ],
 )
 def test_bad_input_is_refused(points, kwargs, match) -> None:
