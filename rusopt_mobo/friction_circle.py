@@ -92,8 +92,8 @@ along a face axis must reach this, else that column of ``K`` is held at 0. Where
 bears at the same place (the face's end, in a run whose readings bunch away from the normal; the
 unsearched axis of a 1-D search), ``K s`` is a constant and the fit used it as a free shift of the
 centre: a misleading prior's 40 readings bunched 9 deg off a 150 mm sphere, all at the array's
-end (SD 0.3 mm), ran the centre 15 deg off (``studies.priors``, sphere, seed 0). Over best's
-readings of session 6 (the benchmark's phantom cells, 3 seeds, and the anny bodies, 2 seeds), 1-D
+end (SD 0.4 mm), ran the centre 15 deg off (``studies.priors``, sphere, seed 0). Over best's
+readings (commit 1da93e8; the benchmark's phantom cells, 3 seeds, and its anny bodies, 2 seeds), 1-D
 mean error at 10 / 15 / 30 / 50 readings, phantoms 0.20 / 0.21 / 0.19 / 0.12 deg without the rule,
 0.17 / 0.16 / 0.12 / 0.11 with 2 mm; bodies out-plane 0.98 / 1.06 / 1.20 / 1.64 -> 0.93 / 0.92 /
 0.97 / 0.72, in-plane 1.32 / 1.53 / 1.06 / 1.36 -> 1.27 / 1.53 / 1.21 / 1.65; 2-D unchanged

@@ -70,8 +70,9 @@ class Scene(ABC):
         What a flat face pressed at the contact point can feel: the phantoms' boxes are their
         analytic surfaces, so this is :meth:`true_normal`; a mesh scene collides with a convex
         patch whose facet there may lean off the mesh's own normal (the rough phantom's highest
-        bumps, a body's bridged skin), and the angle between the two bounds how close any
-        force-based method can come to the ground truth.
+        bumps, a body's bridged skin): the angle between the two is a gap between what a force
+        reading senses and the ground truth (not a bound on any method's error: a method that
+        averages readings over many poses may land closer).
         """
         return self.true_normal()
 

@@ -77,5 +77,5 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
         }
     # What the probe can feel against the ground truth: the collision geometry's normal where the
     # nominal axis meets it (0 on the box phantoms; a convex patch's facet on meshes and bodies).
-    floor = angle_between_deg(scene.collision_normal(), scene.true_normal())
-    return {"by_budget": by_budget, "collision_normal_error_deg": round(float(floor), 6)}
+    felt = angle_between_deg(scene.collision_normal(), scene.true_normal())
+    return {"by_budget": by_budget, "collision_normal_error_deg": round(float(felt), 6)}
