@@ -97,7 +97,9 @@ readings (commit 1da93e8; the benchmark's phantom cells, 3 seeds, and its anny b
 mean error at 10 / 15 / 30 / 50 readings, phantoms 0.20 / 0.21 / 0.19 / 0.12 deg without the rule,
 0.17 / 0.16 / 0.12 / 0.11 with 2 mm; bodies out-plane 0.98 / 1.06 / 1.20 / 1.64 -> 0.93 / 0.92 /
 0.97 / 0.72, in-plane 1.32 / 1.53 / 1.06 / 1.36 -> 1.27 / 1.53 / 1.21 / 1.65; 2-D unchanged
-(its offsets spread on both axes). With 0.5 and 1 mm the 1-D numbers fell between."""
+(its offsets spread on both axes). Pooled over phantoms and bodies: 0.44 / 0.48 / 0.42 / 0.47
+without the rule, 0.46 / 0.52 / 0.41 / 0.42 with 0.5 mm, 0.51 / 0.52 / 0.46 / 0.42 with 1 mm,
+0.40 / 0.42 / 0.36 / 0.38 with 2 mm."""
 
 _ANGLES = ("in_plane", "out_plane")
 
