@@ -88,3 +88,18 @@ def test_a_given_point_on_the_skin_and_off_it(bodies):
 def test_bad_options_are_body_errors(bodies, kw, message):
     with pytest.raises(BodyError, match=message):
         BodyScene(body=bodies["H0"], **kw)
+
+
+@pytest.mark.parametrize("name", ["H0", "H1"])
+def test_collision_normal_is_what_a_frictionless_reading_feels_on_the_skin(bodies, name):
+    # At the suprapubic point of H0 and H1 the probe, pressed upright without friction or noise,
+    # is pushed back along the collision patch's facet, which leans off the ray-cast ground truth.
+    scene = BodyScene(tissue=FRICTIONLESS, body=bodies[name], region="suprapubic")
+    with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
+        reading = sim.measure(0.0, 0.0)
+    push = -probe_rotation(0.0, 0.0, scene.nominal) @ reading.true_force_n
+    assert angle_between_deg(push, scene.collision_normal()) < 0.05
+    assert angle_between_deg(scene.collision_normal(), scene.true_normal()) > 0.5
+    # With the whole mesh as collision geometry the probe meets the mesh's own triangle.
+    whole = BodyScene(body=bodies[name], region="suprapubic", collision="trimesh")
+    assert np.allclose(whole.collision_normal(), whole.ray_cast_normal())
