@@ -503,8 +503,8 @@ def build_acquisition(
 _GRID_DEFAULT: dict[int, int] = {1: 1001, 2: 101}
 # The refined grid's first level: 1/1000 of the range in 1-D, 1/34 of it a side in 2-D (0.9 deg
 # on the paper's [-15, 15]), finer than the smallest length-scale the GP may take (2.5 % of the
-# range, models.paper_gp); the levels below refine the best five points. The sizes are chosen
-# so that the refinement reaches _REFINE_RESOLUTION in the fewest levels (2 in 1-D, 2 in 2-D).
+# range, models.paper_gp); the levels below refine the best five points, down to
+# _REFINE_RESOLUTION (2 levels in 1-D and in 2-D).
 # The 1-D grid also decides ties where EI is flat (zero far from the data), and the replica's
 # runs, which often meet such plateaus, depend on it: with 401 points instead of 1001 its
 # planar in-plane cell (test_accuracy, 5 seeds) went from 2.29 to 3.52 deg through different
@@ -513,7 +513,7 @@ _GRID_DEFAULT_REFINED: dict[int, int] = {1: 1001, 2: 35}
 _GRID_CHUNK = 4096  # points per batched evaluation: bounds memory for 2-D grids
 _POLISH_STARTS = 5
 # Points per axis of a local grid, spanning +-1 spacing of the level above. Each level costs one
-# batched posterior call (~1.5 ms of fixed overhead at these sizes), so 1-D takes wide levels
+# batched posterior call (2.6 ms of fixed overhead, measured at 50 training points), so 1-D takes wide levels
 # (1/20 of the spacing each); 2-D keeps 11 (121 points per candidate).
 _REFINE_SIDE: dict[int, int] = {1: 41, 2: 11}
 _REFINE_KEEP = 2  # candidates kept after the first refinement level

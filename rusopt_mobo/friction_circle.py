@@ -87,12 +87,15 @@ REFERENCE_OFFSET_MM = 20.0
 r"""The offset the curvature ridge is measured over: half the linear probe's 40 mm array."""
 
 MIN_OFFSET_SPREAD_MM = 2.0
-r"""A curvature column is fitted only where the centre of pressure varies: the SD of the offsets
-along a face axis must reach this, else that column of ``K`` is held at 0. Where every reading
-bears at the same place (the face's end, in a run whose readings bunch away from the normal; the
-unsearched axis of a 1-D search), ``K s`` is a constant and the fit used it as a free shift of the
-centre: a misleading prior's 40 readings bunched 9 deg off a 150 mm sphere, all at the array's
-end (SD 0.4 mm), ran the centre 15 deg off (``studies.priors``, sphere, seed 0). Over best's
+r"""A curvature column is fitted only where the centre of pressure varies: the (population) SD
+of the offsets along a face axis must reach this, else that column of ``K`` is held at 0. Where
+every reading bears at the same place (the face's end, in a run whose readings bunch away from
+the normal; the unsearched axis of a 1-D search), ``K s`` is a constant and the fit used it as a
+free shift of the centre: a misleading prior's 40 readings bunched 9 deg off a 150 mm sphere, all
+at the array's end (along-array SD 0.4 mm), ran the centre 15 deg off (``studies.priors``,
+sphere, seed 0). The threshold is the same on both axes although the face is 40 x 10 mm: in that
+run the across-face SD was 1.9 mm, so both columns are held (a per-axis threshold, such as a
+share of the face, was not tried). Over best's
 readings (commit 1da93e8; the benchmark's phantom cells, 3 seeds, and its anny bodies, 2 seeds), 1-D
 mean error at 10 / 15 / 30 / 50 readings, phantoms 0.20 / 0.21 / 0.19 / 0.12 deg without the rule,
 0.17 / 0.16 / 0.12 / 0.11 with 2 mm; bodies out-plane 0.98 / 1.06 / 1.20 / 1.64 -> 0.93 / 0.92 /

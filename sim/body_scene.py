@@ -191,10 +191,16 @@ class BodyScene(_MeshSurface):
 
     def collision_normal(self) -> np.ndarray:
         """The patch's facet normal on the nominal axis (``collision="patch"``); with the whole
-        mesh or its V-HACD pieces, the mesh's own triangle there (:meth:`ray_cast_normal`)."""
+        mesh, the mesh's own triangle there (:meth:`ray_cast_normal`).
+
+        Raises:
+            SceneError: with ``collision="vhacd"`` (its convex pieces are PyBullet's, not kept).
+        """
         if self.collision == "patch":
             return super().collision_normal()
-        return self.ray_cast_normal()
+        if self.collision == "trimesh":
+            return self.ray_cast_normal()
+        raise SceneError(f"collision_normal is not available for collision={self.collision!r}; allowed: patch, trimesh")
 
     def _collision_shapes(self, client):
         shapes = []

@@ -62,7 +62,7 @@ class Scene(ABC):
     def ray_cast_normal(self) -> np.ndarray:
         """Outward normal of the triangle hit by a ray along the nominal axis (trimesh)."""
         axis = self.nominal[:, 2]
-        return ray_cast_surface(self.surface_mesh, self.contact_point_m, axis)[1]
+        return ray_cast_surface(self.surface_mesh, self.contact_point_m, axis, intersector=self.ray_engine)[1]
 
     def collision_normal(self) -> np.ndarray:
         """``(3,)`` outward normal of the collision geometry where the nominal axis meets it.

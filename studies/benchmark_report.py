@@ -202,19 +202,17 @@ def build_summary(configs: list[dict[str, Any]], store: ResultStore, settings: A
         for cond, rs in sorted(_group(robust, lambda c: c["condition"]).items())
     }
     summary["table1"] = table1_summary(t1)
-    bodies = [r for r in rows if r.config.get("section") == "bodies"]
-    summary["bodies"] = {
-        s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()}
-        for s, rs in sorted(_group(bodies, lambda c: _search(c["rotation"])).items())
-    }
-    # Every peer sees the same scene in a run, so best's rows give each body's contact geometry.
+    bodies = sorted(_group([r for r in rows if r.config.get("section") == "bodies"], lambda c: _search(c["rotation"])).items())
+    summary["bodies"] = {s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()} for s, rs in bodies}
+    # Every peer sees the same scene in a run, so best's rows give each scene's contact geometry;
+    # a 1-D search aligns the frame about its unsearched axis, so each rotation is its own scene.
     summary["bodies_collision_normal_error_deg"] = {
         s: {
-            r.config["surface_name"]: r.result["collision_normal_error_deg"]
+            (r.config["surface_name"] if s == "2-D" else f"{r.config['surface_name']} {r.config['rotation']}"): r.result["collision_normal_error_deg"]
             for r in rs
-            if r.config["peer"] == "best" and "collision_normal_error_deg" in r.result
+            if r.config["peer"] == "best" and r.result.get("collision_normal_error_deg") is not None
         }
-        for s, rs in sorted(_group(bodies, lambda c: _search(c["rotation"])).items())
+        for s, rs in bodies
     }
     ablation = [r for r in rows if r.config.get("section") == "ablation"]
     best_main = [r for r in main if r.config["peer"] == "best"]

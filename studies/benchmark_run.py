@@ -13,6 +13,7 @@ from typing import Any
 
 from rusopt_mobo import SearchSpace
 from sim.control import ControlConfig
+from sim.errors import SceneError
 from sim.frames import angle_between_deg
 from sim.probes import get_probe
 from sim.sensing import NoiseModel
@@ -77,5 +78,8 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
         }
     # What the probe can feel against the ground truth: the collision geometry's normal where the
     # nominal axis meets it (0 on the box phantoms; a convex patch's facet on meshes and bodies).
-    felt = angle_between_deg(scene.collision_normal(), scene.true_normal())
-    return {"by_budget": by_budget, "collision_normal_error_deg": round(float(felt), 6)}
+    try:
+        felt = round(float(angle_between_deg(scene.collision_normal(), scene.true_normal())), 6)
+    except SceneError:  # a collision geometry whose normal is not kept (V-HACD pieces)
+        felt = None
+    return {"by_budget": by_budget, "collision_normal_error_deg": felt}

@@ -88,9 +88,10 @@ def test_flat_centres_of_pressure_are_not_read_as_curvature() -> None:
 
 def test_an_axis_where_the_face_bears_at_one_place_carries_no_curvature() -> None:
     # Recorded: best's 40 readings under a misleading prior on a 150 mm sphere (studies.priors,
-    # seed 0), bunched 9 deg off the normal, all bearing at the array's end (SD 0.4 mm). There
-    # ``K s`` is a constant: fitted anyway, the along-array curvature shifted the centre 7 deg
-    # past every reading; held at 0, the centre stays among them.
+    # seed 0), bunched 9 deg off the normal, all bearing at the array's end (SD 0.4 mm; across
+    # the face 1.9 mm, also under the 2 mm threshold). There ``K s`` is a constant: fitted
+    # anyway, the curvature shifted the centre 7 deg past every reading; held at 0, the centre
+    # stays among them.
     path = os.path.join(os.path.dirname(__file__), "data", "sphere_bunched_readings.csv")
     with open(path, newline="") as fh:
         rows = list(csv.DictReader(fh))
@@ -99,7 +100,7 @@ def test_an_axis_where_the_face_bears_at_one_place_carries_no_curvature() -> Non
     assert float(offsets[:, 0].std()) < 0.5
     mean = points.mean(dim=0)
     held = fit_friction_circle(points, offsets)
-    assert torch.all(held.curvature[:, 0] == 0.0)
+    assert torch.all(held.curvature == 0.0)
     assert float((held.centre - mean).norm()) < 1.5
     free = fit_friction_circle(points, offsets, min_offset_spread_mm=0.0)
     assert float((free.centre - mean).norm()) > 5.0

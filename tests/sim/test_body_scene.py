@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from sim.body_scene import BodyScene
-from sim.errors import BodyError
+from sim.errors import BodyError, SceneError
 from sim.frames import angle_between_deg, angles_for_axis, probe_rotation
 from sim.probes import get_probe
 from sim.sensing import NOISELESS
@@ -100,6 +100,6 @@ def test_collision_normal_is_what_a_frictionless_reading_feels_on_the_skin(bodie
     push = -probe_rotation(0.0, 0.0, scene.nominal) @ reading.true_force_n
     assert angle_between_deg(push, scene.collision_normal()) < 0.05
     assert angle_between_deg(scene.collision_normal(), scene.true_normal()) > 0.5
-    # With the whole mesh as collision geometry the probe meets the mesh's own triangle.
-    whole = BodyScene(body=bodies[name], region="suprapubic", collision="trimesh")
-    assert np.allclose(whole.collision_normal(), whole.ray_cast_normal())
+    # V-HACD's pieces are PyBullet's own: no normal is claimed for them.
+    with pytest.raises(SceneError, match="not available for collision='vhacd'"):
+        BodyScene(body=bodies[name], region="suprapubic", collision="vhacd").collision_normal()

@@ -107,6 +107,8 @@ def test_sphere_collision_normal_follows_the_sphere():
     mesh.apply_translation((0.0, 0.0, -0.15))
     point = np.array([0.15 * math.sin(math.radians(6.0)), 0.0, 0.15 * math.cos(math.radians(6.0)) - 0.15])
     scene = MeshScene(mesh=mesh, point_m=tuple(point))
-    # The patch is the sphere's surface itself (locally convex): its facet is within a facet's
-    # angular size (0.5 deg at 4 mm on a 150 mm sphere) of the analytic normal.
-    assert angle_between_deg(scene.collision_normal(), (point - np.array([0.0, 0.0, -0.15])) / 0.15) < 1.0
+    # The patch is the sphere's surface itself (locally convex): the normal is one of the patch
+    # hull's facets, and within a facet's angular size of the analytic normal.
+    normal = scene.collision_normal()
+    assert np.isclose(np.abs(scene._patch_hull().face_normals @ normal).max(), 1.0)
+    assert angle_between_deg(normal, (point - np.array([0.0, 0.0, -0.15])) / 0.15) < 1.0

@@ -179,9 +179,9 @@ def test_report_gives_what_the_probe_can_feel_on_each_body() -> None:
     summary = {"headline_budget": 15, "headline_note": "n", "methods": {}, "by_search": {}, "peer_wins": [],
                "robustness": {}, "ablation": None, "must_show": [], "settings": {"budgets": [10]},
                "bodies": {"1-D": {"best": stats, "grid": stats}},
-               "bodies_collision_normal_error_deg": {"1-D": {"body-H0": 0.62, "body-H2": 2.5}}}
+               "bodies_collision_normal_error_deg": {"1-D": {"body-H0 in-plane": 0.62, "body-H2 out-plane": 2.5}}}
     report = render_report(summary, "protocol", "peers", [])
-    assert "leans H0 0.62, H2 2.50 deg from the ray-cast ground truth" in report
+    assert "leans H0 in-plane 0.62, H2 out-plane 2.50 deg from the ray-cast ground truth" in report
     del summary["bodies_collision_normal_error_deg"]
     assert "ray-cast ground truth" not in render_report(summary, "protocol", "peers", [])
 
@@ -196,7 +196,7 @@ def test_bodies_asked_for_without_anny_is_one_line_and_exit_2(tmp_path, capsys, 
 
     monkeypatch.setattr(benchmark_protocol, "bodies_available", lambda: False)
     with pytest.raises(SystemExit) as exc:
-        run_cli(NAME, main, ["--out", str(tmp_path / "o"), "--sections", "bodies"], errors=(SimError, RusoptError, StudyError))
+        run_cli(NAME, main, ["--out", str(tmp_path / "o"), "--sections", "bodies", "--overhead-repeats", "0"], errors=(SimError, RusoptError, StudyError))
     assert exc.value.code == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "--sections bodies needs the anny bodies" in lines[0], lines
