@@ -255,6 +255,13 @@ def _cell(v: Any) -> str:
     return "—" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
 
 
+WHY_PEERS_WIN_ON_BODIES = (
+    "the bodies are curved skin, where a flat face rolls and bears off the contact point, and best's friction "
+    "circle must tell the skin's curvature from friction's lean (its weakest case, as on the README's sphere); "
+    "the peers that win there average readings spread over the limits (a sweep, a grid, a GP's best reading) "
+    "rather than fit that model"
+)
+
 WHY_PEERS_WIN: dict[str, str] = {
     "force-model": (
         "on the flat phantom its sweep is symmetric about the normal (the centre of the limits), so "
@@ -316,6 +323,16 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
             lines += ["", f"### {search} searches", "", "| method | " + " | ".join(map(str, budgets)) + " | runs |", "|---|" + "---|" * (len(budgets) + 1)]
             for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
                 lines.append(f"| {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in budgets) + f" | {m['runs']} |")
+            ours = methods.get("best", {}).get("by_budget", {})
+            below = {
+                name: [b for b in budgets if b >= MIN_COMPARED_BUDGET and str(b) in ours and m["by_budget"].get(str(b), {}).get("mean_error_deg", float("inf")) <= ours[str(b)]["mean_error_deg"]]
+                for name, m in sorted(methods.items())
+                if name != "best"
+            }
+            below = {name: bs for name, bs in below.items() if bs}
+            if below:
+                lines += ["", "At or below best here: " + "; ".join(f"`{name}` at {', '.join(map(str, bs))}" for name, bs in below.items())
+                          + f" readings. Why: {WHY_PEERS_WIN_ON_BODIES}."]
             floors = summary.get("bodies_collision_normal_error_deg", {}).get(search)
             if floors:
                 lines += ["", "What the probe can feel: the collision patch's facet on the nominal axis leans "

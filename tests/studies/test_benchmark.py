@@ -174,14 +174,15 @@ def test_bodies_section_runs_every_peer_on_every_body_and_search() -> None:
     assert study_plan(settings, True, ("bodies",)) == []  # not in --quick
 
 
-def test_report_gives_what_the_probe_can_feel_on_each_body() -> None:
+def test_report_gives_where_peers_win_and_what_the_probe_can_feel_on_each_body() -> None:
     stats = {"runs": 1, "by_budget": {"10": {"mean_error_deg": 1.2}}}
     summary = {"headline_budget": 15, "headline_note": "n", "methods": {}, "by_search": {}, "peer_wins": [],
                "robustness": {}, "ablation": None, "must_show": [], "settings": {"budgets": [10]},
-               "bodies": {"1-D": {"best": stats, "grid": stats}},
+               "bodies": {"1-D": {"best": stats, "grid": stats, "paper": {"runs": 1, "by_budget": {"10": {"mean_error_deg": 9.0}}}}},
                "bodies_collision_normal_error_deg": {"1-D": {"body-H0 in-plane": 0.62, "body-H2 out-plane": 2.5}}}
     report = render_report(summary, "protocol", "peers", [])
     assert "leans H0 in-plane 0.62, H2 out-plane 2.50 deg from the ray-cast ground truth" in report
+    assert "At or below best here: `grid` at 10 readings. Why:" in report  # a tie counts; paper is above
     del summary["bodies_collision_normal_error_deg"]
     assert "ray-cast ground truth" not in render_report(summary, "protocol", "peers", [])
 
