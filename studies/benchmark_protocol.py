@@ -33,8 +33,6 @@ Choices, stated once and reported with the study (``summary.json`` ``settings``,
 
 from __future__ import annotations
 
-import importlib.util
-
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -44,6 +42,7 @@ from studies import paper_protocol
 from studies.errors import StudyConfigError
 from studies.methods import ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
+from studies.runtime import bodies_unavailable
 
 PROTOCOL_VERSION = "6"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre. 5: the 2-D acquisition maximiser refines to 2e-3 of the range; runs report the collision normal's error; 3 body seeds. 6: the friction circle fits no curvature along a face axis whose centres of pressure do not spread
 SECTIONS = ("main", "robustness", "table1", "ablation", "bodies")
@@ -209,4 +208,4 @@ def study_plan(settings: Settings, quick: bool, sections: tuple[str, ...] = SECT
 
 def bodies_available() -> bool:
     """Whether the anny bodies can be built (the ``bodies`` extra)."""
-    return importlib.util.find_spec("anny") is not None
+    return bodies_unavailable() is None

@@ -90,17 +90,30 @@ def _group(rows: list[StoredRun], key) -> dict[Any, list[StoredRun]]:
     return out
 
 
+def _at_or_below_best(curves: dict[str, dict[str, float]]) -> list[tuple[str, int, float, float]]:
+    """``(peer, budget, peer error, best error)`` wherever a peer's mean error is at or below
+    ``best``'s at a budget >= ``MIN_COMPARED_BUDGET``; ``curves``: method -> budget -> error."""
+    ours = curves.get("best", {})
+    return [
+        (name, int(b), err, ours[b])
+        for name, curve in curves.items()
+        if name != "best"
+        for b, err in curve.items()
+        if int(b) >= MIN_COMPARED_BUDGET and b in ours and err <= ours[b]
+    ]
+
+
+def _error_curves(methods: dict[str, dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """method -> budget -> mean error, from :func:`method_stats` entries."""
+    return {name: {b: st["mean_error_deg"] for b, st in m["by_budget"].items()} for name, m in methods.items()}
+
+
 def _peer_wins(by_scenario: dict[str, dict[str, dict[str, float]]]) -> list[dict[str, Any]]:
-    wins = []
-    for scenario, methods in by_scenario.items():
-        ours = methods.get("best", {})
-        for name, curve in methods.items():
-            if name == "best":
-                continue
-            for b, err in curve.items():
-                if int(b) >= MIN_COMPARED_BUDGET and b in ours and err <= ours[b]:
-                    wins.append({"scenario": scenario, "peer": name, "budget": int(b), "peer_error_deg": err, "best_error_deg": ours[b]})
-    return wins
+    return [
+        {"scenario": scenario, "peer": peer, "budget": b, "peer_error_deg": err, "best_error_deg": ours}
+        for scenario, methods in by_scenario.items()
+        for peer, b, err, ours in _at_or_below_best(methods)
+    ]
 
 
 def table1_summary(rows: list[StoredRun]) -> dict[str, Any] | None:
@@ -145,13 +158,11 @@ def must_show(summary: dict[str, Any]) -> list[dict[str, Any]]:
         out.append(_check("joint 2-D on the phantoms: mean <= 1.2 deg with <= 30 readings", m <= 1.2, f"mean {m} deg at {b2} readings"))
     else:
         out.append(_check("joint 2-D on the phantoms: mean <= 1.2 deg with <= 30 readings", None, "not run"))
-    losses = []
-    for search, methods in summary["by_search"].items():
-        ours = methods.get("best", {}).get("by_budget", {})
-        for name, s in methods.items():
-            for b, st in s["by_budget"].items():
-                if name != "best" and int(b) >= MIN_COMPARED_BUDGET and b in ours and st["mean_error_deg"] <= ours[b]["mean_error_deg"]:
-                    losses.append(f"{name} {search} at {b} ({st['mean_error_deg']} vs {ours[b]['mean_error_deg']})")
+    losses = [
+        f"{name} {search} at {b} ({err} vs {ours})"
+        for search, methods in summary["by_search"].items()
+        for name, b, err, ours in _at_or_below_best(_error_curves(methods))
+    ]
     compared = any(len(m) > 1 for m in summary["by_search"].values())
     out.append(_check("best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over scenarios)", (not losses) if compared else None,
                       "; ".join(losses) if losses else ("no peer at or below best" if compared else "not run")))
@@ -323,20 +334,16 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
             lines += ["", f"### {search} searches", "", "| method | " + " | ".join(map(str, budgets)) + " | runs |", "|---|" + "---|" * (len(budgets) + 1)]
             for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
                 lines.append(f"| {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in budgets) + f" | {m['runs']} |")
-            ours = methods.get("best", {}).get("by_budget", {})
-            below = {
-                name: [b for b in budgets if b >= MIN_COMPARED_BUDGET and str(b) in ours and m["by_budget"].get(str(b), {}).get("mean_error_deg", float("inf")) <= ours[str(b)]["mean_error_deg"]]
-                for name, m in sorted(methods.items())
-                if name != "best"
-            }
-            below = {name: bs for name, bs in below.items() if bs}
+            below: dict[str, list[int]] = defaultdict(list)
+            for name, b, _, _ in sorted(_at_or_below_best(_error_curves(methods)), key=lambda w: (w[0], w[1])):
+                below[name].append(b)
             if below:
                 lines += ["", "At or below best here: " + "; ".join(f"`{name}` at {', '.join(map(str, bs))}" for name, bs in below.items())
                           + f" readings. Why: {WHY_PEERS_WIN_ON_BODIES}."]
-            floors = summary.get("bodies_collision_normal_error_deg", {}).get(search)
-            if floors:
+            felt = summary.get("bodies_collision_normal_error_deg", {}).get(search)
+            if felt:
                 lines += ["", "What the probe can feel: the collision patch's facet on the nominal axis leans "
-                          + ", ".join(f"{k.removeprefix('body-')} {v:.2f}" for k, v in sorted(floors.items()))
+                          + ", ".join(f"{k.removeprefix('body-')} {v:.2f}" for k, v in sorted(felt.items()))
                           + " deg from the ray-cast ground truth (`Scene.collision_normal`): a force reading senses the patch, "
                           "not the mesh triangle the ground truth is taken from."]
     if summary.get("ablation"):

@@ -17,8 +17,8 @@ import torch
 from torch import Tensor
 
 from rusopt_mobo import EvaluationFailed, SearchSpace
-from rusopt_mobo.objectives import centre_of_pressure_m
 from rusopt_mobo.friction_circle import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY
+from rusopt_mobo.objectives import centre_of_pressure_m
 from rusopt_mobo.residuals import RESIDUALS_KEY
 from sim.errors import MeasurementError
 from sim.probes import ProbeGeometry

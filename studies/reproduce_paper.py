@@ -22,7 +22,6 @@ The protocol and every choice the paper leaves open: :mod:`studies.paper_protoco
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import os
 import sys
@@ -39,7 +38,7 @@ from studies.paper_protocol import PROTOCOL_VERSION, TABLES, Settings, load_pape
 from studies.paper_report import build_summary, cell_runs, render_report, write_runs_csv
 from studies.paper_run import run_paper_config
 from studies.runner import run_study
-from studies.runtime import configure_torch
+from studies.runtime import bodies_unavailable, configure_torch
 from studies.store import ResultStore
 from studies.study_cli import add_executor_arguments, check_executor_arguments, prepare_out
 
@@ -60,15 +59,6 @@ def build_parser() -> OneLineArgumentParser:
     return p
 
 
-def _bodies_available() -> str | None:
-    """Why body scenes cannot be built here, or ``None`` when they can."""
-    if importlib.util.find_spec("sim.bodies") is None:
-        return "sim.bodies is not part of this installation"
-    if importlib.util.find_spec("anny") is None:
-        return "anny is not installed"
-    return None
-
-
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     check_executor_arguments(args)
@@ -77,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     out = prepare_out(args.out)
     settings = replace(Settings(), base_seed=args.seed, budget=args.budget)
     tables = tuple(args.tables)
-    bodies_missing = _bodies_available() if "bodies" in tables else None
+    bodies_missing = bodies_unavailable() if "bodies" in tables else None
     if bodies_missing is not None:
         tables = tuple(t for t in tables if t != "bodies")
     plan = study_plan(settings, args.quick, tables)

@@ -79,8 +79,17 @@ def test_bad_tissue(kw):
 
 
 def test_collision_normal_of_a_box_phantom_is_its_true_normal():
-    scene = TiltedPhantom(tilt_deg=(6.0, -3.0))
+    scene = TiltedPhantom(tilt_deg=(6.0, -3.0), tissue=TissueContact(friction=0.0))
     assert np.allclose(scene.collision_normal(), scene.true_normal())
+    # ... and what a frictionless, noiseless reading is pushed back along, at any pose.
+    from sim.probes import get_probe
+    from sim.sensing import NOISELESS
+    from sim.simulator import ProbeSimulator
+
+    with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
+        reading = sim.measure(2.0, 1.0)
+    push = -probe_rotation(2.0, 1.0, scene.nominal) @ np.asarray(reading.true_force_n)
+    assert angle_between_deg(push, scene.collision_normal()) < 0.05
 
 
 @pytest.mark.parametrize("seed", [2, 3])
