@@ -184,8 +184,8 @@ def render_report(summary: dict[str, Any]) -> str:
         f"spread {s['expert_spread_deg']:g} deg; misleading expert: {s['misleading_offset_deg']:g} deg off the truth, spread "
         f"{s['misleading_spread_deg']:g} deg.",
         "",
-        "Error after k readings = angular error of the GP's recommended pose (posterior-mean argmax) fitted on those k "
-        "readings. Evaluations to 1 / 3 deg = the first k where it is within 1 / 3 deg; a run that never gets there counts "
+        "Error after k readings = angular error of the pose the method returns from those k readings (`best`: the centre "
+        "of their friction circle). Evaluations to 1 / 3 deg = the first k where it is within 1 / 3 deg; a run that never gets there counts "
         "as budget + 1. Mean ± SD over runs.",
         "",
         "| condition | evaluations to 1 deg | reached | evaluations to 3 deg | reached | final error (deg) | prior mean's error (deg) |",

@@ -4,7 +4,7 @@
 :func:`studies.prior_protocol.run_config`, so any executor (serial, processes, Ray) can ship it.
 It builds the scene, draws the demonstrations (or takes the file's), fits the prior, runs the
 default method with or without piBO, and returns a compact JSON result: the final angular error,
-the GP's recommendation after every fit (the convergence curve) and where the prior pointed.
+the method's recommendation after every fit (the convergence curve) and where the prior pointed.
 """
 
 from __future__ import annotations
@@ -64,8 +64,8 @@ def run_prior_config(config: dict[str, Any]) -> dict[str, Any]:
         config: a configuration from :func:`studies.prior_protocol.run_config`.
 
     Returns:
-        ``angular_error_deg`` (final, degrees), ``recommendations`` (the GP's recommended pose and
-        its angular error after each fit), ``evaluations``, ``failed_evaluations``,
+        ``angular_error_deg`` (final, degrees), ``recommendations`` (the method's recommended pose
+        and its angular error after each fit), ``evaluations``, ``failed_evaluations``,
         ``initial_errors_deg`` (angular error of each initial-design pose), ``prior`` (``None``, or
         the fitted prior's mean pose and its angular error) and ``wall_s``.
     """

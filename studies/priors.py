@@ -8,7 +8,7 @@ and with a prior fitted from a misleading expert's (a tight cluster 10 deg off).
 Examples::
 
     python -m studies.priors --quick                       # 2 surfaces x 2 seeds x 3 conditions, budget 20
-    python -m studies.priors --out results/priors          # 4 surfaces x 5 seeds x 3 conditions, budget 40
+    python -m studies.priors --out results/priors          # 4 surfaces x 10 seeds x 3 conditions, budget 40
     python -m studies.priors --demonstrations demos.csv    # the expert condition from a file
     python -m studies.priors --executor ray --workers 8
 
@@ -54,6 +54,10 @@ from studies.study_cli import add_executor_arguments, check_executor_arguments, 
 
 PROG = "python -m studies.priors"
 DEFAULT_OUT = os.path.join("results", "priors")
+DEFAULT_SEEDS = 10
+r"""Runs per surface and condition. The runs' SDs are about as large as their means and the
+sphere's dominate them: at 5 seeds the expert-versus-none ordering of evaluations to 1 deg
+flipped with the seed set (seeds 0-4: 7.8 vs 6.7, seeds 5-9: 6.5 vs 10.5, at commit a383694)."""
 STORE_FILE = "results.sqlite"
 QUICK_SURFACES = ("planar", "tilted")
 
@@ -80,7 +84,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--quick", action="store_true", help="a small version: planar and tilted, 2 seeds, budget 20 (unless given)")
     p.add_argument("--surfaces", nargs="+", type=_surface, default=None, metavar="SURFACE", help=f"surfaces: {', '.join(SURFACES)}, body:NAME[:REGION] (default: all four phantoms/mesh)")
     p.add_argument("--seed", type=seed_int, default=0, help="base seed: run r has seed SEED + r (default: 0)")
-    p.add_argument("--seeds", type=positive_int, default=None, help="runs per surface and condition (default: 5; --quick: 2)")
+    p.add_argument("--seeds", type=positive_int, default=None, help=f"runs per surface and condition (default: {DEFAULT_SEEDS}; --quick: 2)")
     p.add_argument("--budget", type=positive_int, default=None, help=f"force readings per run, every condition (default: {d.budget}; --quick: 20)")
     p.add_argument("--rotation", choices=("in-plane", "out-plane", "both"), default=d.rotation, help="searched angle(s) (default: both)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=d.limits_deg, metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
@@ -160,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = settings_from_args(args)
     surfaces = list(args.surfaces or (QUICK_SURFACES if args.quick else SURFACES))
     surfaces = list(dict.fromkeys(surfaces))
-    n_seeds = args.seeds or (2 if args.quick else 5)
+    n_seeds = args.seeds or (2 if args.quick else DEFAULT_SEEDS)
     seeds = [args.seed + r for r in range(n_seeds)]
     _check_file_covers(settings, surfaces, seeds[0])
     prepare_out(args.out)
