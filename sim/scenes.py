@@ -11,6 +11,7 @@ import math
 import os
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import trimesh
@@ -80,13 +81,10 @@ class Scene(ABC):
     def _collision_shapes(self, client) -> list[tuple[int, tuple, tuple]]:
         """``[(collision shape id, base position, base orientation), ...]`` in ``client``."""
 
-    @property
+    @cached_property
     def ray_engine(self):
-        """A cached trimesh ray intersector on :attr:`surface_mesh` (Embree when installed)."""
-        engine = getattr(self, "_ray_engine", None)
-        if engine is None:
-            engine = self._ray_engine = ray_intersector(self.surface_mesh)
-        return engine
+        """A trimesh ray intersector on :attr:`surface_mesh` (Embree when installed), built once."""
+        return ray_intersector(self.surface_mesh)
 
     def build(self, client) -> list[int]:
         """Create the scene as static bodies in a PyBullet client; returns their body ids."""
@@ -208,11 +206,9 @@ class _MeshSurface(Scene):
         """The mesh the collision patch is cut from (a subclass may hand a local crop)."""
         return self.surface_mesh
 
-    def _patch_hull(self) -> trimesh.Trimesh:
-        """The collision patch: the convex hull described in the class docstring (cached)."""
-        hull = getattr(self, "_hull", None)
-        if hull is not None:
-            return hull
+    @cached_property
+    def patch_hull(self) -> trimesh.Trimesh:
+        """The collision patch: the convex hull described in the class docstring, built once."""
         mesh = self._patch_mesh()
         c = self.contact_point_m
         n = self.nominal[:, 2]  # nominal probe axis (into the body)
@@ -232,11 +228,10 @@ class _MeshSurface(Scene):
             raise SceneError("fewer than 3 mesh vertices lie near the contact point")
         top = verts[near]
         pts = np.vstack([top, top + PRISM_THICKNESS_M * n])
-        self._hull = trimesh.convex.convex_hull(pts)
-        return self._hull
+        return trimesh.convex.convex_hull(pts)
 
     def _collision_shapes(self, client):
-        hull = self._patch_hull()
+        hull = self.patch_hull
         centre = hull.vertices.mean(axis=0)
         shape = client.createCollisionShape(client.GEOM_MESH, vertices=(hull.vertices - centre).tolist())
         return [(shape, tuple(centre), (0.0, 0.0, 0.0, 1.0))]
@@ -244,7 +239,7 @@ class _MeshSurface(Scene):
     def collision_normal(self) -> np.ndarray:
         """Outward normal of the collision patch's facet on the nominal axis through the contact."""
         n = self.nominal[:, 2]  # into the body
-        return ray_cast_surface(self._patch_hull(), self.contact_point_m, n)[1]
+        return ray_cast_surface(self.patch_hull, self.contact_point_m, n)[1]
 
 
 @dataclass

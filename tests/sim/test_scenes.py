@@ -119,5 +119,5 @@ def test_sphere_collision_normal_follows_the_sphere():
     # The patch is the sphere's surface itself (locally convex): the normal is one of the patch
     # hull's facets, and within a facet's angular size of the analytic normal.
     normal = scene.collision_normal()
-    assert np.isclose(np.abs(scene._patch_hull().face_normals @ normal).max(), 1.0)
+    assert np.isclose(np.abs(scene.patch_hull.face_normals @ normal).max(), 1.0)
     assert angle_between_deg(normal, (point - np.array([0.0, 0.0, -0.15])) / 0.15) < 1.0
