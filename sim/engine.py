@@ -10,9 +10,10 @@ from __future__ import annotations
 
 import os
 import sys
-
-
 from contextlib import contextmanager
+from typing import TypeVar
+
+_Owner = TypeVar("_Owner", bound="ClientOwner")
 
 
 @contextmanager
@@ -44,4 +45,38 @@ def connect(gui: bool = False):
         return bullet_client.BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
 
 
-__all__ = ["pybullet", "bullet_client", "connect"]
+class ClientOwner:
+    """The lifecycle of an object that owns one PyBullet client in ``self._client``.
+
+    A context manager whose exit (or :meth:`close`, or garbage collection) disconnects the client
+    once; the simulators (:class:`sim.simulator.ProbeSimulator`, :class:`sim.robot.ArmSimulator`)
+    share it.
+    """
+
+    _client = None
+
+    def close(self) -> None:
+        """Disconnect the PyBullet client (a no-op once closed)."""
+        if self._client is not None:
+            try:
+                self._client.disconnect()
+            except Exception:  # already disconnected
+                pass
+            self._client = None
+
+    def __enter__(self: _Owner) -> _Owner:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        self.close()
+
+    @property
+    def client(self):
+        """The PyBullet client (for rendering and tests); ``None`` once closed."""
+        return self._client
+
+
+__all__ = ["pybullet", "bullet_client", "connect", "ClientOwner"]

@@ -42,7 +42,7 @@ import numpy as np
 import trimesh
 
 from sim.control import ControlConfig
-from sim.engine import connect, pybullet
+from sim.engine import ClientOwner, connect, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
@@ -192,7 +192,7 @@ def probe_urdf(arm: ArmModel, probe: ProbeGeometry, directory: str) -> str:
     return path
 
 
-class ArmSimulator:
+class ArmSimulator(ClientOwner):
     """A probe on a 7-DoF arm against one scene, in its own PyBullet client.
 
     Args:
@@ -346,29 +346,6 @@ class ArmSimulator:
             ms=(time.perf_counter() - t0) * 1e3,
             angles_deg=(float(in_plane_deg), float(out_plane_deg)),
         )
-
-    def close(self) -> None:
-        """Disconnect the PyBullet client."""
-        if getattr(self, "_client", None) is not None:
-            try:
-                self._client.disconnect()
-            except Exception:  # already disconnected
-                pass
-            self._client = None
-
-    def __enter__(self) -> ArmSimulator:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        self.close()
-
-    @property
-    def client(self):
-        """The PyBullet client (for rendering and tests)."""
-        return self._client
 
     # -- internals --------------------------------------------------------------------------------
     def _servo(self, q: list[float]) -> None:

@@ -19,7 +19,7 @@ import numpy as np
 import trimesh
 
 from sim.control import ControlConfig
-from sim.engine import connect, pybullet
+from sim.engine import ClientOwner, connect, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
@@ -32,7 +32,7 @@ _PRISMATIC, _SENSOR = 0, 1  # joint (= link) indices of the rig
 APPROACH_GAP_M = 5e-4  # the probe starts this far short of first contact
 
 
-class ProbeSimulator:
+class ProbeSimulator(ClientOwner):
     """A probe, its controller and sensor against one scene, in its own PyBullet client.
 
     Args:
@@ -167,29 +167,6 @@ class ProbeSimulator:
             ms=(time.perf_counter() - t0) * 1e3,
             angles_deg=(float(in_plane_deg), float(out_plane_deg)),
         )
-
-    def close(self) -> None:
-        """Disconnect the PyBullet client."""
-        if getattr(self, "_client", None) is not None:
-            try:
-                self._client.disconnect()
-            except Exception:  # already disconnected
-                pass
-            self._client = None
-
-    def __enter__(self) -> ProbeSimulator:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self) -> None:
-        self.close()
-
-    @property
-    def client(self):
-        """The PyBullet client (for rendering and tests)."""
-        return self._client
 
     # -- internals --------------------------------------------------------------------------------
     def read_sensor(self, in_plane_deg: float, out_plane_deg: float) -> Wrench:
