@@ -26,7 +26,9 @@ import os
 import sys
 
 import numpy as np
+import torch
 
+from rusopt_mobo.objectives import centre_of_pressure_m
 from sim.cli import OneLineArgumentParser, fail, nonnegative_float, run_cli, seed_int
 from sim.errors import MeasurementError
 from sim.probes import PROBES, get_probe
@@ -60,7 +62,7 @@ def sweep(mus: list[float], tilts_deg: np.ndarray, probes: list[str], progress: 
                                 continue
                             f, m = r.true_force_n, tip_torque_nm(r, probe)
                             lateral = f[0] if axis == "in-plane" else f[1]
-                            cop = (-m[1] / f[2]) if axis == "in-plane" else (m[0] / f[2])
+                            cop = float(centre_of_pressure_m(torch.as_tensor([*f, *m], dtype=torch.double))[0 if axis == "in-plane" else 1])
                             rows.append(
                                 {
                                     "probe": probe_name,

@@ -1,0 +1,71 @@
+"""The friction study (studies.friction): the sliding law, its symmetry, repeatability, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from studies.friction import main, sweep
+
+TILTS = np.array([-12.0, -6.0, 6.0, 12.0])
+
+
+@pytest.fixture(scope="module")
+def rows() -> list[dict]:
+    return sweep([0.0, 0.1], TILTS, ["linear"], progress=False)
+
+
+def _pick(rows: list[dict], mu: float, axis: str) -> dict[float, dict]:
+    return {r["tilt_deg"]: r for r in rows if r["friction"] == mu and r["axis"] == axis and not r["failed"]}
+
+
+@pytest.mark.parametrize("axis", ["in-plane", "out-plane"])
+def test_without_friction_the_ratio_is_tan_theta(rows, axis) -> None:
+    got = _pick(rows, 0.0, axis)
+    assert set(got) == set(TILTS)
+    for t, r in got.items():
+        assert r["lateral_over_axial"] == pytest.approx(math.tan(math.radians(t)), rel=0.05)
+
+
+@pytest.mark.parametrize("axis", ["in-plane", "out-plane"])
+def test_with_friction_the_ratio_follows_the_sliding_law_and_is_odd_in_the_tilt(rows, axis) -> None:
+    got = _pick(rows, 0.1, axis)
+    for t, r in got.items():
+        law = math.tan(math.radians(t) - math.atan(0.1) * np.sign(t))
+        assert r["lateral_over_axial"] == pytest.approx(law, abs=0.01)
+        # Mirrored tilts give mirrored readings on the flat phantom.
+        assert r["lateral_over_axial"] == pytest.approx(-got[-t]["lateral_over_axial"], abs=0.005)
+        assert r["cop_offset_mm"] == pytest.approx(-got[-t]["cop_offset_mm"], abs=0.5)
+    # Friction takes lateral force away: smaller than the frictionless tan(theta) at every tilt.
+    free = _pick(rows, 0.0, axis)
+    assert all(abs(got[t]["lateral_over_axial"]) < abs(free[t]["lateral_over_axial"]) for t in got)
+
+
+def test_the_flat_face_bears_on_its_edge_on_the_side_of_the_tilt(rows) -> None:
+    got = _pick(rows, 0.1, "in-plane")
+    # 40 mm array: the centre of pressure is at an end, its sign set by the tilt's.
+    assert abs(got[6.0]["cop_offset_mm"]) > 15.0
+    assert np.sign(got[6.0]["cop_offset_mm"]) == np.sign(got[12.0]["cop_offset_mm"]) != np.sign(got[-6.0]["cop_offset_mm"])
+
+
+def test_the_sweep_repeats_run_to_run(rows) -> None:
+    again = sweep([0.0, 0.1], TILTS, ["linear"], progress=False)
+    assert again == rows
+
+
+def test_cli_writes_its_outputs_and_refuses_a_bad_out_directory(tmp_path, capsys) -> None:
+    out = tmp_path / "friction"
+    assert main(["--quick", "--mu", "0.05", "--probe", "linear", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["failed"] == 0 and summary["law_rms_error"]["linear/mu=0.05"] < 0.01
+    assert {"friction.png", "friction.csv", "summary.json", "report.md"} <= {p.name for p in out.iterdir()}
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    with pytest.raises(SystemExit) as exc:
+        main(["--quick", "--mu", "0.05", "--out", str(blocker / "sub")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "writable" in err[0]
