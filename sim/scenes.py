@@ -325,10 +325,10 @@ class MeshScene(_MeshSurface):
                 f"contact point {p.round(4).tolist()} m is {dist[0] * 1e3:.1f} mm from the mesh {self.source}; "
                 f"allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm of its surface"
             )
-        self._engine = ray_intersector(self.mesh)
         down = np.array([0.0, 0.0, -1.0])
         try:
-            hit, normal, _ = ray_cast_surface(self.mesh, p, down, intersector=self._engine)
+            # The first use of the cached intersector (Scene.ray_engine): built once per scene.
+            hit, normal, _ = ray_cast_surface(self.mesh, p, down, intersector=self.ray_engine)
         except SceneError:
             raise SceneError(f"contact point {p.round(4).tolist()} m: no surface of {self.source} above or below it") from None
         if normal[2] <= 0.0:

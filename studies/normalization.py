@@ -64,9 +64,11 @@ def run_normalization(
         stop_tol_deg: if given, also stop when the posterior's recommended pose has moved less
             than this over ``patience`` iterations (:class:`rusopt_mobo.ConvergenceStop`).
         patience: iterations of the stopping rule.
-        track_recommendations: also record the angular error of the GP's recommended pose after
-            every fit (``recommendations``: ``evaluations``, ``angles_deg``,
-            ``angular_error_deg``), for convergence curves. Costs one posterior-mean maximisation per iteration.
+        track_recommendations: also record the angular error of the method's recommended pose
+            after every fit (``recommendations``: ``evaluations``, ``angles_deg``,
+            ``angular_error_deg``), for convergence curves. Costs one recommendation per
+            iteration (``best``: a friction-circle fit; ``recommend="posterior"``: a
+            posterior-mean maximisation).
         prior: optional piBO guidance over the searched angles (:class:`rusopt_mobo.PriorGuidance`):
             a prior-informed initial design and prior-weighted acquisitions.
         callback: called with each evaluation (progress bars).

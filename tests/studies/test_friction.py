@@ -33,11 +33,12 @@ def test_without_friction_the_ratio_is_tan_theta(rows, axis) -> None:
 @pytest.mark.parametrize("axis", ["in-plane", "out-plane"])
 def test_with_friction_the_ratio_follows_the_sliding_law_and_is_odd_in_the_tilt(rows, axis) -> None:
     got = _pick(rows, 0.1, axis)
+    assert set(got) == set(TILTS)
     for t, r in got.items():
         law = math.tan(math.radians(t) - math.atan(0.1) * np.sign(t))
-        assert r["lateral_over_axial"] == pytest.approx(law, abs=0.01)
+        assert r["lateral_over_axial"] == pytest.approx(law, abs=1e-3)
         # Mirrored tilts give mirrored readings on the flat phantom.
-        assert r["lateral_over_axial"] == pytest.approx(-got[-t]["lateral_over_axial"], abs=0.005)
+        assert r["lateral_over_axial"] == pytest.approx(-got[-t]["lateral_over_axial"], abs=1e-4)
         assert r["cop_offset_mm"] == pytest.approx(-got[-t]["cop_offset_mm"], abs=0.5)
     # Friction takes lateral force away: smaller than the frictionless tan(theta) at every tilt.
     free = _pick(rows, 0.0, axis)
