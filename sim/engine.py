@@ -55,6 +55,18 @@ class ClientOwner:
 
     _client = None
 
+    @contextmanager
+    def _connected(self, gui: bool = False):
+        """Connect ``self._client`` for the body of a ``with`` (an ``__init__`` building the
+        scene); if that body raises, disconnect before the error propagates, so that a
+        half-built simulator leaves no client behind."""
+        self._client = connect(gui)
+        try:
+            yield self._client
+        except BaseException:
+            self.close()
+            raise
+
     def close(self) -> None:
         """Disconnect the PyBullet client (a no-op once closed)."""
         if self._client is not None:

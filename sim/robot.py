@@ -42,7 +42,7 @@ import numpy as np
 import trimesh
 
 from sim.control import ControlConfig
-from sim.engine import ClientOwner, connect, pybullet
+from sim.engine import ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
@@ -221,37 +221,36 @@ class ArmSimulator(ClientOwner):
         self.scene, self.probe, self.arm = scene, probe, arm
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
-        self._client = connect(gui)
-        c = self._client
-        c.setGravity(*GRAVITY)
-        c.setTimeStep(self.control.timestep_s)
-        c.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=1)
-        self.surface_ids = scene.build(c)
-        self._samples = probe.face_samples()
-        offset = np.asarray(base_offset_m, dtype=float)
-        if offset.shape != (3,) or not np.all(np.isfinite(offset)) or np.linalg.norm(offset[:2]) < 0.2:
-            raise RobotError(f"base offset must be three finite numbers, at least 0.2 m to the side of the contact point; got {list(np.ravel(offset))}")
-        self.base_position = scene.contact_point_m + offset
-        yaw = math.atan2(-offset[1], -offset[0])
-        self.base_orientation = tuple(c.getQuaternionFromEuler((0.0, 0.0, yaw)))
-        with tempfile.TemporaryDirectory() as tmp:
-            self.rig_id = c.loadURDF(probe_urdf(arm, probe, tmp), self.base_position.tolist(), self.base_orientation, useFixedBase=True)
-        names = [c.getJointInfo(self.rig_id, j)[1].decode() for j in range(c.getNumJoints(self.rig_id))]
-        self.sensor_joint = names.index("ft_sensor")
-        self.arm_joints = [j for j in range(c.getNumJoints(self.rig_id)) if c.getJointInfo(self.rig_id, j)[2] == pybullet.JOINT_REVOLUTE]
-        info = [c.getJointInfo(self.rig_id, j) for j in self.arm_joints]
-        self._lower = [i[8] for i in info]
-        self._upper = [i[9] for i in info]
-        self._ranges = [u - lo for lo, u in zip(self._lower, self._upper)]
-        self._flange_link = self.sensor_joint - 1
-        for j in range(-1, c.getNumJoints(self.rig_id)):
-            c.changeDynamics(self.rig_id, j, linearDamping=0.0, angularDamping=0.0, lateralFriction=1.0)
-        c.changeDynamics(self.rig_id, self.sensor_joint, jointDamping=0.0)
-        c.setJointMotorControl2(self.rig_id, self.sensor_joint, pybullet.POSITION_CONTROL, targetPosition=0.0, force=1e4)
-        c.enableJointForceTorqueSensor(self.rig_id, self.sensor_joint, enableSensor=True)
-        for j, q in zip(self.arm_joints, arm.rest_pose):
-            c.resetJointState(self.rig_id, j, q)
-        self.reset(seed)
+        with self._connected(gui) as c:
+            c.setGravity(*GRAVITY)
+            c.setTimeStep(self.control.timestep_s)
+            c.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=1)
+            self.surface_ids = scene.build(c)
+            self._samples = probe.face_samples()
+            offset = np.asarray(base_offset_m, dtype=float)
+            if offset.shape != (3,) or not np.all(np.isfinite(offset)) or np.linalg.norm(offset[:2]) < 0.2:
+                raise RobotError(f"base offset must be three finite numbers, at least 0.2 m to the side of the contact point; got {list(np.ravel(offset))}")
+            self.base_position = scene.contact_point_m + offset
+            yaw = math.atan2(-offset[1], -offset[0])
+            self.base_orientation = tuple(c.getQuaternionFromEuler((0.0, 0.0, yaw)))
+            with tempfile.TemporaryDirectory() as tmp:
+                self.rig_id = c.loadURDF(probe_urdf(arm, probe, tmp), self.base_position.tolist(), self.base_orientation, useFixedBase=True)
+            names = [c.getJointInfo(self.rig_id, j)[1].decode() for j in range(c.getNumJoints(self.rig_id))]
+            self.sensor_joint = names.index("ft_sensor")
+            self.arm_joints = [j for j in range(c.getNumJoints(self.rig_id)) if c.getJointInfo(self.rig_id, j)[2] == pybullet.JOINT_REVOLUTE]
+            info = [c.getJointInfo(self.rig_id, j) for j in self.arm_joints]
+            self._lower = [i[8] for i in info]
+            self._upper = [i[9] for i in info]
+            self._ranges = [u - lo for lo, u in zip(self._lower, self._upper)]
+            self._flange_link = self.sensor_joint - 1
+            for j in range(-1, c.getNumJoints(self.rig_id)):
+                c.changeDynamics(self.rig_id, j, linearDamping=0.0, angularDamping=0.0, lateralFriction=1.0)
+            c.changeDynamics(self.rig_id, self.sensor_joint, jointDamping=0.0)
+            c.setJointMotorControl2(self.rig_id, self.sensor_joint, pybullet.POSITION_CONTROL, targetPosition=0.0, force=1e4)
+            c.enableJointForceTorqueSensor(self.rig_id, self.sensor_joint, enableSensor=True)
+            for j, q in zip(self.arm_joints, arm.rest_pose):
+                c.resetJointState(self.rig_id, j, q)
+            self.reset(seed)
 
     # -- Gymnasium-style API -------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> None:

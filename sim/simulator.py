@@ -19,7 +19,7 @@ import numpy as np
 import trimesh
 
 from sim.control import ControlConfig
-from sim.engine import ClientOwner, connect, pybullet
+from sim.engine import ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
@@ -57,16 +57,15 @@ class ProbeSimulator(ClientOwner):
         self.probe = probe
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
-        self._client = connect(gui)
-        c = self._client
-        c.setGravity(*GRAVITY)
-        c.setTimeStep(self.control.timestep_s)
-        c.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=1)
-        self.surface_ids = scene.build(c)
-        self._samples = probe.face_samples()
-        self.rig_id = self._build_rig()
-        self._probe_com = np.array([0.0, 0.0, probe.sensor_offset_m - probe.body_height_m / 2])
-        self.reset(seed)
+        with self._connected(gui) as c:
+            c.setGravity(*GRAVITY)
+            c.setTimeStep(self.control.timestep_s)
+            c.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=1)
+            self.surface_ids = scene.build(c)
+            self._samples = probe.face_samples()
+            self.rig_id = self._build_rig()
+            self._probe_com = np.array([0.0, 0.0, probe.sensor_offset_m - probe.body_height_m / 2])
+            self.reset(seed)
 
     # -- Gymnasium-style API -------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> None:
