@@ -13,7 +13,12 @@ import sys
 from contextlib import contextmanager
 from typing import TypeVar
 
+import numpy as np
+
 _Owner = TypeVar("_Owner", bound="ClientOwner")
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+r"""World gravity, m/s^2 (z up)."""
 
 
 @contextmanager
@@ -56,12 +61,16 @@ class ClientOwner:
     _client = None
 
     @contextmanager
-    def _connected(self, gui: bool = False):
+    def _connected(self, gui: bool, timestep_s: float):
         """Connect ``self._client`` for the body of a ``with`` (an ``__init__`` building the
-        scene); if that body raises, disconnect before the error propagates, so that a
+        scene), with the simulators' world: :data:`GRAVITY`, the step, 50 solver iterations and
+        cone friction. If the body raises, disconnect before the error propagates, so that a
         half-built simulator leaves no client behind."""
         self._client = connect(gui)
         try:
+            self._client.setGravity(*GRAVITY)
+            self._client.setTimeStep(timestep_s)
+            self._client.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=1)
             yield self._client
         except BaseException:
             self.close()
@@ -91,4 +100,4 @@ class ClientOwner:
         return self._client
 
 
-__all__ = ["pybullet", "bullet_client", "connect", "ClientOwner"]
+__all__ = ["pybullet", "bullet_client", "connect", "ClientOwner", "GRAVITY"]

@@ -42,7 +42,7 @@ import numpy as np
 import trimesh
 
 from sim.control import ControlConfig
-from sim.engine import ClientOwner, pybullet
+from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
@@ -50,7 +50,6 @@ from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, wrench_from_ft_state
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
-GRAVITY = np.array([0.0, 0.0, -9.81])
 #: Where the arm's base stands relative to the contact point (world frame), metres.
 BASE_OFFSET_M = np.array([0.0, -0.55, -0.10])
 #: Reachability tolerances of the flange pose.
@@ -221,10 +220,7 @@ class ArmSimulator(ClientOwner):
         self.scene, self.probe, self.arm = scene, probe, arm
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
-        with self._connected(gui) as c:
-            c.setGravity(*GRAVITY)
-            c.setTimeStep(self.control.timestep_s)
-            c.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=1)
+        with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._samples = probe.face_samples()
             offset = np.asarray(base_offset_m, dtype=float)

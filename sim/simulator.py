@@ -19,14 +19,13 @@ import numpy as np
 import trimesh
 
 from sim.control import ControlConfig
-from sim.engine import ClientOwner, pybullet
+from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, ft_sensor_wrench, wrench_from_ft_state
 
-GRAVITY = np.array([0.0, 0.0, -9.81])
 WRIST_MASS_KG = 0.3
 _PRISMATIC, _SENSOR = 0, 1  # joint (= link) indices of the rig
 APPROACH_GAP_M = 5e-4  # the probe starts this far short of first contact
@@ -57,10 +56,7 @@ class ProbeSimulator(ClientOwner):
         self.probe = probe
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
-        with self._connected(gui) as c:
-            c.setGravity(*GRAVITY)
-            c.setTimeStep(self.control.timestep_s)
-            c.setPhysicsEngineParameter(numSolverIterations=50, enableConeFriction=1)
+        with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._samples = probe.face_samples()
             self.rig_id = self._build_rig()
