@@ -270,7 +270,7 @@ WHY_PEERS_WIN_ON_BODIES = (
     "the bodies are curved skin, where a flat face rolls and bears off the contact point, and best's friction "
     "circle must tell the skin's curvature from friction's lean (its weakest case, as on the README's sphere); "
     "its acquisition puts most readings on one side of the normal, so the face bears on one side more often "
-    "(in best's 2-D body runs 61-75 % of the readings bear on the same half of the array, 53-57 % on the "
+    "(in best's 2-D body runs 61-75 % of the readings bear on the same half of the array, 53-57 % on the flat "
     "phantoms; README, 'Bodies') and the circle's centre leans towards the normal under that side; "
     "the peers that win there average readings spread over the limits (a symmetric sweep, a grid, a GP's best "
     "reading) rather than fit that model"
