@@ -37,6 +37,11 @@ least squares of ``|p_i - c - K s_i| - r`` (scipy's trust-region solver, from th
   as aligned); the circle is still fitted in both angles, since the lean goes in both (on a rough
   phantom it is often across the searched axis).
 
+The recommendation then clips the centre into the bracket the readings' centres of pressure put
+the normal in (:mod:`rusopt_mobo.pressure_bracket`): which end of the face bears is geometry,
+which friction does not move, and it holds where the model above does not (a face bridging a dip
+or bearing at an end of the array in most readings, as on the anny bodies).
+
 :func:`friction_circle_recommendation` does this for a run's history, as
 ``run_bo(recommend="friction-circle")``. It needs no model of the objective: the acquisition that
 chose the readings is unchanged.
@@ -53,6 +58,7 @@ from scipy.optimize import least_squares
 from torch import Tensor
 
 from rusopt_mobo.errors import InvalidArgumentError
+from rusopt_mobo.pressure_bracket import pressure_brackets
 from rusopt_mobo.search_space import SearchSpace
 
 FORCE_NORMAL_KEY = "force_normal_deg"
@@ -256,19 +262,27 @@ def fit_friction_circle(
     )
 
 
-def friction_circle_recommendation(history: Sequence[Any], space: SearchSpace) -> Tensor:
+def friction_circle_recommendation(history: Sequence[Any], space: SearchSpace, bracket: bool = True) -> Tensor:
     r"""The searched angles of the friction circle's centre over a run's readings, in the bounds.
 
     Args:
         history: the run's :class:`rusopt_mobo.Evaluation` records (their info carries
             :data:`FORCE_NORMAL_KEY` and, optionally, :data:`PRESSURE_CENTRE_KEY`).
         space: the search space; in 1-D the unsearched angle is pinned at 0.
+        bracket: clip each searched angle of the centre into the readings' centre-of-pressure
+            bracket (:mod:`rusopt_mobo.pressure_bracket`; only with centres of pressure, and
+            only on a face axis where the face bore on an edge). ``False``: the centre as fitted.
 
     Returns:
         A ``d`` double tensor in ``space.names`` order, clipped to the bounds.
     """
-    circle = fit_friction_circle(force_normals_of(history), pressure_centres_of(history), pinned=pinned_angles(space))
-    x = torch.stack([circle.centre[_ANGLES.index(name)] for name in space.names])
+    offsets = pressure_centres_of(history)
+    circle = fit_friction_circle(force_normals_of(history), offsets, pinned=pinned_angles(space))
+    centre = {name: float(circle.centre[_ANGLES.index(name)]) for name in space.names}
+    if bracket and offsets is not None:
+        for name, b in pressure_brackets(history, space.names, PRESSURE_CENTRE_KEY).items():
+            centre[name] = b.clip(centre[name])
+    x = torch.tensor([centre[name] for name in space.names], dtype=torch.double)
     bounds = space.bounds_deg
     return torch.minimum(torch.maximum(x, bounds[0]), bounds[1])
 

@@ -36,11 +36,12 @@ from rusopt_mobo.stopping import BOState, StoppingRule
 Objective = Callable[[Tensor], float | tuple[float, Mapping[str, Any]]]
 r"""``objective(x_deg (d,)) -> value`` or ``(value, info)``; larger values are better."""
 
-RECOMMENDATIONS: tuple[str, ...] = ("observed", "posterior", "residuals", "friction-circle")
+RECOMMENDATIONS: tuple[str, ...] = ("observed", "posterior", "residuals", "friction-circle", "friction-circle-unbracketed")
 r"""What :func:`run_bo` returns as ``x_deg``: the best observed pose, the posterior mean's
 argmax, where a GP per reported residual expects them to vanish
 (:mod:`rusopt_mobo.residuals`), or the centre of the readings' friction circle
-(:mod:`rusopt_mobo.friction_circle`)."""
+(:mod:`rusopt_mobo.friction_circle`), clipped into the readings' centre-of-pressure bracket
+(:mod:`rusopt_mobo.pressure_bracket`) or, ``-unbracketed``, as fitted."""
 
 INITIAL_DESIGNS: tuple[str, ...] = ("uniform", "sobol")
 r"""How :func:`run_bo` draws its initial poses."""
@@ -260,7 +261,10 @@ def run_bo(
             least (:func:`rusopt_mobo.residuals.residual_recommendation`);
             ``"friction-circle"`` the centre of the circle through the readings' force normals
             (the objective's info ``"force_normal_deg"``,
-            :func:`rusopt_mobo.friction_circle.friction_circle_recommendation`).
+            :func:`rusopt_mobo.friction_circle.friction_circle_recommendation`), clipped into
+            the bracket the readings' centres of pressure put the normal in (info
+            ``"centre_of_pressure_mm"``, where reported); ``"friction-circle-unbracketed"``
+            the centre as fitted.
         stopping: an optional rule checked after each fit, before proposing. With a rule the
             loop also computes the recommendation after every fit
             (``BOState.recommendations``), one extra grid maximisation per iteration (and, with
@@ -306,7 +310,7 @@ def run_bo(
         if evaluation.failed is None:  # fail at the first reading, not after the whole run
             if recommend == "residuals":
                 residuals_of([evaluation])
-            elif recommend == "friction-circle":
+            elif recommend.startswith("friction-circle"):
                 force_normals_of([evaluation])
         history.append(evaluation)
         if callback is not None:
@@ -342,8 +346,8 @@ def run_bo(
     def recommendation(model: Model, train_X: Tensor, iteration: int) -> Tensor:
         nonlocal residual_state
         rec_seed = _seed_for(seed, "rec", iteration)
-        if recommend == "friction-circle":
-            return friction_circle_recommendation(history, space)
+        if recommend.startswith("friction-circle"):
+            return friction_circle_recommendation(history, space, bracket=recommend == "friction-circle")
         if recommend != "residuals":
             return maximize_acquisition(PosteriorMean(model), bounds, seed=rec_seed)
         with torch.random.fork_rng():

@@ -19,7 +19,9 @@ Choices, stated once and reported with the study (``summary.json`` ``settings``,
 * **Ablation section.** ``best`` with one idea taken out (:data:`studies.methods.ABLATIONS`) on
   the main section's scenarios and seeds, compared with ``best``'s main-section runs; the
   variants are not peers. Variants that change only 1-D searches
-  (:data:`studies.methods.ONE_D_ABLATIONS`) skip the 2-D ones.
+  (:data:`studies.methods.ONE_D_ABLATIONS`) skip the 2-D ones. The variants made for the bodies
+  (:data:`studies.methods.BODY_ABLATIONS`) also run on the bodies section's scenarios and seeds
+  when that section runs, compared with ``best``'s body runs.
 * **Bodies section** (when the ``bodies`` extra, anny, is installed; not in ``--quick``). Every
   peer on the anny bodies H0, H1 and H2 at the suprapubic region (the paper's bladder scan), the
   linear probe, the three searches, ``body_runs`` seeds each. A 1-D search holds the unsearched
@@ -40,11 +42,11 @@ import numpy as np
 
 from studies import paper_protocol
 from studies.errors import StudyConfigError
-from studies.methods import ABLATIONS, ONE_D_ABLATIONS
+from studies.methods import ABLATIONS, BODY_ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
 from studies.runtime import bodies_unavailable
 
-PROTOCOL_VERSION = "6"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre. 5: the 2-D acquisition maximiser refines to 2e-3 of the range; runs report the collision normal's error; 3 body seeds. 6: the friction circle fits no curvature along a face axis whose centres of pressure do not spread
+PROTOCOL_VERSION = "7"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre. 5: the 2-D acquisition maximiser refines to 2e-3 of the range; runs report the collision normal's error; 3 body seeds. 6: the friction circle fits no curvature along a face axis whose centres of pressure do not spread
 SECTIONS = ("main", "robustness", "table1", "ablation", "bodies")
 BODIES = ("H0", "H1", "H2")
 BODY_REGION = "suprapubic"
@@ -193,6 +195,11 @@ def study_plan(settings: Settings, quick: bool, sections: tuple[str, ...] = SECT
             for rotation in ROTATIONS:
                 for r in range(settings.body_runs):
                     configs += [peer_config(p, f"body-{body}", "linear", rotation, r, settings, section="bodies") for p in peers]
+    if "ablation" in sections and "best" in peers and "bodies" in sections and not quick and bodies_available():
+        for body in BODIES:
+            for rotation in ROTATIONS:
+                for r in range(settings.body_runs):
+                    configs += [peer_config(v, f"body-{body}", "linear", rotation, r, settings, section="ablation") for v in BODY_ABLATIONS]
     if "ablation" in sections and "best" in peers:
         for surface in surfaces:
             for probe in probes:

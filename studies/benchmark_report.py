@@ -8,7 +8,9 @@ and ``overhead_ratio_vs_botorch_default`` (how many times faster than BoTorch's 
 ``best``'s loop is at 50 points, 1-D); ``must_show`` (each target, measured, holds or not);
 ``peer_wins`` (where a peer's mean error is at or below ``best``'s at a budget >= 10);
 ``ablation`` (``best`` and its variants with one idea taken out, per search, on the main
-section's scenarios; ``None`` if the section did not run); ``bodies`` (every peer per search on
+section's scenarios; ``None`` if the section did not run); ``ablation_bodies`` (the same for
+:data:`studies.methods.BODY_ABLATIONS` on the bodies section's scenarios; ``None`` without them);
+``bodies`` (every peer per search on
 the anny bodies; empty if the section did not run) and ``bodies_collision_normal_error_deg``
 (per search and body, the angle between the collision patch's normal at the contact and the
 ground truth: what a force reading can sense there). The targets are checked on the main section.
@@ -88,6 +90,20 @@ def _group(rows: list[StoredRun], key) -> dict[Any, list[StoredRun]]:
     for r in rows:
         out[key(r.config)].append(r)
     return out
+
+
+def _on_body(config: dict[str, Any]) -> bool:
+    return config.get("surface", {}).get("kind") == "body"
+
+
+def _ablation_stats(best: list[StoredRun], variants: list[StoredRun], h: int) -> dict[str, dict[str, Any]] | None:
+    """``{search: {variant or "best": stats}}`` of ``best``'s runs and its variants' on the same scenarios."""
+    if not variants:
+        return None
+    return {
+        s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()}
+        for s, rs in sorted(_group(best + variants, lambda c: _search(c["rotation"])).items())
+    }
 
 
 def _at_or_below_best(curves: dict[str, dict[str, float]]) -> list[tuple[str, int, float, float]]:
@@ -225,16 +241,12 @@ def build_summary(configs: list[dict[str, Any]], store: ResultStore, settings: A
         }
         for s, rs in bodies
     }
-    ablation = [r for r in rows if r.config.get("section") == "ablation"]
+    ablation = [r for r in rows if r.config.get("section") == "ablation" and not _on_body(r.config)]
     best_main = [r for r in main if r.config["peer"] == "best"]
-    summary["ablation"] = (
-        {
-            s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()}
-            for s, rs in sorted(_group(best_main + ablation, lambda c: _search(c["rotation"])).items())
-        }
-        if ablation
-        else None
-    )
+    summary["ablation"] = _ablation_stats(best_main, ablation, h)
+    body_ablation = [r for r in rows if r.config.get("section") == "ablation" and _on_body(r.config)]
+    best_bodies = [r for r in rows if r.config.get("section") == "bodies" and r.config["peer"] == "best"]
+    summary["ablation_bodies"] = _ablation_stats(best_bodies, body_ablation, h)
     summary["overhead"] = overhead
     at50 = next((o for o in overhead or [] if o["dim"] == 1 and o["points"] == 50), None)
     summary["overhead_at_50_points"] = at50
@@ -350,10 +362,13 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
                           + ", ".join(f"{k.removeprefix('body-')} {v:.2f}" for k, v in sorted(felt.items()))
                           + " deg from the ray-cast ground truth (`Scene.collision_normal`): a force reading senses the patch, "
                           "not the mesh triangle the ground truth is taken from."]
-    if summary.get("ablation"):
-        lines += ["", "## Ablation: best with one idea taken out (mean error, deg, main-section scenarios)", ""]
-        lines += [f"- `{name}`: {what}." for name, what in ABLATIONS.items()]
-        for search, methods in summary["ablation"].items():
+    for key, where in (("ablation", "main-section scenarios"), ("ablation_bodies", "the bodies section's scenarios")):
+        if not summary.get(key):
+            continue
+        lines += ["", f"## Ablation: best with one idea taken out (mean error, deg, {where})", ""]
+        if key == "ablation":
+            lines += [f"- `{name}`: {what}." for name, what in ABLATIONS.items()]
+        for search, methods in summary[key].items():
             budgets = sorted({int(b) for m in methods.values() for b in m["by_budget"]})
             lines += ["", f"{search} searches:", "", "| variant | " + " | ".join(map(str, budgets)) + " |", "|---|" + "---|" * len(budgets)]
             for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):

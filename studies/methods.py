@@ -51,6 +51,10 @@ def _with_params(m: Method, **params: Any) -> dict[str, Any]:
 
 
 _ABLATION_TABLE: dict[str, tuple[str, Callable[["Method"], dict[str, Any]]]] = {
+    "best-unbracketed": (
+        "the friction circle's centre returned as fitted, not clipped into the readings' centre-of-pressure bracket",
+        lambda m: {"recommend": "friction-circle-unbracketed"},
+    ),
     "best-residuals": (
         "the pose where a GP per signed residual expects them to vanish returned instead of the friction circle's centre",
         lambda m: {"recommend": "residuals"},
@@ -83,6 +87,9 @@ r"""``best`` with one idea taken out, by name: what each variant changes (the be
 ONE_D_ABLATIONS = frozenset({"best-both-axes"})
 r"""Ablations that differ from ``best`` only in 1-D searches (a joint search counts both axes)."""
 
+BODY_ABLATIONS = ("best-unbracketed",)
+r"""Ablations the benchmark also runs on the bodies, where the idea they take out was made for."""
+
 
 @dataclass(frozen=True)
 class Method:
@@ -94,8 +101,8 @@ class Method:
         objective_params: its parameters.
         acquisition: registered acquisition name.
         acquisition_options: options for the acquisition factory.
-        recommend: ``"observed"`` (the paper), ``"posterior"``, ``"residuals"`` or
-            ``"friction-circle"`` (``run_bo``'s ``recommend``).
+        recommend: ``"observed"`` (the paper), ``"posterior"``, ``"residuals"``,
+            ``"friction-circle"`` or ``"friction-circle-unbracketed"`` (``run_bo``'s ``recommend``).
         residual_params: the residuals' parameters where they differ from the objective's
             (``None``: the objective's).
         n_init: initial poses.
@@ -163,7 +170,8 @@ def get_method(
         acquisition: override the method's acquisition with a registered name.
         probe: the probe (sets the centre-of-pressure levers of ``best``).
         recommend: override the returned pose: ``"observed"``, ``"posterior"``,
-            ``"friction-circle"`` or ``"residuals"`` (objectives with residuals only).
+            ``"friction-circle"``, ``"friction-circle-unbracketed"`` or ``"residuals"``
+            (objectives with residuals only).
         rotation: the searched rotation (``SearchSpace.rotation``). A 1-D ``best`` search then
             counts only the terms of the face axis it rotates (``axes`` of
             :func:`rusopt_mobo.centre_of_pressure_objective`); ``None`` counts both axes.

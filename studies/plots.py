@@ -16,7 +16,8 @@ from botorch.acquisition import ExpectedImprovement, LogExpectedImprovement  # n
 
 from rusopt_mobo import BOResult  # noqa: E402
 from rusopt_mobo.acquisition import build_acquisition  # noqa: E402
-from rusopt_mobo.friction_circle import fit_friction_circle, force_normals_of, pinned_angles, pressure_centres_of  # noqa: E402
+from rusopt_mobo.friction_circle import PRESSURE_CENTRE_KEY, fit_friction_circle, force_normals_of, pinned_angles, pressure_centres_of  # noqa: E402
+from rusopt_mobo.pressure_bracket import pressure_brackets  # noqa: E402
 
 _LOG_EI_RANGE = 30.0  # natural-log units of EI shown below its maximum (13 decades)
 
@@ -31,7 +32,8 @@ def plot_bo_run(
     """GP posterior (mean, 2 sd), observations and the returned pose of a 1-D run.
 
     A run that returns the friction circle's centre gets a panel on the right: every reading's
-    force normal (in-plane vs out-plane), the fitted circle and its centre, and the true normal.
+    force normal (in-plane vs out-plane), the fitted circle and its centre, the centre-of-pressure
+    bracket the returned pose is clipped into, and the true normal.
 
     Args:
         result: the BO result (1-D search space).
@@ -42,7 +44,7 @@ def plot_bo_run(
             model in a panel below (where the loop would probe next).
     """
     panels = 2 if acquisition is not None and result.model is not None else 1
-    circle = result.recommendation == "friction-circle" and any(e.failed is None for e in result.history)
+    circle = result.recommendation.startswith("friction-circle") and any(e.failed is None for e in result.history)
     fig = plt.figure(figsize=(7.0 + 4.5 * circle, 4.0 + 2.0 * (panels - 1)), dpi=120)
     grid_spec = fig.add_gridspec(panels, 1 + circle, height_ratios=[2, 1][:panels], width_ratios=[7.0, 4.5][: 1 + circle])
     axes = np.array([[fig.add_subplot(grid_spec[i, 0])] for i in range(panels)])
@@ -108,7 +110,16 @@ def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None) ->
     ax.scatter(p[:, 0], p[:, 1], color="k", s=14, zorder=3, label="force normals (one per reading)")
     ax.plot(centre[0] + circle.radius * np.cos(t), centre[1] + circle.radius * np.sin(t), color="C3", lw=1,
             label=f"fitted circle (r = {circle.radius:.2f} deg)")
-    ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre (returned)")
+    ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre")
+    if result.recommendation == "friction-circle":
+        for name, b in pressure_brackets(result.history, result.space.names, PRESSURE_CENTRE_KEY).items():
+            line = ax.axvline if name == "in_plane" else ax.axhline
+            for k, edge in enumerate(e for e in (b.low, b.high) if np.isfinite(e)):
+                line(edge, color="C1", ls="--", lw=1, label="centre-of-pressure bracket" if k == 0 else None)
+    if result.x_deg is not None:
+        returned = dict(zip(result.space.names, (float(v) for v in result.x_deg)))
+        pose = [returned.get("in_plane", centre[0]), returned.get("out_plane", centre[1])]
+        ax.scatter([pose[0]], [pose[1]], color="C1", marker="+", s=90, zorder=5, label="returned pose")
     if true_deg is not None:
         truth = (true_deg, 0.0) if result.space.names[0] == "in_plane" else (0.0, true_deg)
         ax.scatter([truth[0]], [truth[1]], facecolors="none", edgecolors="C2", s=90, lw=2, zorder=4, label="true normal")

@@ -1,0 +1,155 @@
+r"""Bracket the normal by which end of the face bears: the sign of the centre of pressure.
+
+A flat face pressed onto a surface at a tilt bears on the edge that the tilt turns into the
+skin; the centre of pressure (from the wrist moment,
+:func:`rusopt_mobo.objectives.centre_of_pressure_m`) is then on that side of the tip, and it
+changes side only where the face passes the normal. With the probe frame of ``sim.frames``
+(``R = N R_x(out_plane) R_y(in_plane)``), a positive in-plane turn moves the face's ``+x`` end
+away from the skin and its ``-x`` end into it, and a positive out-plane turn moves the ``+y``
+edge into it, so a reading past the normal in the in-plane angle bears at ``x < 0``, and one
+past it in the out-plane angle at ``y > 0`` (:data:`BEARING_SIGN`;
+``tests/studies/test_force_objective.py`` checks it on the simulator). Each reading therefore
+says on which side of its own pose the normal lies, and the readings together bracket it: the
+thresholds that fewest readings contradict (:func:`pressure_bracket`).
+
+The side a face bears on is geometry: friction leans the force, not where it acts (it acts in
+the face plane and adds no moment about the axes in it), and a face bridging a dip in the skin
+flips from one rim to the other where it passes the rims' plane. So the bracket holds where the
+friction circle's model does not: on the anny bodies, whose collision patch makes the face
+bridge or bear at an end of the array in most readings, the circle's centre fell outside the
+bracket by 1-2 deg along the array (its curvature term traded off against friction's lean), and
+clipping it into the bracket
+(:func:`rusopt_mobo.friction_circle.friction_circle_recommendation`) took best's 2-D error over best's
+recorded body readings from 2.12 / 2.20 / 2.32 / 2.23 / 2.51 to 1.92 / 1.67 / 1.51 / 1.25 /
+1.17 deg at 10 / 15 / 20 / 30 / 50 readings; on the flat phantoms, where the circle is right,
+its centre is inside the bracket and nothing moves (README, 'Bodies').
+
+A face axis along which no reading bears :data:`MIN_EDGE_REACH_MM` or more from the tip gives no
+bracket: a convex probe's tip rolls along its array, so its centre of pressure there stays
+within 1-3 mm of the tip, where its sign is the sensor's noise and the moment of friction at a
+contact below the face plane, not which side bears (clipping on it took the convex probe's
+2-D error on the tilted phantom from 0.04 to 0.5 deg).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+import torch
+from torch import Tensor
+
+from rusopt_mobo.errors import InvalidArgumentError
+
+BEARING_SIGN: Mapping[str, float] = {"in_plane": -1.0, "out_plane": 1.0}
+r"""Sign of the centre-of-pressure offset along the angle's face axis (``x`` for in-plane, ``y``
+for out-plane) of a reading whose angle is past the normal (module docstring)."""
+
+FACE_AXIS: Mapping[str, int] = {"in_plane": 0, "out_plane": 1}
+r"""The face axis (``0``: ``x``, along the array; ``1``: ``y``, across it) an angle turns the
+face about the other of."""
+
+MIN_EDGE_REACH_MM = 4.0
+r"""A face axis brackets only if some reading's centre of pressure is at least this far from the
+tip along it (millimetres): where the face bears on an edge. The linear probe's readings reach
+19-20 mm along its 40 mm array and 4-5 mm across its 10 mm width; the convex probe's 1-3 mm along
+its curved array (module docstring)."""
+
+
+@dataclass(frozen=True)
+class PressureBracket:
+    r"""Where readings' centres of pressure put the normal on one angle.
+
+    Attributes:
+        low, high: the bracket, degrees (``-inf`` / ``inf`` where no reading bounds that side).
+        disagreements: how many readings a threshold inside the bracket contradicts (0 when the
+            readings separate cleanly).
+        readings: how many readings counted (those with a non-zero offset).
+    """
+
+    low: float
+    high: float
+    disagreements: int
+    readings: int
+
+    def clip(self, angle_deg: float) -> float:
+        """The angle moved into the bracket (unchanged if inside)."""
+        return float(min(max(angle_deg, self.low), self.high))
+
+
+def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[float] | Tensor, bearing_sign: float) -> PressureBracket:
+    r"""The thresholds on one angle that fewest readings' centre-of-pressure signs contradict.
+
+    A reading at angle ``a`` whose offset ``s`` has ``bearing_sign * s > 0`` says the normal is
+    below ``a``; ``< 0``, above. A threshold ``t`` contradicts the readings above it that say
+    "below" and those below it that say "above"; the bracket is the hull of the gaps between
+    distinct sorted angles with the fewest contradictions.
+
+    Args:
+        angles_deg: ``n`` angles of the readings on the bracketed axis, degrees.
+        offsets_mm: ``n`` centre-of-pressure offsets along that angle's face axis, millimetres.
+        bearing_sign: :data:`BEARING_SIGN` of the angle, ``+1`` or ``-1``.
+
+    Returns:
+        The :class:`PressureBracket`; ``(-inf, inf)`` when no reading has a non-zero offset.
+
+    Raises:
+        InvalidArgumentError: on mismatched or non-finite inputs, or a ``bearing_sign`` other than
+            ``+-1``.
+    """
+    a = torch.as_tensor(angles_deg, dtype=torch.double).reshape(-1).numpy()
+    s = torch.as_tensor(offsets_mm, dtype=torch.double).reshape(-1).numpy()
+    if a.shape != s.shape:
+        raise InvalidArgumentError(f"angles_deg and offsets_mm must match; got {a.size} and {s.size} values")
+    if not (np.isfinite(a).all() and np.isfinite(s).all()):
+        raise InvalidArgumentError("angles_deg and offsets_mm must be finite")
+    if bearing_sign not in (1.0, -1.0):
+        raise InvalidArgumentError(f"bearing_sign must be +1 or -1; got {bearing_sign}")
+    says_below = bearing_sign * s
+    keep = says_below != 0.0
+    order = np.argsort(a[keep], kind="stable")
+    angle, below = a[keep][order], says_below[keep][order] > 0.0
+    if angle.size == 0:
+        return PressureBracket(-np.inf, np.inf, 0, 0)
+    # A threshold in gap k has the first k sorted readings below it: each of those that says the
+    # normal is below it contradicts it, as does each reading above it that says "above".
+    wrong_low = np.r_[0, np.cumsum(below)]  # readings below the threshold that say "below"
+    wrong_high = np.r_[np.cumsum((~below)[::-1])[::-1], 0]  # readings above it that say "above"
+    wrong = wrong_low + wrong_high
+    # Readings at the same angle (the maximiser returns a pose again) have no gap between them.
+    real = np.r_[True, angle[1:] > angle[:-1], True]
+    wrong = np.where(real, wrong, np.iinfo(np.int64).max)
+    gaps = np.flatnonzero(wrong == wrong.min())
+    edges = np.r_[-np.inf, angle, np.inf]
+    return PressureBracket(float(edges[gaps.min()]), float(edges[gaps.max() + 1]), int(wrong.min()), int(angle.size))
+
+
+def pressure_brackets(history: Sequence[Any], names: Sequence[str], offsets_key: str, min_edge_reach_mm: float = MIN_EDGE_REACH_MM) -> dict[str, PressureBracket]:
+    r"""The bracket of each searched angle from a run's readings (none where the face never bears on an edge).
+
+    Args:
+        history: :class:`rusopt_mobo.Evaluation` records; failed ones and those without an
+            offset in their info are skipped.
+        names: the searched angles (``"in_plane"``, ``"out_plane"``), in the order of each
+            record's ``x_deg``.
+        offsets_key: the info key of the centre of pressure ``(x, y)``, millimetres.
+        min_edge_reach_mm: :data:`MIN_EDGE_REACH_MM`.
+
+    Returns:
+        ``{name: PressureBracket}`` for the angles whose face axis some reading bears
+        ``min_edge_reach_mm`` along; empty without offsets.
+    """
+    rows = [(e.x_deg, e.info[offsets_key]) for e in history if e.failed is None and offsets_key in (e.info or {})]
+    if not rows:
+        return {}
+    x = torch.stack([torch.as_tensor(r[0], dtype=torch.double).reshape(-1) for r in rows])
+    s = torch.stack([torch.as_tensor(r[1], dtype=torch.double).reshape(-1) for r in rows])
+    out = {}
+    for i, name in enumerate(names):
+        if name not in FACE_AXIS:
+            raise InvalidArgumentError(f"unknown angle {name!r}; allowed: {', '.join(FACE_AXIS)}")
+        along = s[:, FACE_AXIS[name]]
+        if float(along.abs().max()) >= min_edge_reach_mm:
+            out[name] = pressure_bracket(x[:, i], along, BEARING_SIGN[name])
+    return out
