@@ -84,7 +84,8 @@ def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[
     A reading at angle ``a`` whose offset ``s`` has ``bearing_sign * s > 0`` says the normal is
     below ``a``; ``< 0``, above. A threshold ``t`` contradicts the readings above it that say
     "below" and those below it that say "above"; the bracket is the hull of the gaps between
-    distinct sorted angles with the fewest contradictions.
+    distinct sorted angles with the fewest contradictions (gaps apart, as readings that
+    contradict each other give, make a wide bracket: such readings constrain little).
 
     Args:
         angles_deg: ``n`` angles of the readings on the bracketed axis, degrees.

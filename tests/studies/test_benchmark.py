@@ -174,6 +174,29 @@ def test_bodies_section_runs_every_peer_on_every_body_and_search() -> None:
     assert study_plan(settings, True, ("bodies",)) == []  # not in --quick
 
 
+def test_the_body_ablations_run_on_the_bodies_beside_best_and_are_reported_apart(monkeypatch) -> None:
+    from studies import benchmark_protocol
+    from studies.benchmark_protocol import BODIES, ROTATIONS, study_plan
+    from studies.methods import ABLATIONS, BODY_ABLATIONS
+
+    monkeypatch.setattr(benchmark_protocol, "bodies_available", lambda: True)
+    settings = Settings()
+    on_bodies = [c for c in study_plan(settings, False, ("ablation", "bodies")) if c["section"] == "ablation" and c["surface"]["kind"] == "body"]
+    assert set(BODY_ABLATIONS) <= set(ABLATIONS)
+    assert {c["peer"] for c in on_bodies} == set(BODY_ABLATIONS)
+    assert len(on_bodies) == len(BODIES) * len(ROTATIONS) * settings.body_runs * len(BODY_ABLATIONS)
+    # Only with the bodies section: an ablation asked for alone stays on the phantoms.
+    assert all(c["surface"]["kind"] != "body" for c in study_plan(settings, False, ("ablation",)))
+    assert all(c["surface"]["kind"] != "body" for c in study_plan(settings, True, ("ablation", "bodies")))
+    stats = {"runs": 1, "by_budget": {"10": {"mean_error_deg": 1.2}}}
+    summary = {"headline_budget": 15, "headline_note": "n", "methods": {}, "by_search": {}, "peer_wins": [],
+               "robustness": {}, "ablation": {"1-D": {"best": stats}}, "must_show": [], "settings": {"budgets": [10]},
+               "ablation_bodies": {"2-D": {"best": stats, "best-unbracketed": {"runs": 1, "by_budget": {"10": {"mean_error_deg": 2.5}}}}}}
+    report = render_report(summary, "protocol", "peers", [])
+    assert "## Ablation: best with one idea taken out (mean error, deg, the bodies section's scenarios)" in report
+    assert "| best-unbracketed | 2.5 |" in report.split("the bodies section's scenarios")[1]
+
+
 def test_report_gives_where_peers_win_and_what_the_probe_can_feel_on_each_body() -> None:
     stats = {"runs": 1, "by_budget": {"10": {"mean_error_deg": 1.2}}}
     summary = {"headline_budget": 15, "headline_note": "n", "methods": {}, "by_search": {}, "peer_wins": [],

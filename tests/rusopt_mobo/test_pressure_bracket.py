@@ -1,0 +1,137 @@
+"""The centre-of-pressure bracket: which side of each reading the normal lies on, from where the face bears."""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+
+import pytest
+import torch
+
+from rusopt_mobo import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY, Evaluation, InvalidArgumentError, SearchSpace, friction_circle_recommendation
+from rusopt_mobo.pressure_bracket import BEARING_SIGN, MIN_EDGE_REACH_MM, PressureBracket, pressure_bracket, pressure_brackets
+
+
+def _flat_face_offsets(angles, normal: float, sign: float, half_mm: float = 19.0) -> list[float]:
+    """A flat face on a plane: it bears at the end its tilt turns into the skin."""
+    return [sign * half_mm * math.copysign(1.0, a - normal) for a in angles]
+
+
+@pytest.mark.parametrize("name", ["in_plane", "out_plane"])
+def test_clean_readings_bracket_the_normal_between_the_nearest_opposite_ones(name) -> None:
+    angles = [-12.0, -7.0, -2.5, 1.0, 4.0, 9.0]
+    b = pressure_bracket(angles, _flat_face_offsets(angles, -1.2, BEARING_SIGN[name]), BEARING_SIGN[name])
+    assert (b.low, b.high, b.disagreements, b.readings) == (-2.5, 1.0, 0, 6)
+    # Read with the wrong bearing sign, half the readings contradict any threshold, fewest at both
+    # ends: the bracket spans them and constrains nothing.
+    flipped = pressure_bracket(angles, _flat_face_offsets(angles, -1.2, BEARING_SIGN[name]), -BEARING_SIGN[name])
+    assert (flipped.low, flipped.high, flipped.disagreements) == (-math.inf, math.inf, 3)
+
+
+def test_one_contradicting_reading_is_outvoted() -> None:
+    angles = [-9.0, -6.0, -3.0, -1.0, 2.0, 5.0, 8.0]
+    offsets = _flat_face_offsets(angles, 0.5, 1.0)
+    offsets[1] = -offsets[1]  # a reading far below the normal that says it is above it
+    b = pressure_bracket(angles, offsets, 1.0)
+    assert (b.low, b.high, b.disagreements) == (-1.0, 2.0, 1)
+
+
+def test_readings_all_on_one_side_bound_it_from_that_side_only() -> None:
+    angles = [3.0, 5.0, 8.0]
+    b = pressure_bracket(angles, _flat_face_offsets(angles, -4.0, 1.0), 1.0)
+    assert b.low == -math.inf and b.high == 3.0
+    assert b.clip(1.0) == 1.0 and b.clip(6.0) == 3.0
+
+
+def test_readings_at_one_angle_open_no_gap_between_them() -> None:
+    # Two readings at the same pose that bear on opposite ends (noise at the normal): a threshold
+    # cannot sit between them, so the bracket is the gaps either side, not the zero-width one.
+    angles = [-4.0, 0.0, 0.0, 4.0]
+    b = pressure_bracket(angles, [-19.0, -19.0, 19.0, 19.0], 1.0)
+    assert (b.low, b.high, b.disagreements) == (-4.0, 4.0, 1)
+
+
+def test_zero_offsets_say_nothing() -> None:
+    b = pressure_bracket([1.0, 2.0], [0.0, 0.0], 1.0)
+    assert b == PressureBracket(-math.inf, math.inf, 0, 0)
+
+
+@pytest.mark.parametrize(
+    "angles, offsets, sign, match",
+    [
+        ([0.0, 1.0], [1.0], 1.0, "must match"),
+        ([0.0, float("nan")], [1.0, 1.0], 1.0, "finite"),
+        ([0.0], [float("inf")], 1.0, "finite"),
+        ([0.0], [1.0], 0.0, "bearing_sign"),
+    ],
+)
+def test_bad_input_is_refused(angles, offsets, sign, match) -> None:
+    with pytest.raises(InvalidArgumentError, match=match):
+        pressure_bracket(angles, offsets, sign)
+
+
+def _reading(i: int, x, normal, cop, failed: str | None = None) -> Evaluation:
+    info = {} if failed else {FORCE_NORMAL_KEY: list(normal), PRESSURE_CENTRE_KEY: list(cop)}
+    return Evaluation(index=i, x_deg=torch.tensor(x, dtype=torch.double), value=None if failed else 0.0, info=info, failed=failed)
+
+
+def test_an_axis_whose_face_never_bears_on_an_edge_gives_no_bracket() -> None:
+    # A convex tip rolls along its array: offsets of a millimetre or two, whose sign is noise.
+    xs = [[-6.0, -6.0], [-2.0, 3.0], [2.0, -3.0], [6.0, 6.0]]
+    cops = [[1.5, 4.8], [0.4, -4.9], [-0.5, 4.7], [-1.2, -4.9]]
+    hist = [_reading(i, x, x, c) for i, (x, c) in enumerate(zip(xs, cops))] + [_reading(4, [0.0, 0.0], None, None, failed="lost contact")]
+    got = pressure_brackets(hist, ("in_plane", "out_plane"), PRESSURE_CENTRE_KEY)
+    assert set(got) == {"out_plane"} and got["out_plane"].readings == 4
+    assert max(abs(c[0]) for c in cops) < MIN_EDGE_REACH_MM
+    with pytest.raises(InvalidArgumentError, match="unknown angle"):
+        pressure_brackets(hist, ("tilt",), PRESSURE_CENTRE_KEY)
+    assert pressure_brackets(hist, ("in_plane",), "no-such-key") == {}
+
+
+def _recorded_body_run() -> tuple[list[Evaluation], tuple[float, float]]:
+    # best's 50 readings of a benchmark body run (anny H0, suprapubic, linear probe, 2-D, seed 0;
+    # commit 7449698), and the ray-cast normal of that scene (in-plane, out-plane, degrees).
+    path = os.path.join(os.path.dirname(__file__), "data", "body_h0_2d_readings.csv")
+    with open(path, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    hist = [
+        _reading(
+            i,
+            [float(r["in_plane_deg"]), float(r["out_plane_deg"])],
+            [float(r["force_normal_in_plane_deg"]), float(r["force_normal_out_plane_deg"])],
+            [float(r["cop_x_mm"]), float(r["cop_y_mm"])],
+        )
+        for i, r in enumerate(rows)
+    ]
+    return hist, (5.8056, -0.0420)
+
+
+def test_on_a_recorded_body_run_the_bracket_pulls_the_circle_s_centre_to_the_normal() -> None:
+    # On the body the face bears at an end of the array in most readings; the circle's curvature
+    # term trades off against friction's lean and its centre lands 1.9 deg past the normal along
+    # the array, outside the bracket the centres of pressure give.
+    hist, truth = _recorded_body_run()
+    space = SearchSpace("both", (-15.0, 15.0))
+    free = friction_circle_recommendation(hist, space, bracket=False)
+    held = friction_circle_recommendation(hist, space)
+    t = torch.tensor(truth, dtype=torch.double)
+    assert float((free - t).norm()) > 1.8
+    assert float((held - t).norm()) < 1.1
+    b = pressure_brackets(hist, space.names, PRESSURE_CENTRE_KEY)["in_plane"]
+    assert b.low <= float(held[0]) <= b.high < float(free[0])
+
+
+def test_inside_the_bracket_the_centre_is_returned_as_fitted() -> None:
+    # A flat surface: readings slide atan(mu) towards their tilt and bear at the end it turns in.
+    normal = torch.tensor([2.0, -1.0], dtype=torch.double)
+    hist = []
+    for i, x in enumerate([[-8.0, 4.0], [9.0, -6.0], [1.0, 2.0], [4.0, -3.0], [-3.0, -5.0], [6.0, 5.0]]):
+        d = torch.tensor(x, dtype=torch.double) - normal
+        lean = 2.86 * d / d.norm()
+        cop = [BEARING_SIGN["in_plane"] * 19.0 * math.copysign(1.0, float(d[0])), BEARING_SIGN["out_plane"] * 4.8 * math.copysign(1.0, float(d[1]))]
+        hist.append(_reading(i, x, (normal + lean).tolist(), cop))
+    space = SearchSpace("both", (-15.0, 15.0))
+    held, free = friction_circle_recommendation(hist, space), friction_circle_recommendation(hist, space, bracket=False)
+    assert torch.equal(held, free)
+    assert float((held - normal).norm()) < 0.5
