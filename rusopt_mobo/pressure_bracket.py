@@ -26,9 +26,10 @@ its centre is inside the bracket and nothing moves (README, 'Bodies').
 
 A face axis along which no reading bears :data:`MIN_EDGE_REACH_MM` or more from the tip gives no
 bracket: a convex probe's tip rolls along its array, so its centre of pressure there stays
-within 1-3 mm of the tip, where its sign is the sensor's noise and the moment of friction at a
-contact below the face plane, not which side bears (clipping on it took the convex probe's
-2-D error on the tilted phantom from 0.04 to 0.5 deg).
+within 1-3 mm of the tip, and near the normal its sign did not follow the side of the tilt
+(a sub-millimetre offset is within the moment sensor's noise over the axial force, and the
+128-facet tip moves it in steps): clipping on that axis took the convex probe's 2-D error on
+best's recorded tilted-phantom readings from 0.04 to 0.5 deg.
 """
 
 from __future__ import annotations

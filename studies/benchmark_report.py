@@ -11,7 +11,8 @@ and ``overhead_ratio_vs_botorch_default`` (how many times faster than BoTorch's 
 section's scenarios; ``None`` if the section did not run); ``ablation_bodies`` (the same for
 :data:`studies.methods.BODY_ABLATIONS` on the bodies section's scenarios; ``None`` without them);
 ``bodies`` (every peer per search on
-the anny bodies; empty if the section did not run) and ``bodies_collision_normal_error_deg``
+the anny bodies; empty if the section did not run), ``bodies_peer_wins`` (as ``peer_wins``, per
+body scenario) and ``bodies_collision_normal_error_deg``
 (per search and body, the angle between the collision patch's normal at the contact and the
 ground truth: what a force reading can sense there). The targets are checked on the main section.
 
@@ -124,6 +125,14 @@ def _error_curves(methods: dict[str, dict[str, Any]]) -> dict[str, dict[str, flo
     return {name: {b: st["mean_error_deg"] for b, st in m["by_budget"].items()} for name, m in methods.items()}
 
 
+def _by_scenario(rows: list[StoredRun], h: int) -> dict[str, dict[str, dict[str, float]]]:
+    """``{surface/probe/rotation: {method: {budget: mean error}}}``."""
+    return {
+        scen: {m: {b: s["mean_error_deg"] for b, s in method_stats(rm, h)["by_budget"].items()} for m, rm in _group(rs, lambda c: c["peer"]).items()}
+        for scen, rs in sorted(_group(rows, lambda c: f"{c['surface_name']}/{c['probe']}/{c['rotation']}").items())
+    }
+
+
 def _peer_wins(by_scenario: dict[str, dict[str, dict[str, float]]]) -> list[dict[str, Any]]:
     return [
         {"scenario": scenario, "peer": peer, "budget": b, "peer_error_deg": err, "best_error_deg": ours}
@@ -216,12 +225,7 @@ def build_summary(configs: list[dict[str, Any]], store: ResultStore, settings: A
         s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()}
         for s, rs in sorted(_group(main, lambda c: _search(c["rotation"])).items())
     }
-    by_scenario: dict[str, dict[str, dict[str, float]]] = {}
-    for scen, rs in sorted(_group(main, lambda c: f"{c['surface_name']}/{c['probe']}/{c['rotation']}").items()):
-        by_scenario[scen] = {
-            m: {b: s["mean_error_deg"] for b, s in method_stats(rm, h)["by_budget"].items()}
-            for m, rm in _group(rs, lambda c: c["peer"]).items()
-        }
+    by_scenario = _by_scenario(main, h)
     summary["by_scenario"] = by_scenario
     summary["peer_wins"] = _peer_wins(by_scenario)
     summary["robustness"] = {
@@ -231,6 +235,7 @@ def build_summary(configs: list[dict[str, Any]], store: ResultStore, settings: A
     summary["table1"] = table1_summary(t1)
     bodies = sorted(_group([r for r in rows if r.config.get("section") == "bodies"], lambda c: _search(c["rotation"])).items())
     summary["bodies"] = {s: {m: method_stats(rm, h) for m, rm in _group(rs, lambda c: c["peer"]).items()} for s, rs in bodies}
+    summary["bodies_peer_wins"] = _peer_wins(_by_scenario([r for _, rs in bodies for r in rs], h))
     # Every peer sees the same scene in a run, so best's rows give each scene's contact geometry;
     # a 1-D search aligns the frame about its unsearched axis, so each rotation is its own scene.
     summary["bodies_collision_normal_error_deg"] = {
@@ -279,13 +284,14 @@ def _cell(v: Any) -> str:
 
 
 WHY_PEERS_WIN_ON_BODIES = (
-    "the bodies are curved skin, where a flat face rolls and bears off the contact point, and best's friction "
-    "circle must tell the skin's curvature from friction's lean (its weakest case, as on the README's sphere); "
-    "its acquisition puts most readings on one side of the normal, so the face bears on one side more often "
-    "(in best's 2-D body runs 61-75 % of the readings bear on the same half of the array, 53-57 % on the flat "
-    "phantoms; README, 'Bodies') and the circle's centre leans towards the normal under that side; "
-    "the peers that win there average readings spread over the limits (a symmetric sweep, a grid, a GP's best "
-    "reading) rather than fit that model"
+    "each body scenario-budget is a mean of a few runs (3 seeds), and the probe senses the collision patch, whose "
+    "facet on the nominal axis leans off the ray-cast triangle normal the ground truth is (the 'What the probe can "
+    "feel' line below): best ends where the force and the moment say, and so do the force-based peers (in "
+    "benchmark protocol 7's run, on H1 out-plane best, force-model and force-direction all ended 1.58-1.69 deg "
+    "off, the facet's 1.62), while a peer that returns a GP's best reading, a grid point or a random pose can "
+    "land nearer the triangle's normal by where its readings fell (optuna-gp 1.06 there); where the skin under "
+    "the face is flat along the searched axis (H0 out-plane), force-model's sweep, symmetric about the centre of "
+    "the limits, averages friction's two leans exactly, as on the flat phantom (0.04 vs best's 0.10-0.36 deg)"
 )
 
 
@@ -355,13 +361,23 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
                 below[name].append(b)
             if below:
                 lines += ["", "At or below best here: " + "; ".join(f"`{name}` at {', '.join(map(str, bs))}" for name, bs in below.items())
-                          + f" readings. Why: {WHY_PEERS_WIN_ON_BODIES}."]
+                          + " readings (per body, where and why: below)."]
             felt = summary.get("bodies_collision_normal_error_deg", {}).get(search)
             if felt:
                 lines += ["", "What the probe can feel: the collision patch's facet on the nominal axis leans "
                           + ", ".join(f"{k.removeprefix('body-')} {v:.2f}" for k, v in sorted(felt.items()))
                           + " deg from the ray-cast ground truth (`Scene.collision_normal`): a force reading senses the patch, "
                           "not the mesh triangle the ground truth is taken from."]
+    if summary.get("bodies_peer_wins"):
+        wins = summary["bodies_peer_wins"]
+        lines += ["", "### Where a peer is at or below best on one body (per scenario, budget >= 10)", "",
+                  "| scenario | peer | budget | peer (deg) | best (deg) |", "|---|---|---|---|---|"]
+        lines += [f"| {w['scenario']} | {w['peer']} | {w['budget']} | {w['peer_error_deg']} | {w['best_error_deg']} |" for w in wins]
+        counts = defaultdict(int)
+        for w in wins:
+            counts[w["peer"]] += 1
+        lines += ["", "In " + ", ".join(f"`{p}` {n}" for p, n in sorted(counts.items(), key=lambda kv: -kv[1]))
+                  + f" scenario-budgets. Why: {WHY_PEERS_WIN_ON_BODIES}."]
     for key, where in (("ablation", "main-section scenarios"), ("ablation_bodies", "the bodies section's scenarios")):
         if not summary.get(key):
             continue

@@ -205,9 +205,15 @@ def test_report_gives_where_peers_win_and_what_the_probe_can_feel_on_each_body()
                "bodies_collision_normal_error_deg": {"1-D": {"body-H0 in-plane": 0.62, "body-H2 out-plane": 2.5}}}
     report = render_report(summary, "protocol", "peers", [])
     assert "leans H0 in-plane 0.62, H2 out-plane 2.50 deg from the ray-cast ground truth" in report
-    assert "At or below best here: `grid` at 10 readings. Why:" in report  # a tie counts; paper is above
+    assert "At or below best here: `grid` at 10 readings (per body, where and why: below)." in report  # a tie counts; paper is above
     del summary["bodies_collision_normal_error_deg"]
     assert "ray-cast ground truth" not in render_report(summary, "protocol", "peers", [])
+    # Per body, too: every scenario-budget where a peer is at or below best, with why.
+    assert "on one body" not in report
+    summary["bodies_peer_wins"] = [{"scenario": "body-H1/linear/out-plane", "peer": "optuna-gp", "budget": 10, "peer_error_deg": 1.06, "best_error_deg": 1.69}]
+    report = render_report(summary, "protocol", "peers", [])
+    assert "| body-H1/linear/out-plane | optuna-gp | 10 | 1.06 | 1.69 |" in report
+    assert "In `optuna-gp` 1 scenario-budgets. Why: each body scenario-budget" in report
 
 
 def test_bodies_asked_for_without_anny_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch) -> None:
