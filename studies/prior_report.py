@@ -206,7 +206,7 @@ def render_report(summary: dict[str, Any]) -> str:
     if "expert_fewer_evaluations_to_1deg" in m:
         e = m["expert_fewer_evaluations_to_1deg"]
         lines.append(
-            f"- Expert prior needs fewer evaluations to 1 deg than no prior: {e['expert_mean']:.1f} vs {e['none_mean']:.1f} "
+            f"- Expert prior needs fewer evaluations to 1 deg than no prior: {e['expert_mean']:.2f} vs {e['none_mean']:.2f} "
             f"(mean over runs): **{'holds' if e['holds'] else 'does not hold'}**."
         )
     if "misleading_final_error_within_margin" in m:
