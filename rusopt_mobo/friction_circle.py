@@ -262,7 +262,9 @@ def fit_friction_circle(
     )
 
 
-def friction_circle_recommendation(history: Sequence[Any], space: SearchSpace, bracket: bool = True) -> Tensor:
+def friction_circle_recommendation(
+    history: Sequence[Any], space: SearchSpace, bracket: bool = True, flat_face_axes: Sequence[str] | None = None
+) -> Tensor:
     r"""The searched angles of the friction circle's centre over a run's readings, in the bounds.
 
     Args:
@@ -272,6 +274,9 @@ def friction_circle_recommendation(history: Sequence[Any], space: SearchSpace, b
         bracket: clip each searched angle of the centre into the readings' centre-of-pressure
             bracket (:mod:`rusopt_mobo.pressure_bracket`; only with centres of pressure, and
             only on a face axis where the face bore on an edge). ``False``: the centre as fitted.
+        flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, the
+            only ones that bracket (a convex probe: ``("y",)``); ``None``: any that bore on an
+            edge (:func:`rusopt_mobo.pressure_bracket.pressure_brackets`).
 
     Returns:
         A ``d`` double tensor in ``space.names`` order, clipped to the bounds.
@@ -280,7 +285,7 @@ def friction_circle_recommendation(history: Sequence[Any], space: SearchSpace, b
     circle = fit_friction_circle(force_normals_of(history), offsets, pinned=pinned_angles(space))
     centre = {name: float(circle.centre[_ANGLES.index(name)]) for name in space.names}
     if bracket and offsets is not None:
-        for name, b in pressure_brackets(history, space.names, PRESSURE_CENTRE_KEY).items():
+        for name, b in pressure_brackets(history, space.names, PRESSURE_CENTRE_KEY, flat_face_axes=flat_face_axes).items():
             centre[name] = b.clip(centre[name])
     x = torch.tensor([centre[name] for name in space.names], dtype=torch.double)
     bounds = space.bounds_deg

@@ -27,6 +27,7 @@ from rusopt_mobo.acquisition import (
 )
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
 from rusopt_mobo.friction_circle import force_normals_of, friction_circle_recommendation
+from rusopt_mobo.pressure_bracket import check_flat_face_axes
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import residual_recommendation, residuals_of
@@ -220,6 +221,7 @@ def run_bo(
     acquisition_options: Mapping[str, Any] | None = None,
     model_factory: ModelFactory = paper_gp,
     recommend: str = "observed",
+    recommend_options: Mapping[str, Any] | None = None,
     stopping: StoppingRule | None = None,
     warm_start: bool = True,
     seed: int = 0,
@@ -265,6 +267,10 @@ def run_bo(
             the bracket the readings' centres of pressure put the normal in (info
             ``"centre_of_pressure_mm"``, where reported); ``"friction-circle-unbracketed"``
             the centre as fitted.
+        recommend_options: keyword options of the friction-circle recommendation
+            (``flat_face_axes`` of
+            :func:`rusopt_mobo.friction_circle.friction_circle_recommendation`); only with a
+            ``"friction-circle"`` recommendation.
         stopping: an optional rule checked after each fit, before proposing. With a rule the
             loop also computes the recommendation after every fit
             (``BOState.recommendations``), one extra grid maximisation per iteration (and, with
@@ -289,6 +295,15 @@ def run_bo(
     _validate(
         objective, space, budget, n_init, recommend, acquisition, acquisition_options, stopping, seed
     )
+    recommend_options = dict(recommend_options or {})
+    if recommend_options:
+        allowed = ("flat_face_axes",) if recommend.startswith("friction-circle") else ()
+        unknown = sorted(set(recommend_options) - set(allowed))
+        if unknown:
+            raise InvalidArgumentError(
+                f"recommend={recommend!r} takes no option {unknown[0]!r}; allowed: {', '.join(allowed) or 'none'}"
+            )
+        check_flat_face_axes(recommend_options.get("flat_face_axes"))
     if initial_design not in INITIAL_DESIGNS:
         raise InvalidArgumentError(
             f"unknown initial_design {initial_design!r}; allowed: {', '.join(INITIAL_DESIGNS)}"
@@ -347,7 +362,7 @@ def run_bo(
         nonlocal residual_state
         rec_seed = _seed_for(seed, "rec", iteration)
         if recommend.startswith("friction-circle"):
-            return friction_circle_recommendation(history, space, bracket=recommend == "friction-circle")
+            return friction_circle_recommendation(history, space, bracket=recommend == "friction-circle", **recommend_options)
         if recommend != "residuals":
             return maximize_acquisition(PosteriorMean(model), bounds, seed=rec_seed)
         with torch.random.fork_rng():

@@ -24,12 +24,17 @@ recorded body readings from 2.12 / 2.20 / 2.32 / 2.23 / 2.51 to 1.92 / 1.67 / 1.
 1.17 deg at 10 / 15 / 20 / 30 / 50 readings; on the flat phantoms, where the circle is right,
 its centre is inside the bracket and nothing moves (README, 'Bodies').
 
-A face axis along which no reading bears :data:`MIN_EDGE_REACH_MM` or more from the tip gives no
-bracket: a convex probe's tip rolls along its array, so its centre of pressure there stays
+Only a flat face axis brackets. A caller that knows the probe says which are
+(``flat_face_axes``; ``studies.methods``' ``best`` does: a convex probe is curved along its
+array); otherwise, and as a guard, a face axis along which no reading bears
+:data:`MIN_EDGE_REACH_MM` or more from the tip gives no bracket: a convex probe's tip rolls along its array, so its centre of pressure there stays
 within 1-3 mm of the tip, and near the normal its sign did not follow the side of the tilt
 (a sub-millimetre offset is within the moment sensor's noise over the axial force, and the
 128-facet tip moves it in steps): clipping on that axis took the convex probe's 2-D error on
-best's recorded tilted-phantom readings from 0.04 to 0.5 deg.
+best's recorded tilted-phantom readings from 0.04 to 0.5 deg, and the reach test alone does not
+catch every such run: at the corners of a 2-D box (23 deg off the normal) the convex tip's
+offset reached 4.5 mm, and that run (the slow test's tilted phantom, seed 2) ended 0.51 deg off
+against 0.01.
 """
 
 from __future__ import annotations
@@ -46,6 +51,9 @@ from rusopt_mobo.errors import InvalidArgumentError
 BEARING_SIGN: Mapping[str, float] = {"in_plane": -1.0, "out_plane": 1.0}
 r"""Sign of the centre-of-pressure offset along the angle's face axis (``x`` for in-plane, ``y``
 for out-plane) of a reading whose angle is past the normal (module docstring)."""
+
+FACE_AXES = ("x", "y")
+r"""The face axes: ``x`` along the array, ``y`` across it (the probe frame)."""
 
 FACE_AXIS: Mapping[str, int] = {"in_plane": 0, "out_plane": 1}
 r"""The face axis (``0``: ``x``, along the array; ``1``: ``y``, across it) an angle turns the
@@ -127,7 +135,26 @@ def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[
     return PressureBracket(float(edges[gaps.min()]), float(edges[gaps.max() + 1]), int(wrong.min()), int(angle.size))
 
 
-def pressure_brackets(history: Sequence[Any], names: Sequence[str], offsets_key: str, min_edge_reach_mm: float = MIN_EDGE_REACH_MM) -> dict[str, PressureBracket]:
+def check_flat_face_axes(flat_face_axes: Sequence[str] | None) -> tuple[str, ...] | None:
+    r"""``flat_face_axes`` as a tuple, or ``None``.
+
+    Raises:
+        InvalidArgumentError: if it is a string or holds anything but ``"x"`` and ``"y"``.
+    """
+    if flat_face_axes is None:
+        return None
+    if isinstance(flat_face_axes, str) or any(a not in FACE_AXES for a in flat_face_axes):
+        raise InvalidArgumentError(f"flat_face_axes must be a sequence of face axes from {', '.join(FACE_AXES)}; got {flat_face_axes!r}")
+    return tuple(flat_face_axes)
+
+
+def pressure_brackets(
+    history: Sequence[Any],
+    names: Sequence[str],
+    offsets_key: str,
+    min_edge_reach_mm: float = MIN_EDGE_REACH_MM,
+    flat_face_axes: Sequence[str] | None = None,
+) -> dict[str, PressureBracket]:
     r"""The bracket of each searched angle from a run's readings (none where the face never bears on an edge).
 
     Args:
@@ -137,11 +164,18 @@ def pressure_brackets(history: Sequence[Any], names: Sequence[str], offsets_key:
             record's ``x_deg``.
         offsets_key: the info key of the centre of pressure ``(x, y)``, millimetres.
         min_edge_reach_mm: :data:`MIN_EDGE_REACH_MM`.
+        flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, if the
+            caller knows the probe (a convex probe: ``("y",)``); only those bracket. ``None``:
+            every axis may, the reach test alone decides.
 
     Returns:
-        ``{name: PressureBracket}`` for the angles whose face axis some reading bears
-        ``min_edge_reach_mm`` along; empty without offsets.
+        ``{name: PressureBracket}`` for the angles whose face axis is flat and some reading
+        bears ``min_edge_reach_mm`` along; empty without offsets.
+
+    Raises:
+        InvalidArgumentError: on an unknown angle name or face axis.
     """
+    flat = check_flat_face_axes(flat_face_axes)
     rows = [(e.x_deg, e.info[offsets_key]) for e in history if e.failed is None and offsets_key in (e.info or {})]
     if not rows:
         return {}
@@ -151,6 +185,8 @@ def pressure_brackets(history: Sequence[Any], names: Sequence[str], offsets_key:
     for i, name in enumerate(names):
         if name not in FACE_AXIS:
             raise InvalidArgumentError(f"unknown angle {name!r}; allowed: {', '.join(FACE_AXIS)}")
+        if flat is not None and FACE_AXES[FACE_AXIS[name]] not in flat:
+            continue
         along = s[:, FACE_AXIS[name]]
         if float(along.abs().max()) >= min_edge_reach_mm:
             out[name] = pressure_bracket(x[:, i], along, BEARING_SIGN[name])

@@ -108,6 +108,8 @@ class Method:
         n_init: initial poses.
         initial_design: how they are drawn, ``"uniform"`` (the paper's random start) or
             ``"sobol"`` (``run_bo``'s ``initial_design``).
+        recommend_options: keyword options of the recommendation (``run_bo``'s
+            ``recommend_options``).
     """
 
     name: str
@@ -119,6 +121,7 @@ class Method:
     n_init: int = 3
     residual_params: dict[str, Any] | None = None
     initial_design: str = "uniform"
+    recommend_options: dict[str, Any] = field(default_factory=dict)
 
     def force_objective(self):
         return get_force_objective(self.objective, **self.objective_params)
@@ -145,6 +148,7 @@ class Method:
             "residual_params": None if self.residual_params is None else dict(self.residual_params),
             "n_init": self.n_init,
             "initial_design": self.initial_design,
+            "recommend_options": dict(self.recommend_options),
         }
 
 
@@ -259,6 +263,12 @@ def get_method(
             # benchmark (one-axis terms, 10-deg weight) Sobol' is better on the phantoms too:
             # 1-D 0.28 vs 0.65 deg at 15 readings, 2-D 0.71 vs 0.80 at 30.
             initial_design="sobol",
+            # The centre-of-pressure bracket holds along a flat face axis only: the convex tip is
+            # curved along its array, where it rolls and its 128-facet arc keeps the centre of
+            # pressure flat within +-1 deg of the normal (README, "The default method"); a 2-D run
+            # on the tilted phantom (seed 2 of the slow test) that reached 4 mm there at the box's
+            # corners was clipped 0.5 deg off (0.51 deg against 0.01 without that axis).
+            recommend_options={"flat_face_axes": ("y",) if probe is not None and probe.is_convex else ("x", "y")},
         )
     elif name in _ABLATION_TABLE:
         base = get_method("best", dim=dim, probe=probe, rotation=rotation)

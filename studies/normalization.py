@@ -97,6 +97,7 @@ def run_normalization(
             acquisition=method.acquisition,
             acquisition_options=method.acquisition_options,
             recommend=method.recommend,
+            recommend_options=method.recommend_options,
             stopping=stopping,
             seed=seed,
             callback=callback,
@@ -127,7 +128,10 @@ def run_normalization(
         true_angles = angles_for_axis(-true_n, scene.nominal)
         true_deg = true_angles[0] if space.rotation == "in-plane" else true_angles[1]
         title = f"{method.name} on {scene.name}, {probe.name} probe, seed {seed}: error {angular_error_deg(scene, angles['in_plane'], angles['out_plane']):.2f} deg"
-        plot_bo_run(result, true_deg, title, plot_path, acquisition=(method.acquisition, method.acquisition_options))
+        plot_bo_run(
+            result, true_deg, title, plot_path, acquisition=(method.acquisition, method.acquisition_options),
+            flat_face_axes=method.recommend_options.get("flat_face_axes"),
+        )
     history = [
         {
             "index": e.index,

@@ -159,6 +159,7 @@ def _bo_peer(name: str) -> Callable[[PeerContext, Sequence[int]], list[Answer]]:
             acquisition=method.acquisition,
             acquisition_options=method.acquisition_options,
             recommend=method.recommend,
+            recommend_options=method.recommend_options,
             stopping=recorder,
             seed=ctx.seed,
         )

@@ -28,6 +28,7 @@ def plot_bo_run(
     title: str,
     path: str,
     acquisition: tuple[str, dict[str, Any]] | None = None,
+    flat_face_axes: tuple[str, ...] | None = None,
 ) -> None:
     """GP posterior (mean, 2 sd), observations and the returned pose of a 1-D run.
 
@@ -42,6 +43,7 @@ def plot_bo_run(
         path: PNG file to write.
         acquisition: ``(registered name, options)``: also plot that acquisition of the final
             model in a panel below (where the loop would probe next).
+        flat_face_axes: the recommendation's ``flat_face_axes`` (which axes may bracket).
     """
     panels = 2 if acquisition is not None and result.model is not None else 1
     circle = result.recommendation.startswith("friction-circle") and any(e.failed is None for e in result.history)
@@ -94,13 +96,13 @@ def plot_bo_run(
         lower.legend(fontsize=8, loc="best")
     axes[-1, 0].set_xlabel(f"{result.space.rotation} angle (deg)")
     if circle:
-        _friction_circle_panel(fig.add_subplot(grid_spec[:, 1]), result, true_deg)
+        _friction_circle_panel(fig.add_subplot(grid_spec[:, 1]), result, true_deg, flat_face_axes)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
 
 
-def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None) -> None:
+def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None, flat_face_axes: tuple[str, ...] | None) -> None:
     """The readings' force normals (moved back by the fitted curvature), the circle, its centre."""
     points, offsets = force_normals_of(result.history), pressure_centres_of(result.history)
     circle = fit_friction_circle(points, offsets, pinned=pinned_angles(result.space))
@@ -112,7 +114,7 @@ def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None) ->
             label=f"fitted circle (r = {circle.radius:.2f} deg)")
     ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre")
     if result.recommendation == "friction-circle":
-        for name, b in pressure_brackets(result.history, result.space.names, PRESSURE_CENTRE_KEY).items():
+        for name, b in pressure_brackets(result.history, result.space.names, PRESSURE_CENTRE_KEY, flat_face_axes=flat_face_axes).items():
             line = ax.axvline if name == "in_plane" else ax.axhline
             for k, edge in enumerate(e for e in (b.low, b.high) if np.isfinite(e)):
                 line(edge, color="C1", ls="--", lw=1, label="centre-of-pressure bracket" if k == 0 else None)

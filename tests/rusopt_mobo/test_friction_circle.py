@@ -219,3 +219,24 @@ def test_curvature_need_not_be_symmetric() -> None:
     assert float((circle.centre - c).norm()) < 0.2
     # The friction circle absorbs part of a curvature this weak (K s ~ r); its sign pattern stays.
     assert float(circle.curvature[0, 1]) > 0.1 and float(circle.curvature[1, 0]) < -0.1
+
+
+def test_run_bo_checks_the_recommendation_s_options_before_the_first_reading() -> None:
+    calls = []
+
+    def objective(x):
+        calls.append(x)
+        return 0.0, {FORCE_NORMAL_KEY: [0.0, 0.0]}
+
+    space = SearchSpace("both", (-10.0, 10.0))
+    for recommend, options, match in (
+        ("friction-circle", {"flat_face_axes": ("z",)}, "flat_face_axes"),
+        ("friction-circle", {"radius": 1.0}, "takes no option 'radius'; allowed: flat_face_axes"),
+        ("posterior", {"flat_face_axes": ("x",)}, "takes no option 'flat_face_axes'; allowed: none"),
+    ):
+        with pytest.raises(InvalidArgumentError, match=match):
+            run_bo(objective, space, budget=3, recommend=recommend, recommend_options=options)
+    assert calls == []
+    result = run_bo(_FrictionalContact([1.0, -1.0], 0.05, seed=0), space, budget=6, n_init=5, acquisition="logei",
+                    recommend="friction-circle-unbracketed", recommend_options={"flat_face_axes": ("y",)}, seed=0)
+    assert result.recommendation == "friction-circle-unbracketed" and result.x_deg is not None

@@ -89,6 +89,24 @@ def test_an_axis_whose_face_never_bears_on_an_edge_gives_no_bracket() -> None:
     assert pressure_brackets(hist, ("in_plane",), "no-such-key") == {}
 
 
+def test_only_the_face_axes_the_caller_calls_flat_bracket() -> None:
+    # A convex tip at a 2-D box's corner reaches past 4 mm along its curved array too.
+    xs = [[-15.0, -15.0], [-2.0, 3.0], [2.0, -3.0], [15.0, 15.0]]
+    cops = [[4.5, -5.0], [0.4, 4.9], [-0.5, -4.7], [-1.2, 4.9]]
+    hist = [_reading(i, x, x, c) for i, (x, c) in enumerate(zip(xs, cops))]
+    names = ("in_plane", "out_plane")
+    assert set(pressure_brackets(hist, names, PRESSURE_CENTRE_KEY)) == {"in_plane", "out_plane"}
+    assert set(pressure_brackets(hist, names, PRESSURE_CENTRE_KEY, flat_face_axes=("y",))) == {"out_plane"}
+    assert pressure_brackets(hist, names, PRESSURE_CENTRE_KEY, flat_face_axes=()) == {}
+    space = SearchSpace("both", (-15.0, 15.0))
+    assert torch.equal(
+        friction_circle_recommendation(hist, space, flat_face_axes=()), friction_circle_recommendation(hist, space, bracket=False)
+    )
+    for bad in ("xy", ("z",)):
+        with pytest.raises(InvalidArgumentError, match="flat_face_axes"):
+            pressure_brackets(hist, names, PRESSURE_CENTRE_KEY, flat_face_axes=bad)
+
+
 def _recorded_body_run() -> tuple[list[Evaluation], tuple[float, float]]:
     # best's 50 readings of a benchmark body run (anny H0, suprapubic, linear probe, 2-D, seed 0;
     # commit 7449698), and the ray-cast normal of that scene (in-plane, out-plane, degrees).

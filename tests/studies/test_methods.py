@@ -25,6 +25,10 @@ def test_best_returns_the_friction_circle_s_centre() -> None:
     assert get_method("best", recommend="residuals").residual_function() is not None
     assert get_method("best-residuals").residual_function() is not None
     assert get_method("paper").residual_function() is None
+    # The centre-of-pressure bracket only along the face's flat axes: the convex tip is curved
+    # along its array.
+    assert m.recommend_options == {"flat_face_axes": ("x", "y")}
+    assert get_method("best", dim=2, probe=get_probe("convex")).recommend_options == {"flat_face_axes": ("y",)}
 
 
 @pytest.mark.parametrize("dim", [1, 2])
@@ -35,6 +39,7 @@ def test_each_ablation_changes_one_idea_of_best(dim: int) -> None:
         variant = get_method(name, dim=dim, probe=get_probe("linear"))
         assert variant.name == name
         changed[name] = {k for k, v in _fields(variant).items() if v != best[k]}
+    assert changed["best-unbracketed"] == {"recommend"}
     assert changed["best-posterior"] == {"recommend"}
     assert changed["best-residuals"] == {"recommend"}
     assert changed["best-ei"] == {"acquisition"}
