@@ -67,6 +67,7 @@ from rusopt_mobo.friction_circle import (
     fit_friction_circle,
     friction_circle_recommendation,
 )
+from rusopt_mobo.pressure_bracket import PressureBracket, pressure_bracket, pressure_brackets
 from rusopt_mobo.priors import (
     TruncatedGaussianMixturePrior,
     fit_gaussian_prior,
@@ -99,6 +100,9 @@ __all__ = [
     "FrictionCircle",
     "fit_friction_circle",
     "friction_circle_recommendation",
+    "PressureBracket",
+    "pressure_bracket",
+    "pressure_brackets",
     "NegativeExpectedSquaredResidualNorm",
     "takes_wrench",
     "InvalidArgumentError",

@@ -295,6 +295,8 @@ def run_bo(
     _validate(
         objective, space, budget, n_init, recommend, acquisition, acquisition_options, stopping, seed
     )
+    if recommend_options is not None and not isinstance(recommend_options, Mapping):
+        raise InvalidArgumentError(f"recommend_options must be a mapping; got {type(recommend_options).__name__}")
     recommend_options = dict(recommend_options or {})
     if recommend_options:
         allowed = ("flat_face_axes",) if recommend.startswith("friction-circle") else ()
