@@ -210,6 +210,27 @@ def _validate(
     check_acquisition_options(acquisition, options or {})
 
 
+def check_recommend_options(recommend: str, options: Mapping[str, Any] | None) -> dict[str, Any]:
+    r"""``options`` for :func:`run_bo`'s ``recommend``, checked, as a dict.
+
+    Only the friction-circle recommendations take options (``flat_face_axes``).
+
+    Raises:
+        InvalidArgumentError: if ``options`` is not a mapping, names an option ``recommend``
+            does not take, or has a bad ``flat_face_axes``.
+    """
+    if options is not None and not isinstance(options, Mapping):
+        raise InvalidArgumentError(f"recommend_options must be a mapping; got {type(options).__name__}")
+    out = dict(options or {})
+    allowed = ("flat_face_axes",) if str(recommend).startswith("friction-circle") else ()
+    unknown = sorted(set(out) - set(allowed))
+    if unknown:
+        raise InvalidArgumentError(f"recommend={recommend!r} takes no option {unknown[0]!r}; allowed: {', '.join(allowed) or 'none'}")
+    if "flat_face_axes" in out:
+        out["flat_face_axes"] = check_flat_face_axes(out["flat_face_axes"])
+    return out
+
+
 def run_bo(
     objective: Objective,
     space: SearchSpace,
@@ -295,17 +316,7 @@ def run_bo(
     _validate(
         objective, space, budget, n_init, recommend, acquisition, acquisition_options, stopping, seed
     )
-    if recommend_options is not None and not isinstance(recommend_options, Mapping):
-        raise InvalidArgumentError(f"recommend_options must be a mapping; got {type(recommend_options).__name__}")
-    recommend_options = dict(recommend_options or {})
-    if recommend_options:
-        allowed = ("flat_face_axes",) if recommend.startswith("friction-circle") else ()
-        unknown = sorted(set(recommend_options) - set(allowed))
-        if unknown:
-            raise InvalidArgumentError(
-                f"recommend={recommend!r} takes no option {unknown[0]!r}; allowed: {', '.join(allowed) or 'none'}"
-            )
-        check_flat_face_axes(recommend_options.get("flat_face_axes"))
+    recommend_options = check_recommend_options(recommend, recommend_options)
     if initial_design not in INITIAL_DESIGNS:
         raise InvalidArgumentError(
             f"unknown initial_design {initial_design!r}; allowed: {', '.join(INITIAL_DESIGNS)}"

@@ -143,7 +143,7 @@ def check_flat_face_axes(flat_face_axes: Sequence[str] | None) -> tuple[str, ...
     """
     if flat_face_axes is None:
         return None
-    if isinstance(flat_face_axes, str) or any(a not in FACE_AXES for a in flat_face_axes):
+    if isinstance(flat_face_axes, str) or not isinstance(flat_face_axes, Sequence) or any(a not in FACE_AXES for a in flat_face_axes):
         raise InvalidArgumentError(f"flat_face_axes must be a sequence of face axes from {', '.join(FACE_AXES)}; got {flat_face_axes!r}")
     return tuple(flat_face_axes)
 

@@ -285,6 +285,8 @@ def get_method(
     if acquisition is not None and acquisition != m.acquisition:
         options = m.acquisition_options if acquisition in ("paper_ei",) else {}
         m = replace(m, acquisition=acquisition, acquisition_options=options)
+    if m.recommend_options and not m.recommend.startswith("friction-circle"):
+        m = replace(m, recommend_options={})  # they are the friction circle's; other rules take none
     return m
 
 

@@ -31,6 +31,20 @@ def test_best_returns_the_friction_circle_s_centre() -> None:
     assert get_method("best", dim=2, probe=get_probe("convex")).recommend_options == {"flat_face_axes": ("y",)}
 
 
+@pytest.mark.parametrize("probe", ["linear", "convex"])
+def test_every_variant_and_override_gives_run_bo_options_its_recommendation_takes(probe) -> None:
+    # The friction circle's options must not ride along to another rule: run_bo refuses them
+    # before the first reading, which once failed best-residuals and best-posterior outright.
+    from rusopt_mobo.loop import RECOMMENDATIONS, check_recommend_options
+
+    p = get_probe(probe)
+    methods = [get_method(name, dim=dim, probe=p) for name in ("best", *ABLATIONS) for dim in (1, 2)]
+    methods += [get_method("best", dim=2, probe=p, recommend=r) for r in RECOMMENDATIONS]
+    for m in methods:
+        assert check_recommend_options(m.recommend, m.recommend_options) == m.recommend_options, m.name
+    assert {m.recommend for m in methods} == set(RECOMMENDATIONS)
+
+
 @pytest.mark.parametrize("dim", [1, 2])
 def test_each_ablation_changes_one_idea_of_best(dim: int) -> None:
     best = _fields(get_method("best", dim=dim, probe=get_probe("linear")))
@@ -40,8 +54,8 @@ def test_each_ablation_changes_one_idea_of_best(dim: int) -> None:
         assert variant.name == name
         changed[name] = {k for k, v in _fields(variant).items() if v != best[k]}
     assert changed["best-unbracketed"] == {"recommend"}
-    assert changed["best-posterior"] == {"recommend"}
-    assert changed["best-residuals"] == {"recommend"}
+    assert changed["best-posterior"] == {"recommend", "recommend_options"}
+    assert changed["best-residuals"] == {"recommend", "recommend_options"}
     assert changed["best-ei"] == {"acquisition"}
     assert changed["best-uniform-start"] == {"initial_design"}
     # Force-only: another objective (which has no residuals); the same friction-circle rule.
