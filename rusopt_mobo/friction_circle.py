@@ -58,7 +58,7 @@ from scipy.optimize import least_squares
 from torch import Tensor
 
 from rusopt_mobo.errors import InvalidArgumentError
-from rusopt_mobo.pressure_bracket import pressure_brackets
+from rusopt_mobo.pressure_bracket import check_flat_face_axes, pressure_brackets
 from rusopt_mobo.search_space import SearchSpace
 
 FORCE_NORMAL_KEY = "force_normal_deg"
@@ -263,7 +263,7 @@ def fit_friction_circle(
 
 
 def friction_circle_recommendation(
-    history: Sequence[Any], space: SearchSpace, bracket: bool = True, flat_face_axes: Sequence[str] | None = None
+    history: Sequence[Any], space: SearchSpace, *, bracket: bool = True, flat_face_axes: Sequence[str] | None = None
 ) -> Tensor:
     r"""The searched angles of the friction circle's centre over a run's readings, in the bounds.
 
@@ -281,6 +281,7 @@ def friction_circle_recommendation(
     Returns:
         A ``d`` double tensor in ``space.names`` order, clipped to the bounds.
     """
+    flat_face_axes = check_flat_face_axes(flat_face_axes)
     offsets = pressure_centres_of(history)
     circle = fit_friction_circle(force_normals_of(history), offsets, pinned=pinned_angles(space))
     centre = {name: float(circle.centre[_ANGLES.index(name)]) for name in space.names}

@@ -27,8 +27,8 @@ from rusopt_mobo.acquisition import (
 )
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
 from rusopt_mobo.friction_circle import force_normals_of, friction_circle_recommendation
-from rusopt_mobo.pressure_bracket import check_flat_face_axes
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
+from rusopt_mobo.pressure_bracket import check_flat_face_axes
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import residual_recommendation, residuals_of
 from rusopt_mobo.search_space import SearchSpace

@@ -19,10 +19,12 @@ friction circle's model does not: on the anny bodies, whose collision patch make
 bridge or bear at an end of the array in most readings, the circle's centre fell outside the
 bracket by 1-2 deg along the array (its curvature term traded off against friction's lean), and
 clipping it into the bracket
-(:func:`rusopt_mobo.friction_circle.friction_circle_recommendation`) took best's 2-D error over best's
-recorded body readings from 2.12 / 2.20 / 2.32 / 2.23 / 2.51 to 1.92 / 1.67 / 1.51 / 1.25 /
-1.17 deg at 10 / 15 / 20 / 30 / 50 readings; on the flat phantoms, where the circle is right,
-its centre is inside the bracket and nothing moves (README, 'Bodies').
+(:func:`rusopt_mobo.friction_circle.friction_circle_recommendation`) took best's 2-D error over
+best's recorded body readings from 2.12 / 2.20 / 2.32 / 2.23 / 2.51 to 1.92 / 1.67 / 1.51 / 1.25
+/ 1.17 deg at 10 / 15 / 20 / 30 / 50 readings (post hoc, scored by the distance in angle space;
+the benchmark then measured 2.12 / 2.20 / 2.32 / 2.23 / 2.50 to 1.91 / 1.66 / 1.49 / 1.25 /
+1.17); on the flat phantoms, where the circle is right, its centre is mostly inside the bracket
+(README, 'Benchmark': within 0.02 deg from 10 readings).
 
 Only a flat face axis brackets. A caller that knows the probe says which are
 (``flat_face_axes``; ``studies.methods``' ``best`` does: a convex probe is curved along its
@@ -71,9 +73,11 @@ class PressureBracket:
     r"""Where readings' centres of pressure put the normal on one angle.
 
     Attributes:
-        low, high: the bracket, degrees (``-inf`` / ``inf`` where no reading bounds that side).
-        disagreements: how many readings a threshold inside the bracket contradicts (0 when the
-            readings separate cleanly).
+        low: the bracket's lower end, degrees (``-inf`` where no reading bounds it).
+        high: its upper end, degrees (``inf`` where no reading bounds it).
+        disagreements: the fewest readings any threshold contradicts (0 when the readings
+            separate cleanly; where the best gaps are apart, thresholds between them contradict
+            more).
         readings: how many readings counted (those with a non-zero offset).
     """
 
@@ -176,15 +180,24 @@ def pressure_brackets(
         InvalidArgumentError: on an unknown angle name or face axis.
     """
     flat = check_flat_face_axes(flat_face_axes)
-    rows = [(e.x_deg, e.info[offsets_key]) for e in history if e.failed is None and offsets_key in (e.info or {})]
-    if not rows:
-        return {}
-    x = torch.stack([torch.as_tensor(r[0], dtype=torch.double).reshape(-1) for r in rows])
-    s = torch.stack([torch.as_tensor(r[1], dtype=torch.double).reshape(-1) for r in rows])
-    out = {}
-    for i, name in enumerate(names):
+    for name in names:
         if name not in FACE_AXIS:
             raise InvalidArgumentError(f"unknown angle {name!r}; allowed: {', '.join(FACE_AXIS)}")
+    if not (np.isfinite(min_edge_reach_mm) and min_edge_reach_mm >= 0.0):
+        raise InvalidArgumentError(f"min_edge_reach_mm must be finite and >= 0; got {min_edge_reach_mm}")
+    rows = [(e.index, e.x_deg, e.info[offsets_key]) for e in history if e.failed is None and offsets_key in (e.info or {})]
+    if not rows:
+        return {}
+    for index, x_deg, offset in rows:
+        if torch.as_tensor(x_deg).numel() != len(names) or torch.as_tensor(offset).numel() != 2:
+            raise InvalidArgumentError(
+                f"evaluation {index} has {len(torch.as_tensor(x_deg).reshape(-1))} angles and {offsets_key} "
+                f"{torch.as_tensor(offset).reshape(-1).tolist()}; need {len(names)} angles and two offsets"
+            )
+    x = torch.stack([torch.as_tensor(r[1], dtype=torch.double).reshape(-1) for r in rows])
+    s = torch.stack([torch.as_tensor(r[2], dtype=torch.double).reshape(-1) for r in rows])
+    out = {}
+    for i, name in enumerate(names):
         if flat is not None and FACE_AXES[FACE_AXIS[name]] not in flat:
             continue
         along = s[:, FACE_AXIS[name]]

@@ -266,7 +266,7 @@ def get_method(
             # The centre-of-pressure bracket holds along a flat face axis only: the convex tip is
             # curved along its array, where it rolls and its 128-facet arc keeps the centre of
             # pressure flat within +-1 deg of the normal (README, "The default method"); a 2-D run
-            # on the tilted phantom (seed 2 of the slow test) that reached 4 mm there at the box's
+            # on the tilted phantom (seed 2 of the slow test) that reached 4.5 mm there at the box's
             # corners was clipped 0.5 deg off (0.51 deg against 0.01 without that axis).
             recommend_options={"flat_face_axes": ("y",) if probe is not None and probe.is_convex else ("x", "y")},
         )

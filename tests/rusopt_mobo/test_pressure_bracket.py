@@ -93,18 +93,38 @@ def test_only_the_face_axes_the_caller_calls_flat_bracket() -> None:
     # A convex tip at a 2-D box's corner reaches past 4 mm along its curved array too.
     xs = [[-15.0, -15.0], [-2.0, 3.0], [2.0, -3.0], [15.0, 15.0]]
     cops = [[4.5, -5.0], [0.4, 4.9], [-0.5, -4.7], [-1.2, 4.9]]
-    hist = [_reading(i, x, x, c) for i, (x, c) in enumerate(zip(xs, cops))]
+    # Force normals around (5, 5): the circle's centre lies outside both brackets ([-2, 2], [-3, 3]).
+    normals = [[7.0, 5.0], [5.0, 7.0], [3.0, 5.0], [5.0, 3.0]]
+    hist = [_reading(i, x, p, c) for i, (x, p, c) in enumerate(zip(xs, normals, cops))]
     names = ("in_plane", "out_plane")
     assert set(pressure_brackets(hist, names, PRESSURE_CENTRE_KEY)) == {"in_plane", "out_plane"}
     assert set(pressure_brackets(hist, names, PRESSURE_CENTRE_KEY, flat_face_axes=("y",))) == {"out_plane"}
     assert pressure_brackets(hist, names, PRESSURE_CENTRE_KEY, flat_face_axes=()) == {}
     space = SearchSpace("both", (-15.0, 15.0))
-    assert torch.equal(
-        friction_circle_recommendation(hist, space, flat_face_axes=()), friction_circle_recommendation(hist, space, bracket=False)
-    )
-    for bad in ("xy", ("z",)):
+    free = friction_circle_recommendation(hist, space, bracket=False)
+    assert torch.equal(friction_circle_recommendation(hist, space, flat_face_axes=()), free)
+    assert float((free - torch.tensor([5.0, 5.0], dtype=torch.double)).norm()) < 0.2  # the curvature term moves it a little
+    assert friction_circle_recommendation(hist, space).tolist() == [2.0, 3.0]  # clipped into both
+    assert friction_circle_recommendation(hist, space, flat_face_axes=("y",)).tolist() == [float(free[0]), 3.0]
+    for bad in ("xy", ("z",), 5):
         with pytest.raises(InvalidArgumentError, match="flat_face_axes"):
             pressure_brackets(hist, names, PRESSURE_CENTRE_KEY, flat_face_axes=bad)
+        with pytest.raises(InvalidArgumentError, match="flat_face_axes"):
+            friction_circle_recommendation(hist, space, flat_face_axes=bad)
+
+
+def test_bad_readings_and_settings_are_refused() -> None:
+    good = _reading(0, [1.0, 2.0], [1.0, 2.0], [19.0, 4.0])
+    names = ("in_plane", "out_plane")
+    with pytest.raises(InvalidArgumentError, match="unknown angle 'tilt'"):
+        pressure_brackets([], ("tilt",), PRESSURE_CENTRE_KEY)  # even with nothing to bracket
+    with pytest.raises(InvalidArgumentError, match="min_edge_reach_mm"):
+        pressure_brackets([good], names, PRESSURE_CENTRE_KEY, min_edge_reach_mm=-1.0)
+    short = Evaluation(index=1, x_deg=torch.tensor([1.0, 2.0], dtype=torch.double), value=0.0, info={PRESSURE_CENTRE_KEY: [19.0]})
+    with pytest.raises(InvalidArgumentError, match="evaluation 1 has 2 angles and centre_of_pressure_mm \\[19.0\\]"):
+        pressure_brackets([good, short], names, PRESSURE_CENTRE_KEY)
+    with pytest.raises(InvalidArgumentError, match="need 1 angles"):
+        pressure_brackets([good], ("in_plane",), PRESSURE_CENTRE_KEY)
 
 
 def _recorded_body_run() -> tuple[list[Evaluation], tuple[float, float]]:
