@@ -132,4 +132,5 @@ def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None, fl
     if float(circle.curvature.abs().max()) > 0.0:
         title += "\n(less the fitted curvature times the centre of pressure)"
     ax.set_title(title, fontsize=10)
-    ax.legend(fontsize=7, loc="best")
+    # Below the panel: inside, it hides the centre and the true normal it is there to show.
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
