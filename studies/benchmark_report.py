@@ -191,6 +191,14 @@ def must_show(summary: dict[str, Any]) -> list[dict[str, Any]]:
     compared = any(len(m) > 1 for m in summary["by_search"].values())
     out.append(_check("best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over scenarios)", (not losses) if compared else None,
                       "; ".join(losses) if losses else ("no peer at or below best" if compared else "not run")))
+    if summary.get("bodies"):
+        body_losses = [
+            f"{name} {search} at {b} ({err} vs {ours})"
+            for search, methods in summary["bodies"].items()
+            for name, b, err, ours in _at_or_below_best(_error_curves(methods))
+        ]
+        out.append(_check("on the bodies too: best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over bodies)",
+                          not body_losses, "; ".join(body_losses) if body_losses else "no peer at or below best"))
     ov = summary.get("overhead_at_50_points")
     if ov:
         out.append(_check("BO overhead <= 30 ms per iteration at 50 points and >= 5x faster than BoTorch's default loop", ov["ours_ms"] <= 30 and ov["speedup"] >= 5,

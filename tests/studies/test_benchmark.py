@@ -120,6 +120,11 @@ def test_must_show_reports_a_peer_win_and_passes_otherwise() -> None:
     assert "grid 1-D at 10 (0.9 vs 1.0)" in win[2]["measured"]
     ok = must_show(_summary({5: 3.0, 10: 1.0, 15: 0.5}, {5: 2.0, 10: 1.1, 15: 0.6}, 0.9))
     assert [c["holds"] for c in ok] == [False, True, True, True, True]  # a budget of 5 does not count
+    # With the bodies section, the same target on its pooled curves too.
+    bodies = _summary({10: 2.0}, {10: 1.9}, 0.9)["by_search"]
+    checks = {c["claim"]: c for c in must_show({**_summary({10: 1.0}, {10: 1.1}, 0.9), "bodies": bodies})}
+    body = checks["on the bodies too: best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over bodies)"]
+    assert body["holds"] is False and "grid 1-D at 10 (1.9 vs 2.0)" in body["measured"]
 
 
 @pytest.mark.slow
