@@ -67,7 +67,7 @@ from rusopt_mobo.friction_circle import (
     fit_friction_circle,
     friction_circle_recommendation,
 )
-from rusopt_mobo.pressure_bracket import PressureBracket, pressure_bracket, pressure_brackets
+from rusopt_mobo.pressure_bracket import PressureBracket, brackets_of_readings, pressure_bracket, pressure_brackets
 from rusopt_mobo.priors import (
     TruncatedGaussianMixturePrior,
     fit_gaussian_prior,
@@ -103,6 +103,7 @@ __all__ = [
     "PressureBracket",
     "pressure_bracket",
     "pressure_brackets",
+    "brackets_of_readings",
     "NegativeExpectedSquaredResidualNorm",
     "takes_wrench",
     "InvalidArgumentError",

@@ -58,7 +58,7 @@ from scipy.optimize import least_squares
 from torch import Tensor
 
 from rusopt_mobo.errors import InvalidArgumentError
-from rusopt_mobo.pressure_bracket import check_flat_face_axes, pressure_brackets
+from rusopt_mobo.pressure_bracket import brackets_of_readings, check_flat_face_axes
 from rusopt_mobo.search_space import SearchSpace
 
 FORCE_NORMAL_KEY = "force_normal_deg"
@@ -276,7 +276,7 @@ def friction_circle_recommendation(
             only on a face axis where the face bore on an edge). ``False``: the centre as fitted.
         flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, the
             only ones that bracket (a convex probe: ``("y",)``); ``None``: any that bore on an
-            edge (:func:`rusopt_mobo.pressure_bracket.pressure_brackets`).
+            edge (:func:`rusopt_mobo.pressure_bracket.brackets_of_readings`).
 
     Returns:
         A ``d`` double tensor in ``space.names`` order, clipped to the bounds.
@@ -286,7 +286,9 @@ def friction_circle_recommendation(
     circle = fit_friction_circle(force_normals_of(history), offsets, pinned=pinned_angles(space))
     centre = {name: float(circle.centre[_ANGLES.index(name)]) for name in space.names}
     if bracket and offsets is not None:
-        for name, b in pressure_brackets(history, space.names, PRESSURE_CENTRE_KEY, flat_face_axes=flat_face_axes).items():
+        # The same successful readings, in the same order, as the offsets.
+        x = torch.stack([torch.as_tensor(e.x_deg, dtype=torch.double).reshape(-1) for e in history if e.failed is None])
+        for name, b in brackets_of_readings(x, offsets, space.names, flat_face_axes=flat_face_axes).items():
             centre[name] = b.clip(centre[name])
     x = torch.tensor([centre[name] for name in space.names], dtype=torch.double)
     bounds = space.bounds_deg

@@ -167,24 +167,17 @@ def pressure_brackets(
         names: the searched angles (``"in_plane"``, ``"out_plane"``), in the order of each
             record's ``x_deg``.
         offsets_key: the info key of the centre of pressure ``(x, y)``, millimetres.
-        min_edge_reach_mm: :data:`MIN_EDGE_REACH_MM`.
-        flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, if the
-            caller knows the probe (a convex probe: ``("y",)``); only those bracket. ``None``:
-            every axis may, the reach test alone decides.
+        min_edge_reach_mm, flat_face_axes: as in :func:`brackets_of_readings`.
 
     Returns:
-        ``{name: PressureBracket}`` for the angles whose face axis is flat and some reading
-        bears ``min_edge_reach_mm`` along; empty without offsets.
+        ``{name: PressureBracket}`` (:func:`brackets_of_readings`); empty without offsets.
 
     Raises:
-        InvalidArgumentError: on an unknown angle name or face axis.
+        InvalidArgumentError: on an unknown angle name or face axis, or a reading without as many
+            angles as ``names`` or without two offsets.
     """
-    flat = check_flat_face_axes(flat_face_axes)
-    for name in names:
-        if name not in FACE_AXIS:
-            raise InvalidArgumentError(f"unknown angle {name!r}; allowed: {', '.join(FACE_AXIS)}")
-    if not (np.isfinite(min_edge_reach_mm) and min_edge_reach_mm >= 0.0):
-        raise InvalidArgumentError(f"min_edge_reach_mm must be finite and >= 0; got {min_edge_reach_mm}")
+    check_flat_face_axes(flat_face_axes)
+    _check_names(names)
     rows = [(e.index, e.x_deg, e.info[offsets_key]) for e in history if e.failed is None and offsets_key in (e.info or {})]
     if not rows:
         return {}
@@ -196,11 +189,54 @@ def pressure_brackets(
             )
     x = torch.stack([torch.as_tensor(r[1], dtype=torch.double).reshape(-1) for r in rows])
     s = torch.stack([torch.as_tensor(r[2], dtype=torch.double).reshape(-1) for r in rows])
+    return brackets_of_readings(x, s, names, min_edge_reach_mm, flat_face_axes)
+
+
+def brackets_of_readings(
+    x_deg: Tensor,
+    offsets_mm: Tensor,
+    names: Sequence[str],
+    min_edge_reach_mm: float = MIN_EDGE_REACH_MM,
+    flat_face_axes: Sequence[str] | None = None,
+) -> dict[str, PressureBracket]:
+    r"""The bracket of each searched angle from readings' poses and centres of pressure.
+
+    Args:
+        x_deg: ``n x d`` searched angles of the readings, degrees, in ``names`` order.
+        offsets_mm: ``n x 2`` their centres of pressure ``(x, y)``, millimetres.
+        names: the searched angles (``"in_plane"``, ``"out_plane"``).
+        min_edge_reach_mm: :data:`MIN_EDGE_REACH_MM`.
+        flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, if the
+            caller knows the probe (a convex probe: ``("y",)``); only those bracket. ``None``:
+            every axis may, the reach test alone decides.
+
+    Returns:
+        ``{name: PressureBracket}`` for the angles whose face axis is flat and some reading
+        bears ``min_edge_reach_mm`` along.
+
+    Raises:
+        InvalidArgumentError: on an unknown angle name or face axis, a negative or non-finite
+            reach, or shapes other than ``n x len(names)`` and ``n x 2``.
+    """
+    flat = check_flat_face_axes(flat_face_axes)
+    _check_names(names)
+    if not (np.isfinite(min_edge_reach_mm) and min_edge_reach_mm >= 0.0):
+        raise InvalidArgumentError(f"min_edge_reach_mm must be finite and >= 0; got {min_edge_reach_mm}")
+    x = torch.as_tensor(x_deg, dtype=torch.double)
+    s = torch.as_tensor(offsets_mm, dtype=torch.double)
+    if x.dim() != 2 or x.shape[-1] != len(names) or s.shape != (x.shape[0], 2):
+        raise InvalidArgumentError(f"need n x {len(names)} angles and n x 2 offsets; got {tuple(x.shape)} and {tuple(s.shape)}")
     out = {}
     for i, name in enumerate(names):
         if flat is not None and FACE_AXES[FACE_AXIS[name]] not in flat:
             continue
         along = s[:, FACE_AXIS[name]]
-        if float(along.abs().max()) >= min_edge_reach_mm:
+        if along.numel() and float(along.abs().max()) >= min_edge_reach_mm:
             out[name] = pressure_bracket(x[:, i], along, BEARING_SIGN[name])
     return out
+
+
+def _check_names(names: Sequence[str]) -> None:
+    for name in names:
+        if name not in FACE_AXIS:
+            raise InvalidArgumentError(f"unknown angle {name!r}; allowed: {', '.join(FACE_AXIS)}")

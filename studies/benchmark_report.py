@@ -166,6 +166,15 @@ def _check(claim: str, holds: bool | None, measured: str) -> dict[str, Any]:
     return {"claim": claim, "holds": holds, "measured": measured}
 
 
+def _losses(by_search: dict[str, dict[str, dict[str, Any]]]) -> list[str]:
+    """``"peer search at budget (peer vs best)"`` wherever a peer's pooled curve is at or below best's."""
+    return [
+        f"{name} {search} at {b} ({err} vs {ours})"
+        for search, methods in by_search.items()
+        for name, b, err, ours in _at_or_below_best(_error_curves(methods))
+    ]
+
+
 def must_show(summary: dict[str, Any]) -> list[dict[str, Any]]:
     """Each target of issue 8, with the measured value and whether it holds (``None``: not run)."""
     out = []
@@ -183,20 +192,12 @@ def must_show(summary: dict[str, Any]) -> list[dict[str, Any]]:
         out.append(_check("joint 2-D on the phantoms: mean <= 1.2 deg with <= 30 readings", m <= 1.2, f"mean {m} deg at {b2} readings"))
     else:
         out.append(_check("joint 2-D on the phantoms: mean <= 1.2 deg with <= 30 readings", None, "not run"))
-    losses = [
-        f"{name} {search} at {b} ({err} vs {ours})"
-        for search, methods in summary["by_search"].items()
-        for name, b, err, ours in _at_or_below_best(_error_curves(methods))
-    ]
+    losses = _losses(summary["by_search"])
     compared = any(len(m) > 1 for m in summary["by_search"].values())
     out.append(_check("best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over scenarios)", (not losses) if compared else None,
                       "; ".join(losses) if losses else ("no peer at or below best" if compared else "not run")))
     if summary.get("bodies"):
-        body_losses = [
-            f"{name} {search} at {b} ({err} vs {ours})"
-            for search, methods in summary["bodies"].items()
-            for name, b, err, ours in _at_or_below_best(_error_curves(methods))
-        ]
+        body_losses = _losses(summary["bodies"])
         out.append(_check("on the bodies too: best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over bodies)",
                           not body_losses, "; ".join(body_losses) if body_losses else "no peer at or below best"))
     ov = summary.get("overhead_at_50_points")
@@ -287,6 +288,16 @@ def write_runs_csv(path: str, configs: list[dict[str, Any]], store: ResultStore)
     return n
 
 
+def _wins_table(lines: list[str], heading: str, wins: list[dict[str, Any]]) -> dict[str, int]:
+    """Append ``heading`` and a table of ``wins`` (:func:`_peer_wins`) to ``lines``; the wins per peer."""
+    lines += ["", heading, "", "| scenario | peer | budget | peer (deg) | best (deg) |", "|---|---|---|---|---|"]
+    lines += [f"| {w['scenario']} | {w['peer']} | {w['budget']} | {w['peer_error_deg']} | {w['best_error_deg']} |" for w in wins]
+    counts: dict[str, int] = defaultdict(int)
+    for w in wins:
+        counts[w["peer"]] += 1
+    return counts
+
+
 def _cell(v: Any) -> str:
     return "—" if v is None else f"{v:g}" if isinstance(v, float) else str(v)
 
@@ -342,11 +353,7 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
         for name, m in sorted(methods.items()):
             lines.append(f"| {name} | " + " | ".join(_cell(m["by_budget"].get(str(b), {}).get("mean_error_deg")) for b in budgets) + " |")
     if summary["peer_wins"]:
-        lines += ["", "## Where a peer is at or below best (per scenario, budget >= 10)", "", "| scenario | peer | budget | peer (deg) | best (deg) |", "|---|---|---|---|---|"]
-        lines += [f"| {w['scenario']} | {w['peer']} | {w['budget']} | {w['peer_error_deg']} | {w['best_error_deg']} |" for w in summary["peer_wins"]]
-        counts: dict[str, int] = defaultdict(int)
-        for w in summary["peer_wins"]:
-            counts[w["peer"]] += 1
+        counts = _wins_table(lines, "## Where a peer is at or below best (per scenario, budget >= 10)", summary["peer_wins"])
         lines += ["", "Why:", ""]
         lines += [
             f"- `{peer}` ({n} scenario-budgets): {WHY_PEERS_WIN.get(peer, 'not analysed')}."
@@ -377,13 +384,7 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
                           + " deg from the ray-cast ground truth (`Scene.collision_normal`): a force reading senses the patch, "
                           "not the mesh triangle the ground truth is taken from."]
     if summary.get("bodies_peer_wins"):
-        wins = summary["bodies_peer_wins"]
-        lines += ["", "### Where a peer is at or below best on one body (per scenario, budget >= 10)", "",
-                  "| scenario | peer | budget | peer (deg) | best (deg) |", "|---|---|---|---|---|"]
-        lines += [f"| {w['scenario']} | {w['peer']} | {w['budget']} | {w['peer_error_deg']} | {w['best_error_deg']} |" for w in wins]
-        counts = defaultdict(int)
-        for w in wins:
-            counts[w["peer"]] += 1
+        counts = _wins_table(lines, "### Where a peer is at or below best on one body (per scenario, budget >= 10)", summary["bodies_peer_wins"])
         lines += ["", "In " + ", ".join(f"`{p}` {n}" for p, n in sorted(counts.items(), key=lambda kv: -kv[1]))
                   + f" scenario-budgets. Why: {WHY_PEERS_WIN_ON_BODIES}."]
     for key, where in (("ablation", "main-section scenarios"), ("ablation_bodies", "the bodies section's scenarios")):

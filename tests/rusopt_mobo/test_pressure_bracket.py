@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from rusopt_mobo import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY, Evaluation, InvalidArgumentError, SearchSpace, friction_circle_recommendation
-from rusopt_mobo.pressure_bracket import BEARING_SIGN, MIN_EDGE_REACH_MM, PressureBracket, pressure_bracket, pressure_brackets
+from rusopt_mobo.pressure_bracket import BEARING_SIGN, MIN_EDGE_REACH_MM, PressureBracket, brackets_of_readings, pressure_bracket, pressure_brackets
 
 
 def _flat_face_offsets(angles, normal: float, sign: float, half_mm: float = 19.0) -> list[float]:
@@ -173,3 +173,14 @@ def test_inside_the_bracket_the_centre_is_returned_as_fitted() -> None:
     held, free = friction_circle_recommendation(hist, space), friction_circle_recommendation(hist, space, bracket=False)
     assert torch.equal(held, free)
     assert float((held - normal).norm()) < 0.5
+
+
+def test_the_array_form_gives_the_history_form_s_brackets_and_refuses_bad_shapes() -> None:
+    hist, _ = _recorded_body_run()
+    names = ("in_plane", "out_plane")
+    x = torch.stack([e.x_deg for e in hist])
+    s = torch.tensor([e.info[PRESSURE_CENTRE_KEY] for e in hist], dtype=torch.double)
+    assert brackets_of_readings(x, s, names) == pressure_brackets(hist, names, PRESSURE_CENTRE_KEY)
+    for bad_x, bad_s in ((x[:, :1], s), (x, s[:, :1]), (x, s[:-1])):
+        with pytest.raises(InvalidArgumentError, match="angles and n x 2 offsets"):
+            brackets_of_readings(bad_x, bad_s, names)
