@@ -47,7 +47,7 @@ def main() -> None:
                     print(f"  {a:+5.1f}  {type(exc).__name__}: {exc}")
                     continue
                 f = r.true_force_n
-                pts = sim.client.getContactPoints(bodyA=sim.rig_id, linkIndexA=1)
+                pts = sim.client.getContactPoints(bodyA=sim.rig_id, linkIndexA=3)
                 centre = np.mean([q[6] for q in pts], axis=0)
                 local = ray_cast_surface(scene.surface_mesh, centre, np.array([0.0, 0.0, -1.0]), intersector=scene.ray_engine)[1]
                 off = angle_between_deg(probe_rotation(*angles, scene.nominal) @ f, -local)

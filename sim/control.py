@@ -7,6 +7,15 @@ parts compensated, velocity damping so the probe settles). The probe reaches eve
 way: lifted to a stand-off, turned, brought to the surface along its own axis, then pressed until
 the controller settles. Each reading therefore starts from the same state, so it does not depend on
 the order in which poses are visited.
+
+The tangential position is held by a stiff spring-damper (the position loop), not by a kinematic
+lock: a probe that can move only along its axis leaves Bullet's two friction rows with nearly no
+lever on it when the contact normal leans off the axis's plane, and the solver then puts the
+whole friction budget on the row that barely slips, at right angles to the slip. With the two
+tangential degrees of freedom the friction rows are well posed and kinetic friction opposes the
+slip, as Coulomb's law has it (within 5 deg; it was 25-82 deg off at poses off the axes). At
+40 kN/m the probe gives 6 um under the friction of a 5 N press at mu = 0.05; it sticks instead of
+sliding only within about 0.6 deg of the normal.
 """
 
 from __future__ import annotations
@@ -28,13 +37,22 @@ class ControlConfig:
         max_steps: steps allowed to settle before :class:`~sim.errors.SettleError`.
         settle_window: steps of the sensor's moving-average filter (24 steps = 0.1 s at 240 Hz);
             settled when, over the window, the axial position spans less than
-            ``settle_position_m`` and the mean axial force is within ``settle_force_tol`` of f_d.
+            ``settle_position_m`` (and the carriage less than ``settle_lateral_m``) and the mean
+            axial force is within ``settle_force_tol`` of f_d.
         settle_position_m: largest axial position span over the window, metres.
+        settle_lateral_m: largest span of the tangential position loop over the window, metres
+            (the probe's inertia is in the sensor's reading, so the carriage must be still too).
         settle_force_tol: relative error of the window-mean axial force.
         standoff_m: how far above the contact point the probe tip starts, along its axis.
         max_travel_m: axial travel beyond which contact counts as lost.
         max_penetration_m: deepest penetration allowed before
             :class:`~sim.errors.PenetrationError` (the probe went through the surface).
+        lateral_stiffness_n_per_m: stiffness of the position loop holding the probe's tangential
+            position, N/m per axis.
+        lateral_damping_n_s_per_m: its damping, N s/m per axis. The loop's force is applied
+            explicitly, once a step, so the simulator refuses a stiffness and damping whose step
+            does not contract (spectral radius of the semi-implicit Euler update >= 1); the
+            defaults contract by 0.47 a step.
     """
 
     force_n: float = 5.0
@@ -43,10 +61,13 @@ class ControlConfig:
     max_steps: int = 1500
     settle_window: int = 24
     settle_position_m: float = 5e-4
+    settle_lateral_m: float = 1e-6
     settle_force_tol: float = 5e-3
     standoff_m: float = 0.03
     max_travel_m: float = 0.09
     max_penetration_m: float = 0.02
+    lateral_stiffness_n_per_m: float = 4.0e4
+    lateral_damping_n_s_per_m: float = 150.0
 
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
@@ -58,3 +79,5 @@ class ControlConfig:
             raise ConfigError(f"force must be <= 50 N (ultrasound contact forces are 1-20 N), got {self.force_n}")
         if self.timestep_s <= 0 or self.max_steps < 1 or self.settle_window < 1:
             raise ConfigError("timestep must be > 0 s and max_steps, settle_window >= 1")
+        if self.lateral_stiffness_n_per_m <= 0 or self.lateral_damping_n_s_per_m < 0:
+            raise ConfigError("lateral stiffness must be > 0 N/m and lateral damping >= 0 N s/m")

@@ -5,9 +5,11 @@ explicit :meth:`~ProbeSimulator.reset` with a seed, a :meth:`~ProbeSimulator.mea
 an observation (:class:`~sim.sensing.Reading`), no global state (one PyBullet client per
 simulator, never the implicit global one).
 
-The rig is one PyBullet multibody: a fixed carriage (base) posed at the contact point, a wrist link
-on a prismatic joint along the probe axis (the force-controlled direction), and the probe link on a
-fixed joint with PyBullet's force/torque sensor enabled (the wrist sensor).
+The rig is one PyBullet multibody: a fixed base posed at the contact point, two carriage links on
+prismatic joints along the probe's ``x`` and ``y`` (the tangential position loop, a stiff
+spring-damper: :class:`~sim.control.ControlConfig`), a wrist link on a prismatic joint along the
+probe axis (the force-controlled direction), and the probe link on a locked joint with PyBullet's
+force/torque sensor enabled (the wrist sensor).
 """
 
 from __future__ import annotations
@@ -20,14 +22,19 @@ import trimesh
 
 from sim.control import ControlConfig
 from sim.engine import GRAVITY, ClientOwner, pybullet
-from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
+from sim.errors import ConfigError, ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, ft_sensor_wrench, wrench_from_ft_state
 
 WRIST_MASS_KG = 0.3
-_PRISMATIC, _SENSOR = 0, 1  # joint (= link) indices of the rig
+CARRIAGE_MASS_KG = 0.3  # the tangential position loop's moving mass (besides the wrist and probe)
+# The outer (x) carriage link is nearly massless so that both tangential axes move the same mass:
+# with unequal masses Bullet's friction rows tilt the friction toward the heavier axis.
+_X_CARRIAGE_MASS_KG = 1e-3
+_LATERAL = (0, 1)  # the carriage's locked lateral joints (probe x, probe y)
+_PRISMATIC, _SENSOR = 2, 3  # joint (= link) indices of the rig
 APPROACH_GAP_M = 5e-4  # the probe starts this far short of first contact
 
 
@@ -94,7 +101,8 @@ class ProbeSimulator(ClientOwner):
         c.resetBasePositionAndOrientation(rig, (0.0, 0.0, 100.0), (0.0, 0.0, 0.0, 1.0))
         c.performCollisionDetection()
         c.resetBasePositionAndOrientation(rig, base.tolist(), quaternion_xyzw(r))
-        c.resetJointState(rig, _SENSOR, 0.0, 0.0)
+        for j in (*_LATERAL, _SENSOR):
+            c.resetJointState(rig, j, 0.0, 0.0)
         c.resetJointState(rig, _PRISMATIC, self._approach(r, base), 0.0)
 
         m_total = WRIST_MASS_KG + self.probe.mass_kg
@@ -105,10 +113,14 @@ class ProbeSimulator(ClientOwner):
         w = cfg.settle_window
         weight = r.T @ (self.probe.mass_kg * GRAVITY)  # probe weight in the probe frame
         qs, raw_ft, raw_contacts = np.zeros(w), np.zeros((w, 7)), [()] * w
+        lateral_qs = np.zeros((w, 2))
         steps, settled = 0, False
         v = 0.0  # the approach leaves the probe at rest
+        k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         for steps in range(1, cfg.max_steps + 1):
             c.setJointMotorControl2(rig, _PRISMATIC, pybullet.TORQUE_CONTROL, force=f_ff - cfg.damping_n_s_per_m * v)
+            lateral = [js[:2] for js in c.getJointStates(rig, _LATERAL)]
+            c.setJointMotorControlArray(rig, _LATERAL, pybullet.TORQUE_CONTROL, forces=[-k_lat * q - c_lat * dq for q, dq in lateral])
             c.stepSimulation()
             qpos, v = c.getJointState(rig, _PRISMATIC)[:2]
             if not math.isfinite(qpos):
@@ -121,11 +133,14 @@ class ProbeSimulator(ClientOwner):
             k = steps % w
             _, _, reaction, motor = c.getJointState(rig, _SENSOR)
             qs[k] = qpos
+            lateral_qs[k] = lateral[0][0], lateral[1][0]
             raw_ft[k, :6], raw_ft[k, 6] = reaction, motor
             raw_contacts[k] = c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR)
             if steps >= w:
                 fz = raw_ft[:, 6].mean() + weight[2]
-                if qs.max() - qs.min() < cfg.settle_position_m and abs(fz - cfg.force_n) < cfg.settle_force_tol * cfg.force_n:
+                # The probe's inertia is in the sensor's reading: the carriage must be at rest too.
+                still = qs.max() - qs.min() < cfg.settle_position_m and np.ptp(lateral_qs, axis=0).max() < cfg.settle_lateral_m
+                if still and abs(fz - cfg.force_n) < cfg.settle_force_tol * cfg.force_n:
                     settled = True
                     break
         ft_samples = [wrench_from_ft_state(row[:6], row[6], self._probe_com, weight) for row in raw_ft]
@@ -209,28 +224,46 @@ class ProbeSimulator(ClientOwner):
             )
         return col, vis
 
+    def _check_lateral_loop(self) -> None:
+        """Refuse a position loop that the explicit step would make unstable (see ControlConfig)."""
+        cfg = self.control
+        h, mass = cfg.timestep_s, CARRIAGE_MASS_KG + WRIST_MASS_KG + self.probe.mass_kg  # moved by the inner (y) joint
+        k, c = cfg.lateral_stiffness_n_per_m / mass, cfg.lateral_damping_n_s_per_m / mass
+        # Semi-implicit Euler on (x, v): v' = v - h (k x + c v), x' = x + h v'.
+        step = np.array([[1.0 - h * h * k, h * (1.0 - h * c)], [-h * k, 1.0 - h * c]])
+        radius = float(np.max(np.abs(np.linalg.eigvals(step))))
+        if radius >= 1.0:
+            raise ConfigError(
+                f"the lateral position loop is unstable at a {h * 1e3:.2f} ms step (growth {radius:.2f} a step for "
+                f"k = {cfg.lateral_stiffness_n_per_m:g} N/m, c = {cfg.lateral_damping_n_s_per_m:g} N s/m on {mass:.2f} kg); "
+                "allowed: a stiffness and damping whose step contracts (the defaults: 4e4 N/m, 150 N s/m)"
+            )
+
     def _build_rig(self) -> int:
+        self._check_lateral_loop()
         c, probe = self._client, self.probe
         col, vis = self._probe_shapes()
         com = (0.0, 0.0, probe.sensor_offset_m - probe.body_height_m / 2)
         rig = c.createMultiBody(
             baseMass=0.0,
             basePosition=(0.0, 0.0, 1.0),
-            linkMasses=[WRIST_MASS_KG, probe.mass_kg],
-            linkCollisionShapeIndices=[-1, col],
-            linkVisualShapeIndices=[-1, vis],
-            linkPositions=[(0.0, 0.0, 0.0), (0.0, 0.0, 0.0)],
-            linkOrientations=[(0.0, 0.0, 0.0, 1.0)] * 2,
-            linkInertialFramePositions=[(0.0, 0.0, 0.0), com],
-            linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * 2,
-            linkParentIndices=[0, 1],
-            linkJointTypes=[c.JOINT_PRISMATIC, c.JOINT_PRISMATIC],
-            linkJointAxis=[(0.0, 0.0, 1.0), (0.0, 0.0, 1.0)],
+            linkMasses=[_X_CARRIAGE_MASS_KG, CARRIAGE_MASS_KG, WRIST_MASS_KG, probe.mass_kg],
+            linkCollisionShapeIndices=[-1, -1, -1, col],
+            linkVisualShapeIndices=[-1, -1, -1, vis],
+            linkPositions=[(0.0, 0.0, 0.0)] * 4,
+            linkOrientations=[(0.0, 0.0, 0.0, 1.0)] * 4,
+            linkInertialFramePositions=[(0.0, 0.0, 0.0)] * 3 + [com],
+            linkInertialFrameOrientations=[(0.0, 0.0, 0.0, 1.0)] * 4,
+            linkParentIndices=[0, 1, 2, 3],
+            linkJointTypes=[c.JOINT_PRISMATIC] * 4,
+            linkJointAxis=[(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (0.0, 0.0, 1.0)],
         )
-        # The force loop drives the prismatic joint: switch off its default velocity motor.
-        c.setJointMotorControl2(rig, _PRISMATIC, pybullet.VELOCITY_CONTROL, force=0.0)
+        # The force loop drives the axial joint and the position loop the lateral ones, by torque:
+        # switch off their default velocity motors.
+        for j in (*_LATERAL, _PRISMATIC):
+            c.setJointMotorControl2(rig, j, pybullet.VELOCITY_CONTROL, force=0.0)
         c.setJointMotorControl2(rig, _SENSOR, pybullet.POSITION_CONTROL, targetPosition=0.0, force=1e4)
         c.enableJointForceTorqueSensor(rig, _SENSOR, enableSensor=True)
-        for link in (-1, 0, 1):
+        for link in (-1, *_LATERAL, _PRISMATIC, _SENSOR):
             c.changeDynamics(rig, link, linearDamping=0.0, angularDamping=0.0, jointDamping=0.0, lateralFriction=1.0)
         return rig

@@ -3,7 +3,8 @@
 Statics: with friction off the contact force is along the surface normal, so under a tilt theta
 of the probe the lateral/axial ratio of the reading is tan(theta), on both axes and both probes,
 with the sign following the tilt; the joint force/torque sensor and the summed contact wrench
-agree. With friction on the readings repeat exactly and follow the sliding-friction law.
+agree. With friction on the readings repeat exactly and follow the sliding-friction law, and the
+friction opposes the slip (Coulomb) at any pose, not only on the axes.
 """
 
 from __future__ import annotations
@@ -14,7 +15,10 @@ import numpy as np
 import pytest
 
 from sim.probes import get_probe
-from sim.scenes import PlanarPhantom, RoughPhantom
+from sim.control import ControlConfig
+from sim.errors import ConfigError
+from sim.frames import probe_rotation
+from sim.scenes import PlanarPhantom, RoughPhantom, TiltedPhantom
 from sim.sensing import NOISELESS, NoiseModel
 from sim.simulator import ProbeSimulator
 from sim.tissue import TissueContact
@@ -59,9 +63,12 @@ def test_axial_force_is_the_desired_force(frictionless):
 
 
 def test_symmetric_tilts_mirror_each_other(frictionless):
+    # The ratio, not the raw forces: the convex tip's facets are not mirror-symmetric, so at +6 deg
+    # it can bear on two facet vertices and settle sooner, at another axial force within the
+    # controller's settle tolerance (5.006 against 4.977 N); the statics mirror all the same.
     a, b = frictionless.measure(6.0, 0.0).true_force_n, frictionless.measure(-6.0, 0.0).true_force_n
-    assert a[0] == pytest.approx(-b[0], rel=1e-3)
-    assert a[2] == pytest.approx(b[2], rel=1e-3)
+    assert a[0] / a[2] == pytest.approx(-b[0] / b[2], rel=2e-3)
+    assert a[1] == pytest.approx(0.0, abs=1e-6) and b[1] == pytest.approx(0.0, abs=1e-6)
 
 
 def test_lateral_force_grows_monotonically_with_tilt(frictionless):
@@ -83,6 +90,43 @@ def test_friction_readings_repeat_and_follow_the_sliding_law(mu):
     assert abs(f.true_force_n[0]) / f.true_force_n[2] == pytest.approx(expected, rel=0.05)
     np.testing.assert_allclose(f.true_force_n, f.contact_force_n, atol=0.02 * np.linalg.norm(f.true_force_n))
     sim.close()
+
+
+@pytest.mark.parametrize("probe", ["linear", "convex"])
+@pytest.mark.parametrize("mu", [0.05, 0.2])
+def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu):
+    """Coulomb: the probe slides into contact along its axis, so the tangential part of the force
+    it puts on the tissue points along the axis's tangential projection (the slip) and is mu times
+    the normal part. On a surface tilted on both axes and at poses off both axes (a probe that could
+    move only along its axis got the direction 25-82 deg wrong: sim/control.py)."""
+    scene = TiltedPhantom(tilt_deg=(4.0, -3.0), tissue=TissueContact(friction=mu))
+    sim = ProbeSimulator(scene, get_probe(probe), noise=NOISELESS)
+    n = scene.true_normal()
+    for angles in [(15.0, 3.0), (8.0, 8.0), (3.0, 10.0), (-10.0, 6.0), (12.0, -12.0)]:
+        r = probe_rotation(*angles, scene.nominal)
+        force = r @ sim.measure(*angles).true_force_n  # on the tissue, world frame
+        normal = (force @ n) * n
+        tangential = force - normal
+        slip = r[:, 2] - (r[:, 2] @ n) * n
+        cos = tangential @ slip / (np.linalg.norm(tangential) * np.linalg.norm(slip))
+        assert math.degrees(math.acos(min(cos, 1.0))) < 6.0, angles
+        assert np.linalg.norm(tangential) / np.linalg.norm(normal) == pytest.approx(mu, rel=0.02), angles
+    sim.close()
+
+
+def test_unsearched_lateral_force_on_the_rough_phantom_is_small():
+    """A 1-D in-plane tilt slides the probe along x; the friction stays along x, so the unsearched
+    f_y is the rough facet's share (it was the full mu f_d = 0.25 N before the position loop)."""
+    sim = ProbeSimulator(RoughPhantom(seed=0), get_probe("linear"), noise=NOISELESS)
+    for theta in (-15.0, -8.0, 8.0, 15.0):
+        f = sim.measure(theta, 0.0).true_force_n
+        assert abs(f[1]) < 0.03, (theta, f)
+    sim.close()
+
+
+def test_an_unstable_position_loop_is_refused():
+    with pytest.raises(ConfigError, match="lateral position loop is unstable"):
+        ProbeSimulator(PlanarPhantom(), get_probe("linear"), control=ControlConfig(lateral_stiffness_n_per_m=1e6))
 
 
 def test_reading_does_not_depend_on_the_previous_pose():
