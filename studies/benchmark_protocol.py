@@ -46,7 +46,7 @@ from studies.methods import ABLATIONS, BODY_ABLATIONS, ONE_D_ABLATIONS
 from studies.peers import PEERS
 from studies.runtime import bodies_unavailable
 
-PROTOCOL_VERSION = "8"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre. 5: the 2-D acquisition maximiser refines to 2e-3 of the range; runs report the collision normal's error; 3 body seeds. 6: the friction circle fits no curvature along a face axis whose centres of pressure do not spread. 7: best clips the circle's centre into the centre-of-pressure bracket; best-unbracketed, also on the bodies. 8: the bracket only along the probe's flat face axes (not a convex probe's array)
+PROTOCOL_VERSION = "9"  # 2: Table I runs use best's own recommendation rule; ablation section. 3: best counts the searched axis in 1-D, centre-of-pressure weight 10 deg, a 128-facet convex tip; 1-D-only ablations. 4: best returns the friction circle's centre. 5: the 2-D acquisition maximiser refines to 2e-3 of the range; runs report the collision normal's error; 3 body seeds. 6: the friction circle fits no curvature along a face axis whose centres of pressure do not spread. 7: best clips the circle's centre into the centre-of-pressure bracket; best-unbracketed, also on the bodies. 8: the bracket only along the probe's flat face axes (not a convex probe's array). 9: the simulator holds the tangential position by a stiff position loop (friction along the slip)
 SECTIONS = ("main", "robustness", "table1", "ablation", "bodies")
 BODIES = ("H0", "H1", "H2")
 BODY_REGION = "suprapubic"

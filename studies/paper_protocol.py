@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-PROTOCOL_VERSION = "1"
+PROTOCOL_VERSION = "2"  # 2: the simulator holds the tangential position by a stiff position loop (friction along the slip)
 TABLES_FILE = os.path.join(os.path.dirname(__file__), "data", "rusopt_paper_tables.json")
 
 SURFACES = ("planar", "tilted", "rough")

@@ -56,9 +56,10 @@ def cell_errors(method_name: str, surface: str, rotation: str, probe_name: str) 
             "rough",
             marks=pytest.mark.xfail(
                 strict=True,
-                reason="eq. 6 literally: in a 1-D search the maximiser moves to -f_perp/lambda rad, and the rough "
-                "phantom's supporting plane leaves a steady off-axis force f_perp of 0.1-0.3 N (README, 'The replica on "
-                "the rough phantom')",
+                reason="eq. 6 literally: in a 1-D search the maximiser moves by f_perp/lambda rad, and the rough "
+                "phantom's collision facet under the face (0.35-0.70 deg off the mean plane, the ground truth) leaves an "
+                "unsearched force f_perp of up to 0.04 N: 0.03 N is 5.7 deg at lambda = 0.3 (README, 'The replica on the "
+                "paper's protocol')",
             ),
         ),
     ],
