@@ -306,7 +306,7 @@ WHY_PEERS_WIN_ON_BODIES = (
     "each body scenario-budget is a mean of a few runs (3 seeds), and the probe senses the collision patch, whose "
     "facet on the nominal axis leans off the ray-cast triangle normal the ground truth is (the 'What the probe can "
     "feel' line below): best ends where the force and the moment say, and so do the force-based peers (in "
-    "session 8's run (benchmark protocol 8), on H1 out-plane best, force-model and force-direction all ended 1.58-1.69 deg "
+    "session 8's run (benchmark protocol 8, before the simulator's position-loop fix), on H1 out-plane best, force-model and force-direction all ended 1.58-1.69 deg "
     "off, the facet's 1.62), while a peer that returns a GP's best reading, a grid point or a random pose can "
     "land nearer the triangle's normal by where its readings fell (optuna-gp 1.06 there); where the skin under "
     "the face is flat along the searched axis (H0 out-plane), force-model's sweep, symmetric about the centre of "

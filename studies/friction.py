@@ -7,14 +7,19 @@ out-plane, each probe), pressed to f_d and read without sensor noise. Writes ``f
 ``friction.csv``, ``summary.json`` and ``report.md`` in ``--out``.
 
 What the simulation does and why: the probe reaches every pose the same way, lifted, turned and
-brought down along its own axis (hybrid control holds x, y and the orientation). The tissue is
+brought down along its own axis (hybrid control holds the orientation, and x and y through a stiff
+position loop, 40 kN/m: ``sim.control.ControlConfig``). The tissue is
 compliant (contact stiffness), so while the probe sinks the millimetres that carry f_d its contact
 point slides along the surface, and kinetic friction, opposing the slide, leans the contact force
 by atan(mu) back towards the probe axis. When the controller settles the probe is at rest and
 static friction holds that last force: the settled ratio follows ``tan(theta - atan(mu))`` for
 ``|theta| > atan(mu)`` and changes sign inside the friction cone (the probe there ends stuck with
-friction carrying part of the load). Readings repeat exactly from run to run because every one
-starts from the same state (contact manifolds flushed, joints reset).
+friction carrying part of the load). Off the axes the friction opposes the slip's direction, not
+only its sign (``tests/sim/test_sensing.py``). Within a small angle of the normal the position
+loop's compliance lets the contact stick instead of slide (where ``k tan(theta)`` times the
+indentation stays below ``mu f_d``: about 0.6 deg at mu = 0.05 for the flat linear face), and the
+lateral force there is the loop's spring force. Readings repeat exactly from run to run because
+every one starts from the same state (contact manifolds flushed, joints reset).
 """
 
 from __future__ import annotations
