@@ -1,7 +1,8 @@
 """Hybrid position/force control of the probe (the paper's controller, §IV-A).
 
-Orientation and the tangential position are held exactly (the probe rides a prismatic joint on a
-fixed carriage posed at the contact point); along the probe axis the joint is force controlled to
+Orientation is held exactly and the tangential position by a stiff position loop (the probe rides
+a prismatic joint on a two-axis carriage posed at the contact point, below); along the probe axis
+the joint is force controlled to
 the desired force ``f_d``: ``F = f_d - m g·z - k_d v`` (feed-forward force, gravity of the moving
 parts compensated, velocity damping so the probe settles). The probe reaches every pose the same
 way: lifted to a stand-off, turned, brought to the surface along its own axis, then pressed until
@@ -13,9 +14,11 @@ lock: a probe that can move only along its axis leaves Bullet's two friction row
 lever on it when the contact normal leans off the axis's plane, and the solver then puts the
 whole friction budget on the row that barely slips, at right angles to the slip. With the two
 tangential degrees of freedom the friction rows are well posed and kinetic friction opposes the
-slip, as Coulomb's law has it (within 5 deg; it was 25-82 deg off at poses off the axes). At
-40 kN/m the probe gives 6 um under the friction of a 5 N press at mu = 0.05; it sticks instead of
-sliding only within about 0.6 deg of the normal.
+slip, as Coulomb's law has it (4.9 deg at most at the tested poses; it was 25-82 deg off at poses
+off the axes). At 40 kN/m the carriage gives 4-27 um under the lateral load of a 5 N press at
+poses up to 15 deg (the normal force's lateral part, friction and the carriage's weight: the loop
+has no gravity feed-forward, which changed the readings by under 0.5 mN when tried); the contact
+sticks instead of sliding only within about 0.6 deg of the normal (mu = 0.05).
 """
 
 from __future__ import annotations
@@ -81,3 +84,5 @@ class ControlConfig:
             raise ConfigError("timestep must be > 0 s and max_steps, settle_window >= 1")
         if self.lateral_stiffness_n_per_m <= 0 or self.lateral_damping_n_s_per_m < 0:
             raise ConfigError("lateral stiffness must be > 0 N/m and lateral damping >= 0 N s/m")
+        if self.settle_position_m <= 0 or self.settle_lateral_m <= 0 or self.settle_force_tol <= 0:
+            raise ConfigError("settle_position_m, settle_lateral_m and settle_force_tol must be > 0")

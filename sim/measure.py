@@ -32,6 +32,12 @@ def build_parser() -> OneLineArgumentParser:
     p = OneLineArgumentParser(prog=PROG, description="Hold the probe at the given angles, press it to the desired force and print the wrist wrench.")
     add_scene_arguments(p)
     p.add_argument("--angles-deg", nargs=2, type=finite_float, default=(0.0, 0.0), metavar=("IN", "OUT"), help="in-plane and out-plane probe angles, degrees (default: 0 0)")
+    p.add_argument(
+        "--rotation",
+        choices=("in-plane", "out-plane", "both"),
+        default="both",
+        help="the search the body's nominal frame is set up for (--nominal auto or aligned): a 1-D one turns the unsearched axis to the normal (default: both, the vertical frame)",
+    )
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the sensor noise (default: 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p

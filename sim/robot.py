@@ -18,7 +18,8 @@ real arm instead of a free slide:
   axis, and the joints follow on position servos. Along the probe axis the arm is force
   controlled by admittance: the tip's set point moves along the axis at
   ``v = k (f_d - f_z)``, ``f_z`` the wrist sensor's axial force, until the window-mean force is
-  ``f_d`` and the set point rests (the free rig's settle rule, :class:`sim.control.ControlConfig`).
+  ``f_d`` and the set point rests (the free rig's settle rule, :class:`sim.control.ControlConfig`,
+  without its carriage terms: the arm holds the tangential position with its joint servos).
 * **Reachability.** Before a reading, the inverse kinematics must put the flange within 1 mm and
   0.2 deg of the asked pose inside the joint limits, and after settling the probe must still sit
   within those tolerances of it; otherwise :class:`~sim.errors.ReachabilityError` (a failed

@@ -7,7 +7,7 @@ compensated, as a real wrist sensor is tared for its tool.
 
 Two independent read-outs of the same wrench:
 
-* :func:`ft_sensor_wrench`: PyBullet's joint force/torque sensor on the fixed joint between wrist
+* :func:`ft_sensor_wrench`: PyBullet's joint force/torque sensor on the locked joint between wrist
   and probe (``enableJointForceTorqueSensor``), minus the probe's weight.
 * :func:`contact_wrench`: the sum over contact points of the normal force and both friction
   directions (``getContactPoints``), with their moments about the sensor.

@@ -33,7 +33,7 @@ CARRIAGE_MASS_KG = 0.3  # the tangential position loop's moving mass (besides th
 # The outer (x) carriage link is nearly massless so that both tangential axes move the same mass:
 # with unequal masses Bullet's friction rows tilt the friction toward the heavier axis.
 _X_CARRIAGE_MASS_KG = 1e-3
-_LATERAL = (0, 1)  # the carriage's locked lateral joints (probe x, probe y)
+_LATERAL = (0, 1)  # the carriage's spring-held lateral joints (probe x, probe y)
 _PRISMATIC, _SENSOR = 2, 3  # joint (= link) indices of the rig
 APPROACH_GAP_M = 5e-4  # the probe starts this far short of first contact
 
@@ -63,6 +63,7 @@ class ProbeSimulator(ClientOwner):
         self.probe = probe
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
+        self._check_lateral_loop()  # before connecting: a refused loop builds no scene
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._samples = probe.face_samples()
@@ -145,7 +146,8 @@ class ProbeSimulator(ClientOwner):
                     break
         ft_samples = [wrench_from_ft_state(row[:6], row[6], self._probe_com, weight) for row in raw_ft]
         qmean = float(qs.mean()) if steps >= w else float(qpos)
-        sensor_pos = base + axis * qmean
+        lateral_mean = lateral_qs.mean(axis=0) if steps >= w else np.array([q for q, _ in lateral])
+        sensor_pos = base + r @ np.array([lateral_mean[0], lateral_mean[1], qmean])
         ct_samples = [contact_wrench_from_points(pts, sensor_pos, r) for pts in raw_contacts]
         n_points = len(raw_contacts[steps % w])
         true = Wrench.mean(ft_samples)
@@ -236,11 +238,10 @@ class ProbeSimulator(ClientOwner):
             raise ConfigError(
                 f"the lateral position loop is unstable at a {h * 1e3:.2f} ms step (growth {radius:.2f} a step for "
                 f"k = {cfg.lateral_stiffness_n_per_m:g} N/m, c = {cfg.lateral_damping_n_s_per_m:g} N s/m on {mass:.2f} kg); "
-                "allowed: a stiffness and damping whose step contracts (the defaults: 4e4 N/m, 150 N s/m)"
+                f"allowed: c < 2 m / dt = {2 * mass / h:.0f} N s/m and k < (4 m - 2 dt c) / dt^2 = {(4 * mass - 2 * h * cfg.lateral_damping_n_s_per_m) / h**2:.0f} N/m"
             )
 
     def _build_rig(self) -> int:
-        self._check_lateral_loop()
         c, probe = self._client, self.probe
         col, vis = self._probe_shapes()
         com = (0.0, 0.0, probe.sensor_offset_m - probe.body_height_m / 2)

@@ -47,6 +47,19 @@ def test_bad_body_input_is_one_line_and_exit_2(argv, message, capsys, bodies):
     assert message in err
 
 
+def test_measure_takes_the_search_its_body_frame_is_aligned_for(capsys, bodies):
+    # --nominal aligned needs a 1-D search; sim.measure takes it as --rotation.
+    common = ["--surface", "body", "--body", "H0", "--noise-n", "0", "--json"]
+    assert run_cli(PROG, main, common + ["--nominal", "aligned", "--rotation", "out-plane"]) == 0
+    aligned = json.loads(capsys.readouterr().out)
+    assert run_cli(PROG, main, common + ["--nominal", "vertical"]) == 0
+    vertical = json.loads(capsys.readouterr().out)
+    assert aligned["contact"] and vertical["contact"]
+    # Turning the unsearched (in-plane) axis to the normal removes most of the unsearched force
+    # (0.31 N vertical, 0.05 N aligned on H0's suprapubic point).
+    assert abs(aligned["force_n"][0]) < 0.5 * abs(vertical["force_n"][0])
+
+
 def test_measure_on_a_body_with_an_arm_and_render(tmp_path, bodies):
     proc = subprocess.run(
         [sys.executable, "-m", "sim.measure", "--surface", "body", "--body", "H1", "--region", "llq", "--robot", "panda", "--render", str(tmp_path), "--json"],

@@ -69,6 +69,9 @@ def test_symmetric_tilts_mirror_each_other(frictionless):
     a, b = frictionless.measure(6.0, 0.0).true_force_n, frictionless.measure(-6.0, 0.0).true_force_n
     assert a[0] / a[2] == pytest.approx(-b[0] / b[2], rel=2e-3)
     assert a[1] == pytest.approx(0.0, abs=1e-6) and b[1] == pytest.approx(0.0, abs=1e-6)
+    if frictionless.probe.name == "linear":  # a flat face: the raw forces mirror too
+        assert a[0] == pytest.approx(-b[0], rel=1e-3)
+        assert a[2] == pytest.approx(b[2], rel=1e-3)
 
 
 def test_lateral_force_grows_monotonically_with_tilt(frictionless):
@@ -111,6 +114,13 @@ def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu):
         cos = tangential @ slip / (np.linalg.norm(tangential) * np.linalg.norm(slip))
         assert math.degrees(math.acos(min(cos, 1.0))) < 6.0, angles
         assert np.linalg.norm(tangential) / np.linalg.norm(normal) == pytest.approx(mu, rel=0.02), angles
+        if probe == "linear":
+            # The summed contact wrench (normal plus both friction directions) agrees off the axes
+            # too. Not for the convex tip's one-point contact: there the friction PyBullet reports
+            # per contact point is off the sensor's by up to 0.5 N, before the position loop too.
+            reading = sim.measure(*angles)
+            np.testing.assert_allclose(reading.true_force_n, reading.contact_force_n, atol=0.02 * np.linalg.norm(reading.true_force_n))
+            np.testing.assert_allclose(reading.true_torque_nm, reading.contact_torque_nm, atol=2e-3)
     sim.close()
 
 
@@ -124,9 +134,28 @@ def test_unsearched_lateral_force_on_the_rough_phantom_is_small():
     sim.close()
 
 
-def test_an_unstable_position_loop_is_refused():
+# The explicit step on the 0.8 kg carriage at 1/240 s contracts for c < 2 m / dt = 384 N s/m and
+# k < (4 m - 2 dt c) / dt^2: at k = 4e4 N/m that is c < 300.7 N s/m.
+@pytest.mark.parametrize("loop", [{"lateral_stiffness_n_per_m": 1e6}, {"lateral_damping_n_s_per_m": 310.0}])
+def test_an_unstable_position_loop_is_refused(loop):
     with pytest.raises(ConfigError, match="lateral position loop is unstable"):
-        ProbeSimulator(PlanarPhantom(), get_probe("linear"), control=ControlConfig(lateral_stiffness_n_per_m=1e6))
+        ProbeSimulator(PlanarPhantom(), get_probe("linear"), control=ControlConfig(**loop))
+
+
+def test_a_loop_just_inside_the_bound_settles_on_the_sliding_law():
+    control = ControlConfig(lateral_damping_n_s_per_m=290.0)
+    sim = ProbeSimulator(PlanarPhantom(), get_probe("linear"), control=control, noise=NOISELESS)
+    f = sim.measure(15.0, 0.0).true_force_n
+    assert abs(f[0]) / f[2] == pytest.approx(math.tan(math.radians(15.0) - math.atan(0.05)), rel=0.05)
+    sim.close()
+
+
+@pytest.mark.parametrize(
+    "field, value", [("lateral_stiffness_n_per_m", 0.0), ("lateral_damping_n_s_per_m", -1.0), ("settle_lateral_m", 0.0)]
+)
+def test_bad_position_loop_settings_are_refused(field, value):
+    with pytest.raises(ConfigError):
+        ControlConfig(**{field: value})
 
 
 def test_reading_does_not_depend_on_the_previous_pose():
