@@ -22,7 +22,7 @@ from sim.frames import angle_between_deg, probe_rotation
 from sim.ground_truth import ray_cast_surface
 from sim.probes import get_probe
 from sim.sensing import NOISELESS
-from sim.simulator import ProbeSimulator
+from sim.simulator import PROBE_LINK, ProbeSimulator
 from sim.tissue import TissueContact
 
 TILTS_DEG = (-10.0, -5.0, -2.0, 0.0, 2.0, 5.0, 10.0)
@@ -47,7 +47,7 @@ def main() -> None:
                     print(f"  {a:+5.1f}  {type(exc).__name__}: {exc}")
                     continue
                 f = r.true_force_n
-                pts = sim.client.getContactPoints(bodyA=sim.rig_id, linkIndexA=3)
+                pts = sim.client.getContactPoints(bodyA=sim.rig_id, linkIndexA=PROBE_LINK)
                 centre = np.mean([q[6] for q in pts], axis=0)
                 local = ray_cast_surface(scene.surface_mesh, centre, np.array([0.0, 0.0, -1.0]), intersector=scene.ray_engine)[1]
                 off = angle_between_deg(probe_rotation(*angles, scene.nominal) @ f, -local)

@@ -35,6 +35,8 @@ CARRIAGE_MASS_KG = 0.3  # the tangential position loop's moving mass (besides th
 _X_CARRIAGE_MASS_KG = 1e-3
 _LATERAL = (0, 1)  # the carriage's spring-held lateral joints (probe x, probe y)
 _PRISMATIC, _SENSOR = 2, 3  # joint (= link) indices of the rig
+#: Link index of the probe in the rig (``getContactPoints(bodyA=sim.rig_id, linkIndexA=PROBE_LINK)``).
+PROBE_LINK = _SENSOR
 APPROACH_GAP_M = 5e-4  # the probe starts this far short of first contact
 
 

@@ -18,7 +18,7 @@ from sim.errors import BodyError, SceneError
 from sim.frames import angle_between_deg, angles_for_axis, probe_rotation
 from sim.probes import get_probe
 from sim.sensing import NOISELESS
-from sim.simulator import ProbeSimulator
+from sim.simulator import PROBE_LINK, ProbeSimulator
 from sim.tissue import TissueContact
 
 pytest.importorskip("anny")
@@ -29,7 +29,7 @@ def _local_normal(scene: BodyScene, sim: ProbeSimulator) -> np.ndarray:
     """Outward skin normal (ray cast on the real mesh) under the centre of the probe's contacts."""
     from sim.ground_truth import ray_cast_surface
 
-    pts = sim.client.getContactPoints(bodyA=sim.rig_id, linkIndexA=3)
+    pts = sim.client.getContactPoints(bodyA=sim.rig_id, linkIndexA=PROBE_LINK)
     centre = np.mean([p[6] for p in pts], axis=0)  # positionOnB: on the skin's collision patch
     return ray_cast_surface(scene.surface_mesh, centre, np.array([0.0, 0.0, -1.0]), intersector=scene.ray_engine)[1]
 
