@@ -48,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
     for a in args.angles_deg:
         if abs(a) > 45.0:
             raise SimError(f"--angles-deg must be within [-45, 45] deg, got {list(args.angles_deg)}")
+    if args.rotation != "both" and args.surface != "body":
+        raise SimError(f"--rotation applies to --surface body (it sets up the body's nominal frame), not --surface {args.surface}")
     scene = scene_from_args(args)
     with simulator_from_args(args, scene, seed=args.seed) as sim:
         reading = sim.measure(*args.angles_deg)

@@ -120,12 +120,14 @@ class ProbeSimulator(ClientOwner):
         steps, settled = 0, False
         v = 0.0  # the approach leaves the probe at rest
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
+        lateral = [(0.0, 0.0), (0.0, 0.0)]  # the carriage's (q, dq) per axis, reset above
+        joints = (*_LATERAL, _PRISMATIC, _SENSOR)
         for steps in range(1, cfg.max_steps + 1):
             c.setJointMotorControl2(rig, _PRISMATIC, pybullet.TORQUE_CONTROL, force=f_ff - cfg.damping_n_s_per_m * v)
-            lateral = [js[:2] for js in c.getJointStates(rig, _LATERAL)]
             c.setJointMotorControlArray(rig, _LATERAL, pybullet.TORQUE_CONTROL, forces=[-k_lat * q - c_lat * dq for q, dq in lateral])
             c.stepSimulation()
-            qpos, v = c.getJointState(rig, _PRISMATIC)[:2]
+            # One state query a step: the carriage, the axial joint and the sensor.
+            x_state, y_state, (qpos, v, *_), (_, _, reaction, motor) = c.getJointStates(rig, joints)
             if not math.isfinite(qpos):
                 raise NonFiniteReadingError(f"the engine returned a non-finite probe state at angles ({in_plane_deg}, {out_plane_deg}) deg")
             if qpos > cfg.max_travel_m:
@@ -134,9 +136,9 @@ class ProbeSimulator(ClientOwner):
                 )
             # Keep the raw sensor state of the last w steps; the wrenches are computed once, at the end.
             k = steps % w
-            _, _, reaction, motor = c.getJointState(rig, _SENSOR)
             qs[k] = qpos
-            lateral_qs[k] = lateral[0][0], lateral[1][0]
+            lateral_qs[k] = lateral[0][0], lateral[1][0]  # the state the step's loop force was computed from
+            lateral = [x_state[:2], y_state[:2]]
             raw_ft[k, :6], raw_ft[k, 6] = reaction, motor
             raw_contacts[k] = c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR)
             if steps >= w:

@@ -87,3 +87,9 @@ def test_bad_angles_exit_2_with_one_line(angles, expected):
     message = one_line_error(run_measure("--json", "--angles-deg", *angles))
     for text in expected:
         assert text in message, f"{text!r} not named in the error: {message!r}"
+
+
+def test_rotation_off_a_body_exits_2_with_one_line():
+    # --rotation only sets up a body's nominal frame; on a phantom it would be silently ignored.
+    message = one_line_error(run_measure("--json", "--surface", "planar", "--rotation", "in-plane"))
+    assert "--rotation applies to --surface body" in message and "planar" in message
