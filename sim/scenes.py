@@ -27,6 +27,8 @@ SURFACES = ("planar", "tilted", "rough", "mesh")
 PHANTOM_SIZE_M = (0.30, 0.30, 0.10)
 #: How far a given mesh contact point may lie from the surface.
 MAX_POINT_OFFSET_M = 0.005
+#: A mesh contact point with a surface more than this above it is occluded from the probe.
+OCCLUSION_TOL_M = 1e-4
 
 
 @dataclass
@@ -304,8 +306,9 @@ class MeshScene(_MeshSurface):
 
     The mesh's own coordinates are the world coordinates (metres). The contact point is snapped to
     the surface along the vertical (the nominal axis) and must lie within
-    :data:`MAX_POINT_OFFSET_M` of the mesh. Ground truth is the normal of the triangle hit by that
-    vertical ray.
+    :data:`MAX_POINT_OFFSET_M` of the mesh and be the first surface a probe coming down from ``+z``
+    meets (a point on a closed mesh's underside is refused). Ground truth is the normal of the
+    triangle hit by that vertical ray.
     """
 
     mesh: trimesh.Trimesh | None = None
@@ -336,8 +339,22 @@ class MeshScene(_MeshSurface):
                 f"contact point {p.round(4).tolist()} m is on a face of {self.source} that does not face +z "
                 "(the mesh must lie supine, skin up)"
             )
+        # The normal is oriented against the ray whatever the winding, so a point on a closed mesh's
+        # underside would pass the check above; the probe comes down from +z and meets the top first.
+        above = self._surface_above(hit)
+        if above > OCCLUSION_TOL_M:
+            raise SceneError(
+                f"contact point {p.round(4).tolist()} m lies {above * 1e3:.1f} mm under another surface of {self.source}; "
+                "the probe comes down from +z: give a point on the mesh's upper (skin) side"
+            )
         self._contact = hit
         self._normal = normal
+
+    def _surface_above(self, hit: np.ndarray) -> float:
+        """How far the topmost surface on the vertical through ``hit`` lies above it, metres."""
+        origin = np.array([hit[0], hit[1], float(self.mesh.bounds[1][2]) + 0.01])
+        locations, _, _ = self.ray_engine.intersects_location(origin[None, :], np.array([[0.0, 0.0, -1.0]]), multiple_hits=True)
+        return max(float(locations[:, 2].max()) - float(hit[2]), 0.0) if len(locations) else 0.0
 
     @classmethod
     def from_file(cls, path: str, point_m, tissue: TissueContact | None = None) -> MeshScene:

@@ -57,6 +57,17 @@ def test_mesh_scene_rejects_a_point_off_the_mesh():
         MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3))
 
 
+def test_mesh_scene_refuses_a_point_on_the_underside_of_a_closed_mesh():
+    # The ray-cast normal is oriented against the ray whatever the winding, so only the surface
+    # above tells the underside from the top: the probe coming down meets the top first.
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.1)
+    with pytest.raises(SceneError, match="under another surface"):
+        MeshScene(mesh=sphere, point_m=(0.01, 0.0, -0.0995))
+    top = MeshScene(mesh=sphere, point_m=(0.01, 0.0, 0.0995))
+    assert top.contact_point_m[2] > 0.09
+    assert top.true_normal()[2] > 0.9
+
+
 def test_mesh_file_errors(tmp_path):
     with pytest.raises(SceneError, match="does not exist"):
         MeshScene.from_file(str(tmp_path / "none.obj"), (0, 0, 0))

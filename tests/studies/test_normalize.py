@@ -172,6 +172,12 @@ def test_contact_point_off_the_mesh_exits_2_with_one_line(sphere_stl):
     assert "mesh" in message, message
 
 
+def test_contact_point_on_the_meshs_underside_exits_2_with_one_line(sphere_stl):
+    bottom = SPHERE_CENTRE[2] - SPHERE_RADIUS
+    message = one_line_error(run_normalize("--surface", "mesh", "--mesh", sphere_stl, "--point", "0", "0", str(bottom), "--budget", "3"))
+    assert "under another surface" in message, message
+
+
 # ---------------------------------------------------------------------------------------------
 # Reproducibility and the --json contract.
 # ---------------------------------------------------------------------------------------------
