@@ -1,0 +1,234 @@
+"""``python -m studies.unsearched_tilt``: what a tilt on the axis a 1-D search leaves alone does to it.
+
+The paper searches one angle at a time. If the surface is also tilted by ``delta`` on the other
+axis, the probe reads a steady lateral force there, ``f_perp = f_d tan(delta)``, and eq. 6's
+denominator ``f_x f_y + lambda ||f|| + eps`` becomes ``f_perp f_d tan(theta) + lambda f_d /
+cos(theta) + ...``: the 1-D maximiser moves from the normal by ``f_perp / lambda`` rad (small
+angles), 4.2 deg for ``delta`` = 0.25 deg at f_d = 5 N and lambda = 0.3, while the best a 1-D
+search can do is ``|delta|``. This is why the replica misses the paper's level on the rough
+phantom, whose contact facet leans 0.35-0.70 deg off the mean plane (README, "The replica on the
+paper's protocol"); here the same effect is measured on exact planes.
+
+Each run is a tilted phantom with the replica protocol's seeded tilt on the searched axis
+(:func:`studies.paper_protocol.tilt_for_run`, inside the limits) and ``delta`` on the other, a 1-D
+search over ``--limits`` with ``--budget`` readings; run ``r`` has seed ``--seed + r``. Writes
+``unsearched_tilt.png`` (mean error vs ``delta`` with the shift eq. 6 predicts), ``runs.csv``,
+``summary.json`` and ``report.md`` in ``--out``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import sys
+
+import numpy as np
+
+from rusopt_mobo import SearchSpace
+from sim.cli import OneLineArgumentParser, finite_float, nonnegative_float, positive_float, positive_int, run_cli, seed_int
+from sim.control import ControlConfig
+from sim.errors import MeasurementError, SimError
+from sim.probes import PROBES, get_probe
+from sim.scenes import TiltedPhantom
+from sim.tissue import DEFAULT_FRICTION, TissueContact
+from rusopt_mobo import RusoptError
+from studies.errors import StudyConfigError, StudyError
+from studies.methods import get_method
+from studies.normalization import run_normalization
+from studies.paper_protocol import tilt_for_run
+from studies.progress import progress_bar
+from studies.runtime import configure_torch
+from studies.study_cli import prepare_out
+
+PROG = "python -m studies.unsearched_tilt"
+METHODS = ("paper", "best")
+ROTATIONS = ("in-plane", "out-plane")
+#: The largest unsearched tilt the study takes, degrees (beyond it the question is a 2-D search's).
+MAX_UNSEARCHED_DEG = 10.0
+
+
+def predicted_error_deg(delta_deg: float, force_n: float, lam: float) -> float:
+    """Angle of eq. 6's noise-free 1-D maximiser from the normal, degrees (frictionless statics).
+
+    The maximiser moves by ``f_perp / lambda`` rad on the searched axis, ``f_perp = f_d
+    tan(delta)``, and the unsearched axis keeps its ``delta``.
+    """
+    shift = math.degrees(force_n * math.tan(math.radians(abs(delta_deg))) / lam)
+    return math.hypot(shift, delta_deg)
+
+
+def run_grid(
+    deltas_deg: list[float],
+    methods: list[str],
+    probes: list[str],
+    rotations: list[str],
+    *,
+    seeds: int,
+    base_seed: int,
+    budget: int,
+    limits_deg: tuple[float, float],
+    friction: float,
+    lam: float,
+    force_n: float,
+    progress: bool = True,
+) -> list[dict]:
+    """One row per run: the method's angular error on a phantom tilted ``delta`` off the searched line."""
+    configure_torch()
+    rows = []
+    control = ControlConfig(force_n=force_n)
+    total = len(deltas_deg) * len(methods) * len(probes) * len(rotations) * seeds
+    with progress_bar(total, "unsearched tilt", disable=not progress) as bar:
+        for method_name in methods:
+            for probe_name in probes:
+                probe = get_probe(probe_name)
+                for rotation in rotations:
+                    space = SearchSpace(rotation=rotation, limits_deg=limits_deg)
+                    method = get_method(method_name, dim=1, lam=lam, probe=probe, rotation=rotation)
+                    for delta in deltas_deg:
+                        for r in range(seeds):
+                            seed = base_seed + r
+                            searched = tilt_for_run(limits_deg, rotation, seed)
+                            tilt = (searched[0], delta) if rotation == "in-plane" else (delta, searched[1])
+                            row = {"method": method_name, "probe": probe_name, "rotation": rotation, "unsearched_deg": delta, "seed": seed, "tilt_deg": list(tilt)}
+                            try:
+                                scene = TiltedPhantom(tilt_deg=tilt, tissue=TissueContact(friction=friction))
+                                out = run_normalization(scene, probe, space, method, budget=budget, seed=seed, control=control)
+                                row.update(angular_error_deg=out["angular_error_deg"], failed="")
+                            except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
+                                row.update(angular_error_deg=None, failed=str(exc))
+                            rows.append(row)
+                            bar.update(1)
+    return rows
+
+
+def summarise(rows: list[dict], *, force_n: float, lam: float) -> list[dict]:
+    """Mean and SD of the error per (method, probe, rotation, delta), with eq. 6's predicted shift."""
+    keys = sorted({(r["method"], r["probe"], r["rotation"], r["unsearched_deg"]) for r in rows})
+    out = []
+    for method, probe, rotation, delta in keys:
+        errs = [r["angular_error_deg"] for r in rows if (r["method"], r["probe"], r["rotation"], r["unsearched_deg"]) == (method, probe, rotation, delta)]
+        ok = [e for e in errs if e is not None]
+        out.append(
+            {
+                "method": method,
+                "probe": probe,
+                "rotation": rotation,
+                "unsearched_deg": delta,
+                "runs": len(errs),
+                "failed": len(errs) - len(ok),
+                "mean_deg": float(np.mean(ok)) if ok else None,
+                "sd_deg": float(np.std(ok)) if ok else None,
+                "eq6_predicted_deg": predicted_error_deg(delta, force_n, lam),
+            }
+        )
+    return out
+
+
+def plot(cells: list[dict], path: str, *, force_n: float, lam: float, budget: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rotations = [r for r in ROTATIONS if any(c["rotation"] == r for c in cells)]
+    fig, axes = plt.subplots(1, len(rotations), figsize=(6.0 * len(rotations), 4.4), dpi=110, squeeze=False)
+    deltas = sorted({c["unsearched_deg"] for c in cells})
+    grid = np.linspace(min(deltas), max(deltas), 200)
+    for ax, rotation in zip(axes[0], rotations):
+        ax.plot(grid, [predicted_error_deg(d, force_n, lam) for d in grid], color="k", lw=1, ls="--", label=f"eq. 6's noise-free optimum (f_d tan δ / λ, λ = {lam:g})")
+        ax.plot(grid, np.abs(grid), color="grey", lw=1, ls=":", label="|δ|: the best a 1-D search can do")
+        ax.axhline(3.5, color="tab:red", lw=0.8, alpha=0.6, label="the paper's level, 3.5 deg")
+        styles = {"paper": "o-", "best": "s--"}
+        for k, (method, probe) in enumerate(sorted({(c["method"], c["probe"]) for c in cells})):
+            sel = sorted((c for c in cells if (c["method"], c["probe"], c["rotation"]) == (method, probe, rotation) and c["mean_deg"] is not None), key=lambda c: c["unsearched_deg"])
+            if sel:
+                x = [c["unsearched_deg"] for c in sel]
+                ax.errorbar(x, [c["mean_deg"] for c in sel], yerr=[c["sd_deg"] for c in sel], fmt=styles.get(method, "^-"), ms=4, lw=1, capsize=2, color=f"C{k}", label=f"{method}, {probe} probe")
+        ax.set_title(f"{rotation} search", fontsize=10)
+        ax.set_xlabel("tilt on the unsearched axis, δ (deg)")
+        ax.set_ylabel("angular error of the returned pose (deg)")
+        ax.set_ylim(bottom=0)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.suptitle(f"1-D search on tilted planes, f_d = {force_n:g} N, budget {budget}: mean ± SD over seeds", fontsize=11)
+    fig.tight_layout(rect=(0, 0.12, 1, 1))
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def build_parser() -> OneLineArgumentParser:
+    p = OneLineArgumentParser(prog=PROG, description="Measure how a tilt on the unsearched axis moves a 1-D search's result.")
+    p.add_argument("--unsearched-deg", nargs="+", type=finite_float, default=[0.0, 0.1, 0.25, 0.5, 1.0], metavar="DELTA", help="tilts on the unsearched axis, degrees, within [-10, 10] (default: 0 0.1 0.25 0.5 1)")
+    p.add_argument("--method", nargs="+", choices=METHODS, default=list(METHODS), help="methods (default: paper best)")
+    p.add_argument("--probe", nargs="+", choices=PROBES, default=list(PROBES), help="probes (default: both)")
+    p.add_argument("--rotation", nargs="+", choices=ROTATIONS, default=list(ROTATIONS), help="searched rotations (default: both, one at a time)")
+    p.add_argument("--seeds", type=positive_int, default=5, help="runs per cell (default: 5)")
+    p.add_argument("--seed", type=seed_int, default=0, help="run r has seed SEED + r (default: 0)")
+    p.add_argument("--budget", type=positive_int, default=30, help="readings per run (default: 30, the replica protocol's)")
+    p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
+    p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
+    p.add_argument("--lambda", dest="lam", type=nonnegative_float, default=0.3, help="eq. 6's lambda for the replica (default: 0.3)")
+    p.add_argument("--force", type=positive_float, default=ControlConfig().force_n, help="desired force f_d, N (default: 5)")
+    p.add_argument("--out", default=os.path.join("results", "unsearched_tilt"), help="output directory (default: results/unsearched_tilt)")
+    p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    bad = [d for d in args.unsearched_deg if abs(d) > MAX_UNSEARCHED_DEG]
+    if bad:
+        raise StudyConfigError(f"--unsearched-deg must be within [-{MAX_UNSEARCHED_DEG:g}, {MAX_UNSEARCHED_DEG:g}] deg, got {bad[0]:g}")
+    lo, hi = args.limits
+    if not lo < hi:
+        raise StudyConfigError(f"--limits LO HI needs LO < HI, got {lo:g} {hi:g}")
+    if lo < -45.0 or hi > 45.0:
+        raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
+    if args.lam == 0.0 and "paper" in args.method:
+        raise StudyConfigError("--lambda must be > 0 here: the predicted shift f_perp / lambda is unbounded at 0")
+    out_dir = prepare_out(args.out)
+    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
+    rows = run_grid(
+        sorted(set(args.unsearched_deg)),
+        args.method,
+        args.probe,
+        args.rotation,
+        seeds=args.seeds,
+        base_seed=args.seed,
+        budget=args.budget,
+        limits_deg=(lo, hi),
+        friction=args.friction,
+        lam=args.lam,
+        force_n=args.force,
+        progress=not args.json,
+    )
+    with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    cells = summarise(rows, force_n=args.force, lam=args.lam)
+    plot(cells, os.path.join(out_dir, "unsearched_tilt.png"), force_n=args.force, lam=args.lam, budget=args.budget)
+    summary = {"settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
+    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=2)
+    with open(os.path.join(out_dir, "report.md"), "w") as fh:
+        fh.write("# Tilt on the unsearched axis\n\n" + __doc__.split("\n\n", 1)[1].strip() + "\n\n")
+        fh.write("| method | probe | rotation | delta (deg) | mean ± SD (deg) | eq. 6 predicts (deg) | failed |\n|---|---|---|---|---|---|---|\n")
+        for c in cells:
+            mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
+            fh.write(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |\n")
+        fh.write("\n![unsearched tilt](unsearched_tilt.png)\n")
+    if args.json:
+        print(json.dumps(summary))
+    return 0
+
+
+def cli(argv: list[str] | None = None) -> int:
+    """:func:`main` with every typed error as one line on stderr and exit code 2."""
+    return run_cli(PROG, main, argv, errors=(SimError, StudyError, RusoptError))
+
+
+if __name__ == "__main__":
+    sys.exit(cli())

@@ -1,0 +1,91 @@
+"""The unsearched-tilt study (studies.unsearched_tilt): eq. 6's shifted optimum, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from rusopt_mobo.objectives import paper_force_objective
+from sim.probes import get_probe
+from sim.scenes import TiltedPhantom
+from sim.sensing import NOISELESS
+from sim.simulator import ProbeSimulator
+from sim.tissue import TissueContact
+from studies.unsearched_tilt import cli, main, predicted_error_deg
+
+LAMBDA = 0.3
+TILT = 5.0  # the searched axis's normal, deg
+GRID = np.arange(-6.0, 16.01, 0.5)
+
+
+def eq6_argmax(probe: str, delta: float) -> tuple[float, float]:
+    """Noise-free, frictionless in-plane sweep: eq. 6's maximiser (deg) and f_y there (N)."""
+    scene = TiltedPhantom(tilt_deg=(TILT, delta), tissue=TissueContact(friction=0.0))
+    with ProbeSimulator(scene, get_probe(probe), noise=NOISELESS) as sim:
+        f = np.array([sim.measure(float(t), 0.0).true_force_n for t in GRID])
+    k = int(torch.argmax(paper_force_objective(torch.as_tensor(f), lam=LAMBDA)))
+    return float(GRID[k]), float(f[k, 1])
+
+
+@pytest.mark.parametrize("probe", ["linear", "convex"])
+def test_eq6_maximiser_moves_by_the_unsearched_force_over_lambda(probe) -> None:
+    # Statics give f_y = f_d tan(delta); eq. 6's 1-D maximiser sits f_y / lambda rad off the normal.
+    up, fy_up = eq6_argmax(probe, 0.5)
+    down, fy_down = eq6_argmax(probe, -0.5)
+    assert abs(fy_up) == pytest.approx(5.0 * math.tan(math.radians(0.5)), rel=0.05)
+    assert up == pytest.approx(TILT + math.degrees(fy_up / LAMBDA), abs=0.75)
+    assert down == pytest.approx(TILT + math.degrees(fy_down / LAMBDA), abs=0.75)
+    # Mirrored unsearched tilts move the optimum by mirrored amounts, 8 deg each way.
+    assert up - TILT == pytest.approx(-(down - TILT), abs=0.5)
+    assert abs(up - TILT) > 7.0
+
+
+def test_without_an_unsearched_tilt_the_maximiser_is_the_normal() -> None:
+    at, _ = eq6_argmax("linear", 0.0)
+    assert at == pytest.approx(TILT, abs=0.5)
+
+
+def test_predicted_error_grows_with_the_tilt_and_the_force() -> None:
+    assert predicted_error_deg(0.0, 5.0, LAMBDA) == 0.0
+    assert predicted_error_deg(0.25, 5.0, LAMBDA) == pytest.approx(math.degrees(5.0 * math.tan(math.radians(0.25)) / LAMBDA), abs=0.01)
+    assert predicted_error_deg(-0.25, 5.0, LAMBDA) == predicted_error_deg(0.25, 5.0, LAMBDA)
+    values = [predicted_error_deg(d, 5.0, LAMBDA) for d in (0.1, 0.25, 0.5)]
+    assert values == sorted(values) and predicted_error_deg(0.25, 10.0, LAMBDA) > values[1]
+
+
+def test_cli_writes_its_outputs_and_a_1d_search_cannot_beat_the_unsearched_tilt(tmp_path, capsys) -> None:
+    out = tmp_path / "ut"
+    argv = ["--unsearched-deg", "0", "0.5", "--method", "best", "--probe", "linear", "--rotation", "in-plane"]
+    assert main([*argv, "--seeds", "2", "--budget", "6", "--out", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert {"unsearched_tilt.png", "runs.csv", "summary.json", "report.md"} <= {p.name for p in out.iterdir()}
+    cells = {c["unsearched_deg"]: c for c in summary["cells"]}
+    assert set(cells) == {0.0, 0.5} and summary["failed"] == 0
+    assert all(c["runs"] == 2 for c in cells.values())
+    # The unsearched axis keeps its tilt whatever the 1-D search returns.
+    assert cells[0.5]["mean_deg"] >= 0.5 - 1e-6
+
+
+@pytest.mark.parametrize(
+    ("argv", "named"),
+    [
+        (["--unsearched-deg", "12"], "--unsearched-deg"),
+        (["--unsearched-deg", "nan"], "--unsearched-deg"),
+        (["--limits", "5", "5"], "--limits"),
+        (["--limits", "-50", "10"], "--limits"),
+        (["--lambda", "0"], "--lambda"),
+        (["--seeds", "0"], "--seeds"),
+        (["--method", "grid"], "--method"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, named) -> None:
+    with pytest.raises(SystemExit) as exc:
+        cli([*argv, "--out", str(tmp_path / "x")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and named in err[0], err
+    assert not (tmp_path / "x").exists()  # refused before any work
