@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from sim.errors import ConfigError
 
 
@@ -86,3 +88,30 @@ class ControlConfig:
             raise ConfigError("lateral stiffness must be > 0 N/m and lateral damping >= 0 N s/m")
         if self.settle_position_m <= 0 or self.settle_lateral_m <= 0 or self.settle_force_tol <= 0:
             raise ConfigError("settle_position_m, settle_lateral_m and settle_force_tol must be > 0")
+
+
+def check_lateral_loop(control: ControlConfig, mass_kg: float) -> None:
+    """Refuse a lateral position loop that the explicit step would make unstable.
+
+    The loop's spring-damper force is computed from the last step's state and applied as a joint
+    force, so on the moving mass it is a semi-implicit Euler step of ``x'' = -(k x + c v) / m``.
+
+    Args:
+        control: the loop's stiffness, damping and time step.
+        mass_kg: the mass the inner lateral joint moves (the outer one moves it plus a near-massless link).
+
+    Raises:
+        ConfigError: the step does not contract (spectral radius >= 1), with the bounds on c and k.
+    """
+    h = control.timestep_s
+    k, c = control.lateral_stiffness_n_per_m / mass_kg, control.lateral_damping_n_s_per_m / mass_kg
+    # Semi-implicit Euler on (x, v): v' = v - h (k x + c v), x' = x + h v'.
+    step = np.array([[1.0 - h * h * k, h * (1.0 - h * c)], [-h * k, 1.0 - h * c]])
+    radius = float(np.max(np.abs(np.linalg.eigvals(step))))
+    if radius >= 1.0:
+        raise ConfigError(
+            f"the lateral position loop is unstable at a {h * 1e3:.2f} ms step (growth {radius:.2f} a step for "
+            f"k = {control.lateral_stiffness_n_per_m:g} N/m, c = {control.lateral_damping_n_s_per_m:g} N s/m on {mass_kg:.2f} kg); "
+            f"allowed: c < 2 m / dt = {2 * mass_kg / h:.0f} N s/m and k < (4 m - 2 dt c) / dt^2 = "
+            f"{(4 * mass_kg - 2 * h * control.lateral_damping_n_s_per_m) / h**2:.0f} N/m"
+        )

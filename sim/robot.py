@@ -4,8 +4,9 @@
 ``measure(in_plane_deg, out_plane_deg) -> Reading``, one PyBullet client each) with the probe on a
 real arm instead of a free slide:
 
-* **Mounting.** The arm's URDF (``pybullet_data``) is loaded with the probe appended on its flange
-  as one more link, on a prismatic joint along the flange axis that a stiff position motor locks:
+* **Mounting.** The arm's URDF (``pybullet_data``) is loaded with a two-axis wrist stage on its
+  flange (prismatic joints along the flange's x and y) and the probe on the stage as one more
+  link, on a prismatic joint along the flange axis that a stiff position motor locks:
   PyBullet's joint force/torque sensor (``enableJointForceTorqueSensor``) reads the five
   constrained components and the lock motor the axial one. This is the free rig's wrist sensor
   (:func:`sim.sensing.wrench_from_ft_state`); a ``JOINT_FIXED`` child is not used because PyBullet
@@ -13,13 +14,19 @@ real arm instead of a free slide:
   free rig's, checked here again: the probe touches the surface only through the prismatic link).
 * **Hybrid control** (the paper's, §IV-A). Orientation and the tangential position of the tip are
   position controlled: every control step solves inverse kinematics (PyBullet's damped least
-  squares with joint limits and a rest pose in the null space) for the flange pose that puts the
+  squares, first with joint limits and a rest pose in the null space, then without, to close the
+  last millimetres) for the flange pose that puts the
   probe at the asked angles with its tip on the line through the contact point along the probe
-  axis, and the joints follow on position servos. Along the probe axis the arm is force
+  axis, and the joints follow on position servos. The wrist stage holds the probe's tangential
+  position by the free rig's spring-damper (40 kN/m, :func:`sim.control.check_lateral_loop`, the
+  same moving mass): with the servos alone, Bullet's velocity-level joint motors competed with the
+  friction rows and friction came out 15-143 deg off the slip; with the stage it is within 13.6
+  deg of the slip and mu times the normal force (``tests/sim/test_robot.py``; the free probe's is
+  within 4.9 deg). Along the probe axis the arm is force
   controlled by admittance: the tip's set point moves along the axis at
   ``v = k (f_d - f_z)``, ``f_z`` the wrist sensor's axial force, until the window-mean force is
-  ``f_d`` and the set point rests (the free rig's settle rule, :class:`sim.control.ControlConfig`,
-  without its carriage terms: the arm holds the tangential position with its joint servos).
+  ``f_d`` and the set point rests and the stage is still (the free rig's settle rule,
+  :class:`sim.control.ControlConfig`).
 * **Reachability.** Before a reading, the inverse kinematics must put the flange within 1 mm and
   0.2 deg of the asked pose inside the joint limits, and after settling the probe must still sit
   within those tolerances of it; otherwise :class:`~sim.errors.ReachabilityError` (a failed
@@ -42,13 +49,14 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from sim.control import ControlConfig
+from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, wrench_from_ft_state
+from sim.simulator import _X_CARRIAGE_MASS_KG, APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
 #: Where the arm's base stands relative to the contact point (world frame), metres.
@@ -59,6 +67,9 @@ ORIENTATION_TOL_DEG = 0.2
 #: Admittance gain of the axial force loop, (m/s)/N, and the set point's speed limit, m/s.
 ADMITTANCE_M_PER_S_N = 0.004
 MAX_AXIAL_SPEED_M_S = 0.05
+#: Mass the wrist stage's inner (y) joint moves besides the probe: the free rig's wrist and
+#: carriage, so that the tangential loop is the free rig's (its outer link is near massless too).
+WRIST_STAGE_MASS_KG = WRIST_MASS_KG + CARRIAGE_MASS_KG
 
 
 @dataclass(frozen=True)
@@ -136,8 +147,10 @@ def probe_urdf(arm: ArmModel, probe: ProbeGeometry, directory: str) -> str:
     """Write the arm's URDF with the probe link appended on the flange; returns its path.
 
     Mesh paths are made absolute (the file lives in ``directory``); links after the flange (the
-    panda's hand) are dropped; the probe hangs on a prismatic joint ``ft_sensor`` whose origin is
-    the flange face, its link frame the probe's sensor frame (:mod:`sim.probes`).
+    panda's hand) are dropped; on the flange face sits the wrist's two-axis stage (prismatic
+    joints ``carriage_x`` and ``carriage_y`` along the flange's x and y), and the probe hangs on it
+    by a prismatic joint ``ft_sensor`` whose link frame is the probe's sensor frame
+    (:mod:`sim.probes`).
     """
     src = _data_path(arm.urdf)
     base_dir = os.path.dirname(src)
@@ -165,10 +178,30 @@ def probe_urdf(arm: ArmModel, probe: ProbeGeometry, directory: str) -> str:
     m = probe.mass_kg
     shaft = probe.sensor_offset_m - probe.body_height_m  # visual only: flange to the housing
     link = f"""
-  <joint name="ft_sensor" type="prismatic">
+  <joint name="carriage_x" type="prismatic">
     <parent link="{arm.flange_link}"/>
-    <child link="probe"/>
+    <child link="carriage_x"/>
     <origin rpy="0 0 0" xyz="0 0 {arm.flange_offset_m}"/>
+    <axis xyz="1 0 0"/>
+    <limit effort="10000" lower="-0.01" upper="0.01" velocity="1"/>
+  </joint>
+  <link name="carriage_x">
+    <inertial><origin rpy="0 0 0" xyz="0 0 0"/><mass value="{_X_CARRIAGE_MASS_KG}"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
+  </link>
+  <joint name="carriage_y" type="prismatic">
+    <parent link="carriage_x"/>
+    <child link="carriage_y"/>
+    <origin rpy="0 0 0" xyz="0 0 0"/>
+    <axis xyz="0 1 0"/>
+    <limit effort="10000" lower="-0.01" upper="0.01" velocity="1"/>
+  </joint>
+  <link name="carriage_y">
+    <inertial><origin rpy="0 0 0" xyz="0 0 0"/><mass value="{WRIST_STAGE_MASS_KG}"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
+  </link>
+  <joint name="ft_sensor" type="prismatic">
+    <parent link="carriage_y"/>
+    <child link="probe"/>
+    <origin rpy="0 0 0" xyz="0 0 0"/>
     <axis xyz="0 0 1"/>
     <limit effort="10000" lower="-0.02" upper="0.02" velocity="1"/>
   </joint>
@@ -221,6 +254,7 @@ class ArmSimulator(ClientOwner):
         self.scene, self.probe, self.arm = scene, probe, arm
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
+        check_lateral_loop(self.control, WRIST_STAGE_MASS_KG + probe.mass_kg)  # before connecting
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._samples = probe.face_samples()
@@ -234,15 +268,28 @@ class ArmSimulator(ClientOwner):
                 self.rig_id = c.loadURDF(probe_urdf(arm, probe, tmp), self.base_position.tolist(), self.base_orientation, useFixedBase=True)
             names = [c.getJointInfo(self.rig_id, j)[1].decode() for j in range(c.getNumJoints(self.rig_id))]
             self.sensor_joint = names.index("ft_sensor")
+            self.lateral_joints = (names.index("carriage_x"), names.index("carriage_y"))
             self.arm_joints = [j for j in range(c.getNumJoints(self.rig_id)) if c.getJointInfo(self.rig_id, j)[2] == pybullet.JOINT_REVOLUTE]
-            info = [c.getJointInfo(self.rig_id, j) for j in self.arm_joints]
-            self._lower = [i[8] for i in info]
-            self._upper = [i[9] for i in info]
+            self._flange_link = c.getJointInfo(self.rig_id, self.lateral_joints[0])[16]  # the stage's parent
+            # PyBullet's inverse kinematics uses the limits and the rest pose (null space) only when
+            # every list has one entry per degree of freedom, the stage's and the sensor's included;
+            # shorter lists are silently ignored.
+            rest = dict(zip(self.arm_joints, arm.rest_pose))
+            movable = [c.getJointInfo(self.rig_id, j) for j in range(c.getNumJoints(self.rig_id)) if c.getJointInfo(self.rig_id, j)[2] != pybullet.JOINT_FIXED]
+            self._lower = [i[8] for i in movable]
+            self._upper = [i[9] for i in movable]
             self._ranges = [u - lo for lo, u in zip(self._lower, self._upper)]
-            self._flange_link = self.sensor_joint - 1
+            self._rest = [rest.get(i[0], 0.0) for i in movable]
+            # Separate calls: PyBullet drops a link's whole changeDynamics call that sets
+            # linearDamping or angularDamping without jointDamping (bullet3 issue #3314); the
+            # probe's friction stayed at the URDF default 0.5, so friction read half of mu N.
+            c.changeDynamics(self.rig_id, -1, linearDamping=0.0, angularDamping=0.0)
             for j in range(-1, c.getNumJoints(self.rig_id)):
-                c.changeDynamics(self.rig_id, j, linearDamping=0.0, angularDamping=0.0, lateralFriction=1.0)
-            c.changeDynamics(self.rig_id, self.sensor_joint, jointDamping=0.0)
+                c.changeDynamics(self.rig_id, j, lateralFriction=1.0)
+            for j in (*self.lateral_joints, self.sensor_joint):
+                c.changeDynamics(self.rig_id, j, jointDamping=0.0)
+            # The stage's joints are driven by force (the position loop): switch off their velocity motors.
+            c.setJointMotorControlArray(self.rig_id, self.lateral_joints, pybullet.VELOCITY_CONTROL, forces=[0.0, 0.0])
             c.setJointMotorControl2(self.rig_id, self.sensor_joint, pybullet.POSITION_CONTROL, targetPosition=0.0, force=1e4)
             c.enableJointForceTorqueSensor(self.rig_id, self.sensor_joint, enableSensor=True)
             for j, q in zip(self.arm_joints, arm.rest_pose):
@@ -283,17 +330,23 @@ class ArmSimulator(ClientOwner):
         c.resetBasePositionAndOrientation(rig, self.base_position.tolist(), self.base_orientation)
         for j, q in zip(self.arm_joints, self.arm.rest_pose):
             c.resetJointState(rig, j, q, 0.0)
-        c.resetJointState(rig, self.sensor_joint, 0.0, 0.0)
+        for j in (*self.lateral_joints, self.sensor_joint):
+            c.resetJointState(rig, j, 0.0, 0.0)
         q = self._solve_ik(line0 + axis * s, quat, r, where, teleport=True)
         m_probe = self.probe.mass_kg
         weight = r.T @ (m_probe * GRAVITY)
         w = cfg.settle_window
         ss, raw_ft, raw_contacts = np.zeros(w), np.zeros((w, 7)), [()] * w
+        lateral_qs = np.zeros((w, 2))
+        k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
+        lateral = [(0.0, 0.0), (0.0, 0.0)]  # the stage's (q, dq) per axis, reset above
+        joints = (*self.lateral_joints, self.sensor_joint)
         steps, settled = 0, False
         for steps in range(1, cfg.max_steps + 1):
             self._servo(q)
+            c.setJointMotorControlArray(rig, self.lateral_joints, pybullet.TORQUE_CONTROL, forces=[-k_lat * x - c_lat * dx for x, dx in lateral])
             c.stepSimulation()
-            _, _, reaction, motor = c.getJointState(rig, self.sensor_joint)
+            x_state, y_state, (_, _, reaction, motor) = c.getJointStates(rig, joints)
             fz = motor + weight[2]
             if not math.isfinite(fz):
                 raise NonFiniteReadingError(f"the engine returned a non-finite sensor state {where}")
@@ -304,11 +357,14 @@ class ArmSimulator(ClientOwner):
             q = self._solve_ik(line0 + axis * s, quat, r, where, teleport=False)
             k = steps % w
             ss[k] = s
+            lateral_qs[k] = lateral[0][0], lateral[1][0]  # the state the step's loop force was computed from
+            lateral = [x_state[:2], y_state[:2]]
             raw_ft[k, :6], raw_ft[k, 6] = reaction, motor
             raw_contacts[k] = c.getContactPoints(bodyA=rig, linkIndexA=self.sensor_joint)
             if steps >= w:
                 fz_mean = raw_ft[:, 6].mean() + weight[2]
-                if ss.max() - ss.min() < cfg.settle_position_m and abs(fz_mean - cfg.force_n) < cfg.settle_force_tol * cfg.force_n:
+                still = ss.max() - ss.min() < cfg.settle_position_m and np.ptp(lateral_qs, axis=0).max() < cfg.settle_lateral_m
+                if still and abs(fz_mean - cfg.force_n) < cfg.settle_force_tol * cfg.force_n:
                     settled = True
                     break
         com = np.zeros(3)  # the probe link's inertial frame is its sensor frame
@@ -357,9 +413,13 @@ class ArmSimulator(ClientOwner):
         """
         c, rig = self._client, self.rig_id
         flange_pos = sensor_pos - r[:, 2] * self.arm.flange_offset_m
-        kw = dict(lowerLimits=self._lower, upperLimits=self._upper, jointRanges=self._ranges, restPoses=list(self.arm.rest_pose), maxNumIterations=200, residualThreshold=1e-7)
+        plain = dict(maxNumIterations=200, residualThreshold=1e-7)
+        # From the rest pose the null-space solve picks the arm's configuration (limits, near the
+        # rest pose) but stops 1-2 mm short; plain damped least squares from there then closes
+        # the gap, and is what the control loop runs from the current state.
+        null_space = dict(lowerLimits=self._lower, upperLimits=self._upper, jointRanges=self._ranges, restPoses=self._rest, **plain)
         q = None
-        for _ in range(4 if teleport else 1):
+        for kw in [null_space] * 4 + [plain] * 4 if teleport else [plain]:
             sol = c.calculateInverseKinematics(rig, self._flange_link, flange_pos.tolist(), quat, **kw)
             q = list(sol[: len(self.arm_joints)])
             if not teleport:
@@ -386,8 +446,6 @@ class ArmSimulator(ClientOwner):
 
     def _approach(self, r: np.ndarray, line0: np.ndarray) -> float:
         """Axial set point at which the probe nearly touches (ray casts, as the free probe's)."""
-        from sim.simulator import APPROACH_GAP_M
-
         axis = r[:, 2]
         origins = line0 + (self._samples + np.array([0.0, 0.0, self.probe.sensor_offset_m])) @ r.T
         locations, index_ray, _ = self.scene.ray_engine.intersects_location(origins, np.tile(axis, (len(origins), 1)), multiple_hits=False)

@@ -116,10 +116,17 @@ def contact_wrench_from_points(pts, sensor_pos_m: np.ndarray, r_world: np.ndarra
     t_world = np.zeros(3)
     for c in pts:
         normal_on_b = np.asarray(c[7], dtype=float)  # points from B (tissue) towards A (probe)
-        # PyBullet flips the normal to the query's body order but not the friction directions,
-        # which keep Bullet's internal order (scene bodies are created before the rig); checked
-        # against the joint sensor with friction on in tests/sim/test_sensing.py.
-        f_on_tissue = -c[9] * normal_on_b + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+        dir1, dir2 = np.asarray(c[11], dtype=float), np.asarray(c[13], dtype=float)
+        # PyBullet flips the normal to the query's body order but not the friction directions and
+        # forces, which keep Bullet's internal body order: that order depends on the shapes (a
+        # box probe, a mesh tip, a URDF link's compound shape), not on creation order. Bullet
+        # builds (normal, dir1, dir2) right-handed in its own order, so the handedness of the
+        # reported triad tells whether the query swapped the bodies and so which body the
+        # friction forces act on; checked against the joint sensor for both probes, free and on
+        # the arms, in tests/sim/test_sensing.py and tests/sim/test_robot.py.
+        swapped = float(np.cross(dir1, dir2) @ normal_on_b) < 0.0
+        friction = c[10] * dir1 + c[12] * dir2
+        f_on_tissue = -c[9] * normal_on_b + (friction if swapped else -friction)
         f_world += f_on_tissue
         t_world += np.cross(np.asarray(c[5], dtype=float) - sensor_pos_m, f_on_tissue)
     return Wrench(force_n=r_world.T @ f_world, torque_nm=r_world.T @ t_world), len(pts)

@@ -20,7 +20,7 @@ import time
 import numpy as np
 import trimesh
 
-from sim.control import ControlConfig
+from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ConfigError, ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.frames import probe_rotation, quaternion_xyzw
@@ -232,18 +232,7 @@ class ProbeSimulator(ClientOwner):
 
     def _check_lateral_loop(self) -> None:
         """Refuse a position loop that the explicit step would make unstable (see ControlConfig)."""
-        cfg = self.control
-        h, mass = cfg.timestep_s, CARRIAGE_MASS_KG + WRIST_MASS_KG + self.probe.mass_kg  # moved by the inner (y) joint
-        k, c = cfg.lateral_stiffness_n_per_m / mass, cfg.lateral_damping_n_s_per_m / mass
-        # Semi-implicit Euler on (x, v): v' = v - h (k x + c v), x' = x + h v'.
-        step = np.array([[1.0 - h * h * k, h * (1.0 - h * c)], [-h * k, 1.0 - h * c]])
-        radius = float(np.max(np.abs(np.linalg.eigvals(step))))
-        if radius >= 1.0:
-            raise ConfigError(
-                f"the lateral position loop is unstable at a {h * 1e3:.2f} ms step (growth {radius:.2f} a step for "
-                f"k = {cfg.lateral_stiffness_n_per_m:g} N/m, c = {cfg.lateral_damping_n_s_per_m:g} N s/m on {mass:.2f} kg); "
-                f"allowed: c < 2 m / dt = {2 * mass / h:.0f} N s/m and k < (4 m - 2 dt c) / dt^2 = {(4 * mass - 2 * h * cfg.lateral_damping_n_s_per_m) / h**2:.0f} N/m"
-            )
+        check_lateral_loop(self.control, CARRIAGE_MASS_KG + WRIST_MASS_KG + self.probe.mass_kg)  # moved by the inner (y) joint
 
     def _build_rig(self) -> int:
         c, probe = self._client, self.probe

@@ -1,14 +1,19 @@
-"""The arm (sim/robot.py): same readings as the free probe on phantoms, reachability errors."""
+"""The arm (sim/robot.py): same readings as the free probe on phantoms, Coulomb friction, the
+inverse kinematics' null space, reachability errors."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
-from sim.errors import ReachabilityError, RobotError
+from sim.control import ControlConfig
+from sim.errors import ConfigError, ReachabilityError, RobotError
+from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import get_probe
 from sim.robot import ArmSimulator, get_arm, make_simulator
-from sim.scenes import TiltedPhantom
+from sim.scenes import PlanarPhantom, TiltedPhantom
 from sim.sensing import NOISELESS
 from sim.tissue import TissueContact
 
@@ -37,3 +42,55 @@ def test_a_far_base_is_a_reachability_error_not_a_reading():
 def test_unknown_robot():
     with pytest.raises(RobotError, match="unknown robot 'ur5'; allowed: none, panda, iiwa"):
         get_arm("ur5")
+
+
+@pytest.mark.parametrize("robot", ["panda", "iiwa"])
+def test_the_arms_friction_is_mu_times_the_normal_force_along_the_slip(robot):
+    """As the free probe's (tests/sim/test_sensing.py), on a surface tilted on both axes and at
+    poses off both axes. Before the wrist stage and the separate changeDynamics calls the arm read
+    0.25-0.50 of mu N (the probe kept PyBullet's default friction, 0.5) at 4-143 deg off the slip;
+    the stage leaves up to 13.6 deg (the free probe: 4.9)."""
+    mu = 0.2
+    scene = TiltedPhantom(tilt_deg=(4.0, -3.0), tissue=TissueContact(friction=mu))
+    n = scene.true_normal()
+    with make_simulator(robot, scene, get_probe("linear"), noise=NOISELESS) as arm:
+        for angles in [(15.0, 3.0), (8.0, 8.0), (3.0, 10.0), (-10.0, 6.0), (12.0, -12.0)]:
+            r = probe_rotation(*angles, scene.nominal)
+            reading = arm.measure(*angles)
+            # The arm's two read-outs agree with friction on (its URDF link's compound shape
+            # reverses Bullet's internal body order: the friction sign follows the triad).
+            np.testing.assert_allclose(reading.contact_force_n, reading.true_force_n, atol=0.01)
+            force = r @ reading.true_force_n  # on the tissue, world frame
+            normal = (force @ n) * n
+            tangential = force - normal
+            slip = r[:, 2] - (r[:, 2] @ n) * n
+            cos = tangential @ slip / (np.linalg.norm(tangential) * np.linalg.norm(slip))
+            assert math.degrees(math.acos(min(cos, 1.0))) < 15.0, angles
+            assert np.linalg.norm(tangential) / np.linalg.norm(normal) == pytest.approx(mu, rel=0.05), angles
+
+
+def test_the_inverse_kinematics_lists_cover_every_degree_of_freedom():
+    """PyBullet uses the joint limits and the rest pose (null space) only when each list has one
+    entry per degree of freedom, the wrist stage's and the sensor's included; shorter lists are
+    silently ignored (the arm passed 7 of 10 until session 10). From the same start, the arm's
+    lists then make the solution follow the rest pose."""
+    with ArmSimulator(PlanarPhantom(), get_probe("linear"), get_arm("panda"), noise=NOISELESS) as arm:
+        c, rig = arm._client, arm.rig_id
+        dofs = sum(1 for j in range(c.getNumJoints(rig)) if c.getJointInfo(rig, j)[2] != c.JOINT_FIXED)
+        assert len(arm._lower) == len(arm._upper) == len(arm._ranges) == len(arm._rest) == dofs == 10
+        r = probe_rotation(6.0, -4.0)
+        flange = arm.scene.contact_point_m - r[:, 2] * (arm.probe.sensor_offset_m + 0.01 + arm.arm.flange_offset_m)
+
+        def solve(rest: list[float]) -> np.ndarray:
+            for j, q in zip(arm.arm_joints, arm.arm.rest_pose):
+                c.resetJointState(rig, j, q)
+            kw = dict(lowerLimits=arm._lower, upperLimits=arm._upper, jointRanges=arm._ranges, restPoses=rest, maxNumIterations=200)
+            return np.array(c.calculateInverseKinematics(rig, arm._flange_link, flange.tolist(), quaternion_xyzw(r), **kw)[:7])
+
+        moved = [q + 0.5 if i < 7 else q for i, q in enumerate(arm._rest)]
+        assert np.abs(solve(arm._rest) - solve(moved)).max() > 0.005
+
+
+def test_an_unstable_wrist_stage_is_refused():
+    with pytest.raises(ConfigError, match="lateral position loop is unstable"):
+        ArmSimulator(PlanarPhantom(), get_probe("linear"), get_arm("iiwa"), control=ControlConfig(lateral_stiffness_n_per_m=1e6))

@@ -114,13 +114,13 @@ def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu):
         cos = tangential @ slip / (np.linalg.norm(tangential) * np.linalg.norm(slip))
         assert math.degrees(math.acos(min(cos, 1.0))) < 6.0, angles
         assert np.linalg.norm(tangential) / np.linalg.norm(normal) == pytest.approx(mu, rel=0.02), angles
-        if probe == "linear":
-            # The summed contact wrench (normal plus both friction directions) agrees off the axes
-            # too. Not for the convex tip's one-point contact: there the friction PyBullet reports
-            # per contact point is off the sensor's by up to 0.5 N, before the position loop too.
-            reading = sim.measure(*angles)
-            np.testing.assert_allclose(reading.true_force_n, reading.contact_force_n, atol=0.02 * np.linalg.norm(reading.true_force_n))
-            np.testing.assert_allclose(reading.true_torque_nm, reading.contact_torque_nm, atol=2e-3)
+        # The summed contact wrench (normal plus both friction directions) agrees off the axes
+        # too, for both probes: the friction's sign follows the handedness of PyBullet's reported
+        # triad (sim.sensing.contact_wrench_from_points). With a fixed sign the convex tip's
+        # summed friction pointed the other way, 0.45 N off the sensor at mu = 0.05.
+        reading = sim.measure(*angles)
+        np.testing.assert_allclose(reading.true_force_n, reading.contact_force_n, atol=0.02 * np.linalg.norm(reading.true_force_n))
+        np.testing.assert_allclose(reading.true_torque_nm, reading.contact_torque_nm, atol=2e-3)
     sim.close()
 
 
