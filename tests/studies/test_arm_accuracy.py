@@ -2,8 +2,9 @@
 
 The replica runs on the tilted phantom with the same seeds, once with the free probe and once on
 the Panda arm (frictionless, default noise): the returned errors agree within the run-to-run noise.
-With the default friction they do not always: the arm's admittance approach ends with about half
-the free rig's friction force, so inside the friction band the readings differ (README, Bodies).
+With the default friction the arm's friction is the free probe's in size (mu N) and within 13.6
+deg of it in direction, and ``best`` returns the same errors within 0.5 deg on both arms; the
+replica's flat objective amplifies the small differences (README, Bodies: the arm).
 """
 
 from __future__ import annotations
@@ -32,3 +33,18 @@ def test_the_panda_and_the_free_probe_agree_on_a_tilted_phantom(rotation, tilt):
             errors[robot] = rec["angular_error_deg"]
         assert errors["panda"] == pytest.approx(errors["none"], abs=1.0), errors
         assert errors["panda"] < 3.5
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("rotation, tilt", [("in-plane", (7.0, 0.0)), ("out-plane", (0.0, -6.0))])
+def test_with_friction_best_returns_the_free_probes_errors_on_both_arms(rotation, tilt):
+    probe = get_probe("linear")
+    space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
+    method = get_method("best", dim=1, probe=probe, rotation=rotation)
+    for seed in (0, 1):
+        errors = {
+            robot: run_normalization(TiltedPhantom(tilt_deg=tilt), probe, space, method, budget=20, seed=seed, robot=robot)["angular_error_deg"]
+            for robot in ("none", "panda", "iiwa")
+        }
+        assert errors["panda"] == pytest.approx(errors["none"], abs=0.5), errors
+        assert errors["iiwa"] == pytest.approx(errors["none"], abs=0.5), errors
