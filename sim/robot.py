@@ -143,6 +143,23 @@ def make_simulator(robot: str, scene: Scene, probe: ProbeGeometry, control: Cont
     return ArmSimulator(scene, probe, get_arm(robot), control, noise, seed=seed, gui=gui)
 
 
+def _prismatic(name: str, parent: str, child: str, axis: str, xyz: str, limit_m: float) -> str:
+    """URDF of a prismatic joint with travel +-``limit_m``."""
+    return (
+        f'  <joint name="{name}" type="prismatic">\n    <parent link="{parent}"/>\n    <child link="{child}"/>\n'
+        f'    <origin rpy="0 0 0" xyz="{xyz}"/>\n    <axis xyz="{axis}"/>\n'
+        f'    <limit effort="10000" lower="{-limit_m}" upper="{limit_m}" velocity="1"/>\n  </joint>'
+    )
+
+
+def _inertial(mass_kg: float, inertia: float) -> str:
+    """URDF inertial block: the mass at the link frame, a diagonal inertia."""
+    return (
+        f'<inertial><origin rpy="0 0 0" xyz="0 0 0"/><mass value="{mass_kg}"/>'
+        f'<inertia ixx="{inertia}" ixy="0" ixz="0" iyy="{inertia}" iyz="0" izz="{inertia}"/></inertial>'
+    )
+
+
 def probe_urdf(arm: ArmModel, probe: ProbeGeometry, directory: str) -> str:
     """Write the arm's URDF with the probe link appended on the flange; returns its path.
 
@@ -178,39 +195,13 @@ def probe_urdf(arm: ArmModel, probe: ProbeGeometry, directory: str) -> str:
     m = probe.mass_kg
     shaft = probe.sensor_offset_m - probe.body_height_m  # visual only: flange to the housing
     link = f"""
-  <joint name="carriage_x" type="prismatic">
-    <parent link="{arm.flange_link}"/>
-    <child link="carriage_x"/>
-    <origin rpy="0 0 0" xyz="0 0 {arm.flange_offset_m}"/>
-    <axis xyz="1 0 0"/>
-    <limit effort="10000" lower="-0.01" upper="0.01" velocity="1"/>
-  </joint>
-  <link name="carriage_x">
-    <inertial><origin rpy="0 0 0" xyz="0 0 0"/><mass value="{_X_CARRIAGE_MASS_KG}"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial>
-  </link>
-  <joint name="carriage_y" type="prismatic">
-    <parent link="carriage_x"/>
-    <child link="carriage_y"/>
-    <origin rpy="0 0 0" xyz="0 0 0"/>
-    <axis xyz="0 1 0"/>
-    <limit effort="10000" lower="-0.01" upper="0.01" velocity="1"/>
-  </joint>
-  <link name="carriage_y">
-    <inertial><origin rpy="0 0 0" xyz="0 0 0"/><mass value="{WRIST_STAGE_MASS_KG}"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
-  </link>
-  <joint name="ft_sensor" type="prismatic">
-    <parent link="carriage_y"/>
-    <child link="probe"/>
-    <origin rpy="0 0 0" xyz="0 0 0"/>
-    <axis xyz="0 0 1"/>
-    <limit effort="10000" lower="-0.02" upper="0.02" velocity="1"/>
-  </joint>
+{_prismatic("carriage_x", arm.flange_link, "carriage_x", "1 0 0", f"0 0 {arm.flange_offset_m}", 0.01)}
+  <link name="carriage_x">{_inertial(_X_CARRIAGE_MASS_KG, 1e-6)}</link>
+{_prismatic("carriage_y", "carriage_x", "carriage_y", "0 1 0", "0 0 0", 0.01)}
+  <link name="carriage_y">{_inertial(WRIST_STAGE_MASS_KG, 1e-4)}</link>
+{_prismatic("ft_sensor", "carriage_y", "probe", "0 0 1", "0 0 0", 0.02)}
   <link name="probe">
-    <inertial>
-      <origin rpy="0 0 0" xyz="0 0 0"/>
-      <mass value="{m}"/>
-      <inertia ixx="{1e-4}" ixy="0" ixz="0" iyy="{1e-4}" iyz="0" izz="{1e-4}"/>
-    </inertial>
+    {_inertial(m, 1e-4)}
     <visual><origin rpy="0 0 0" xyz="{origin}"/><geometry>{geometry}</geometry>
       <material name="probe_blue"><color rgba="0.2 0.4 0.9 1"/></material></visual>
     <visual><origin rpy="0 0 0" xyz="0 0 {shaft / 2}"/><geometry><cylinder radius="0.012" length="{shaft}"/></geometry>

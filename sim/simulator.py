@@ -22,7 +22,7 @@ import trimesh
 
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
-from sim.errors import ConfigError, ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
+from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene

@@ -3,7 +3,6 @@ inverse kinematics' null space, reachability errors."""
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -45,7 +44,7 @@ def test_unknown_robot():
 
 
 @pytest.mark.parametrize("robot", ["panda", "iiwa"])
-def test_the_arms_friction_is_mu_times_the_normal_force_along_the_slip(robot):
+def test_the_arms_friction_is_mu_times_the_normal_force_along_the_slip(robot, coulomb):
     """As the free probe's (tests/sim/test_sensing.py), on a surface tilted on both axes and at
     poses off both axes. Before the wrist stage and the separate changeDynamics calls the arm read
     0.25-0.50 of mu N (the probe kept PyBullet's default friction, 0.5) at 4-143 deg off the slip;
@@ -60,13 +59,9 @@ def test_the_arms_friction_is_mu_times_the_normal_force_along_the_slip(robot):
             # The arm's two read-outs agree with friction on (its URDF link's compound shape
             # reverses Bullet's internal body order: the friction sign follows the triad).
             np.testing.assert_allclose(reading.contact_force_n, reading.true_force_n, atol=0.01)
-            force = r @ reading.true_force_n  # on the tissue, world frame
-            normal = (force @ n) * n
-            tangential = force - normal
-            slip = r[:, 2] - (r[:, 2] @ n) * n
-            cos = tangential @ slip / (np.linalg.norm(tangential) * np.linalg.norm(slip))
-            assert math.degrees(math.acos(min(cos, 1.0))) < 15.0, angles
-            assert np.linalg.norm(tangential) / np.linalg.norm(normal) == pytest.approx(mu, rel=0.05), angles
+            angle, ratio = coulomb(r @ reading.true_force_n, r, n)  # force on the tissue, world frame
+            assert angle < 15.0, angles
+            assert ratio == pytest.approx(mu, rel=0.05), angles
 
 
 def test_the_inverse_kinematics_lists_cover_every_degree_of_freedom():

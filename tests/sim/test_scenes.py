@@ -10,7 +10,7 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import angle_between_deg, angles_for_axis, probe_axis, probe_rotation
-from sim.scenes import MeshScene, PlanarPhantom, RoughPhantom, TiltedPhantom
+from sim.scenes import MeshScene, RoughPhantom, TiltedPhantom
 from sim.tissue import TissueContact
 
 

@@ -97,7 +97,7 @@ def test_friction_readings_repeat_and_follow_the_sliding_law(mu):
 
 @pytest.mark.parametrize("probe", ["linear", "convex"])
 @pytest.mark.parametrize("mu", [0.05, 0.2])
-def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu):
+def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu, coulomb):
     """Coulomb: the probe slides into contact along its axis, so the tangential part of the force
     it puts on the tissue points along the axis's tangential projection (the slip) and is mu times
     the normal part. On a surface tilted on both axes and at poses off both axes (a probe that could
@@ -107,13 +107,9 @@ def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu):
     n = scene.true_normal()
     for angles in [(15.0, 3.0), (8.0, 8.0), (3.0, 10.0), (-10.0, 6.0), (12.0, -12.0)]:
         r = probe_rotation(*angles, scene.nominal)
-        force = r @ sim.measure(*angles).true_force_n  # on the tissue, world frame
-        normal = (force @ n) * n
-        tangential = force - normal
-        slip = r[:, 2] - (r[:, 2] @ n) * n
-        cos = tangential @ slip / (np.linalg.norm(tangential) * np.linalg.norm(slip))
-        assert math.degrees(math.acos(min(cos, 1.0))) < 6.0, angles
-        assert np.linalg.norm(tangential) / np.linalg.norm(normal) == pytest.approx(mu, rel=0.02), angles
+        angle, ratio = coulomb(r @ sim.measure(*angles).true_force_n, r, n)  # force on the tissue, world frame
+        assert angle < 6.0, angles
+        assert ratio == pytest.approx(mu, rel=0.02), angles
         # The summed contact wrench (normal plus both friction directions) agrees off the axes
         # too, for both probes: the friction's sign follows the handedness of PyBullet's reported
         # triad (sim.sensing.contact_wrench_from_points). With a fixed sign the convex tip's

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
 import pytest
-import trimesh
 
 from sim.control import ControlConfig
 from sim.errors import ConfigError, ContactLostError, PenetrationError, SettleError
 from sim.probes import get_probe
-from sim.scenes import MeshScene, PlanarPhantom
+from sim.scenes import PlanarPhantom
 from sim.sensing import NOISELESS
 from sim.simulator import ProbeSimulator
 from sim.tissue import TissueContact
