@@ -30,6 +30,39 @@ def angular_error_deg(scene: Scene, in_plane_deg: float, out_plane_deg: float) -
     return angle_between_deg(axis, -scene.true_normal())
 
 
+def error_floor_deg(scene: Scene, space: SearchSpace) -> tuple[float, dict[str, float]]:
+    """The smallest angular error any pose of the searched space can have, and that pose.
+
+    Zero when the true normal's angles lie inside the limits on every searched axis; otherwise
+    (a 1-D search of a surface also tilted on the other axis, a normal beyond the limits) no
+    method can do better, so a run's error is best read against it.
+
+    Returns:
+        ``(floor_deg, {"in_plane": ..., "out_plane": ...})``.
+    """
+    from scipy.optimize import minimize, minimize_scalar
+
+    lo, hi = space.limits_deg
+    true = dict(zip(("in_plane", "out_plane"), angles_for_axis(-scene.true_normal(), scene.nominal)))
+
+    def pose(x) -> dict[str, float]:
+        return space.angles_deg(np.atleast_1d(np.asarray(x, dtype=float)))
+
+    def error(x) -> float:
+        return angular_error_deg(scene, **_ip_op(pose(x)))
+
+    if all(lo <= true[n] <= hi for n in space.names) and all(abs(v) < 1e-9 for k, v in true.items() if k not in space.names):
+        return 0.0, true
+    candidates = [np.clip([true[n] for n in space.names], lo, hi)]
+    if space.dim == 1:
+        # The angle to a fixed axis along one great circle has a single minimum within +-90 deg.
+        candidates.append(np.atleast_1d(minimize_scalar(error, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7}).x))
+    else:
+        candidates.append(minimize(error, candidates[0], bounds=[(lo, hi)] * 2, method="L-BFGS-B", options={"ftol": 1e-14, "gtol": 1e-10}).x)
+    x = min(candidates, key=error)
+    return error(x), pose(x)
+
+
 def run_normalization(
     scene: Scene,
     probe: ProbeGeometry,
@@ -143,8 +176,11 @@ def run_normalization(
         }
         for e in result.history
     ]
+    floor, _ = error_floor_deg(scene, space)
     record = {
         "angular_error_deg": round(angular_error_deg(scene, angles["in_plane"], angles["out_plane"]), 6),
+        # The best any pose in the searched space could do (0 when the normal is inside it).
+        "error_floor_deg": round(floor, 6),
         "evaluations": len(result.history),
         "failed_evaluations": result.n_failed,
         "best_angles_deg": {"in_plane": round(angles["in_plane"], 6), "out_plane": round(angles["out_plane"], 6)},

@@ -6,7 +6,8 @@ Examples::
     python -m studies.normalize --surface rough --probe convex --rotation both --json
     python -m studies.normalize --surface mesh --mesh body.obj --point 0.1 0.0 0.12 --rotation both
 
-``--json`` prints one JSON object with ``angular_error_deg``, ``evaluations``,
+``--json`` prints one JSON object with ``angular_error_deg``, ``error_floor_deg`` (the smallest error
+any pose in the searched space can have), ``evaluations``,
 ``best_angles_deg`` {``in_plane``, ``out_plane``}, ``true_normal``, ``estimated_normal`` (outward
 unit normals, world frame), ``forces_at_best_n`` (probe frame, N), ``method``, ``wall_s`` and the
 run's configuration and history. Same seed, same JSON (``wall_s`` aside).
@@ -124,6 +125,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{record['method']} on {scene.name} ({args.probe} probe, {space.rotation} in [{space.limits_deg[0]:g}, {space.limits_deg[1]:g}] deg)")
         print(f"  returned pose: in-plane {a['in_plane']:+.2f} deg, out-plane {a['out_plane']:+.2f} deg")
         print(f"  angular error: {record['angular_error_deg']:.2f} deg after {record['evaluations']} readings ({record['failed_evaluations']} failed, stopped: {record['stopped']})")
+        if record["error_floor_deg"] > 0.005:
+            print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
         if f is not None:
             print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")
         print(f"  wall time: {record['wall_s']:.1f} s")
