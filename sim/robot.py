@@ -55,7 +55,7 @@ from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
-from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, wrench_from_ft_state
+from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, travel_error, wrench_from_ft_state
 from sim.simulator import _X_CARRIAGE_MASS_KG, APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
@@ -344,7 +344,7 @@ class ArmSimulator(ClientOwner):
             v = float(np.clip(ADMITTANCE_M_PER_S_N * (cfg.force_n - fz), -MAX_AXIAL_SPEED_M_S, MAX_AXIAL_SPEED_M_S))
             s += v * cfg.timestep_s
             if s > cfg.max_travel_m:
-                raise ContactLostError(f"no contact within {cfg.max_travel_m * 1e3:.0f} mm of travel {where}")
+                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=self.sensor_joint), cfg.max_travel_m, where)
             q = self._solve_ik(line0 + axis * s, quat, r, where, teleport=False)
             k = steps % w
             ss[k] = s

@@ -132,6 +132,25 @@ def contact_wrench_from_points(pts, sensor_pos_m: np.ndarray, r_world: np.ndarra
     return Wrench(force_n=r_world.T @ f_world, torque_nm=r_world.T @ t_world), len(pts)
 
 
+def travel_error(pts, travel_m: float, where: str) -> Exception:
+    """The error for a probe that ran out of axial travel: lost contact, or in contact without f_d.
+
+    Args:
+        pts: the probe's ``getContactPoints`` at that step.
+        travel_m: the travel limit, metres.
+        where: the pose, for the message (``"at angles (a, b) deg"``).
+    """
+    from sim.errors import ContactLostError, SettleError
+
+    if len(pts) == 0:
+        return ContactLostError(f"no contact within {travel_m * 1e3:.0f} mm of travel {where}")
+    depth = max(-p[8] for p in pts)
+    return SettleError(
+        f"the probe used its {travel_m * 1e3:.0f} mm of travel in contact ({depth * 1e3:.0f} mm deep) without reaching the "
+        f"desired force {where}: the surface is too soft for that force, or the probe slides along it at this pose"
+    )
+
+
 @dataclass(frozen=True)
 class NoiseModel:
     """Seeded sensor noise and bias, added to the true wrench.

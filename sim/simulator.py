@@ -26,7 +26,7 @@ from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
-from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, ft_sensor_wrench, wrench_from_ft_state
+from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, ft_sensor_wrench, travel_error, wrench_from_ft_state
 
 WRIST_MASS_KG = 0.3
 CARRIAGE_MASS_KG = 0.3  # the tangential position loop's moving mass (besides the wrist and probe)
@@ -131,9 +131,7 @@ class ProbeSimulator(ClientOwner):
             if not math.isfinite(qpos):
                 raise NonFiniteReadingError(f"the engine returned a non-finite probe state at angles ({in_plane_deg}, {out_plane_deg}) deg")
             if qpos > cfg.max_travel_m:
-                raise ContactLostError(
-                    f"no contact within {cfg.max_travel_m * 1e3:.0f} mm of travel at angles ({in_plane_deg}, {out_plane_deg}) deg"
-                )
+                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR), cfg.max_travel_m, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
             # Keep the raw sensor state of the last w steps; the wrenches are computed once, at the end.
             k = steps % w
             qs[k] = qpos

@@ -10,6 +10,7 @@ from sim.control import ControlConfig
 from sim.errors import ConfigError, ContactLostError, PenetrationError, SettleError
 from sim.probes import get_probe
 from sim.scenes import PlanarPhantom
+from sim.robot import make_simulator
 from sim.sensing import NOISELESS
 from sim.simulator import ProbeSimulator
 from sim.tissue import TissueContact
@@ -35,6 +36,15 @@ def test_penetration_detected_on_very_soft_tissue():
     soft = PlanarPhantom(tissue=TissueContact(stiffness_n_per_m=50.0, damping_n_s_per_m=5.0))
     with ProbeSimulator(soft, get_probe("linear"), noise=NOISELESS) as sim:
         with pytest.raises((PenetrationError, SettleError)):
+            sim.measure(0.0, 0.0)
+
+
+@pytest.mark.parametrize("robot", ["none", "panda"])
+def test_a_surface_too_soft_for_the_force_is_not_called_lost_contact(robot):
+    # 5 N on 5 N/m would need a metre: the probe uses its travel in contact, which is no lost contact.
+    soft = PlanarPhantom(tissue=TissueContact(stiffness_n_per_m=5.0))
+    with make_simulator(robot, soft, get_probe("linear"), noise=NOISELESS) as sim:
+        with pytest.raises(SettleError, match="travel in contact .* too soft"):
             sim.measure(0.0, 0.0)
 
 
