@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from rusopt_mobo.objectives import paper_force_objective
+from sim.control import ControlConfig
 from sim.probes import get_probe
 from sim.scenes import TiltedPhantom
 from sim.sensing import NOISELESS
@@ -22,10 +23,10 @@ TILT = 5.0  # the searched axis's normal, deg
 GRID = np.arange(-6.0, 16.01, 0.5)
 
 
-def eq6_argmax(probe: str, delta: float) -> tuple[float, float]:
+def eq6_argmax(probe: str, delta: float, force_n: float = 5.0) -> tuple[float, float]:
     """Noise-free, frictionless in-plane sweep: eq. 6's maximiser (deg) and f_y there (N)."""
     scene = TiltedPhantom(tilt_deg=(TILT, delta), tissue=TissueContact(friction=0.0))
-    with ProbeSimulator(scene, get_probe(probe), noise=NOISELESS) as sim:
+    with ProbeSimulator(scene, get_probe(probe), control=ControlConfig(force_n=force_n), noise=NOISELESS) as sim:
         f = np.array([sim.measure(float(t), 0.0).true_force_n for t in GRID])
     k = int(torch.argmax(paper_force_objective(torch.as_tensor(f), lam=LAMBDA)))
     return float(GRID[k]), float(f[k, 1])
@@ -42,6 +43,16 @@ def test_eq6_maximiser_moves_by_the_unsearched_force_over_lambda(probe) -> None:
     # Mirrored unsearched tilts move the optimum by mirrored amounts, 8 deg each way.
     assert up - TILT == pytest.approx(-(down - TILT), abs=0.5)
     assert abs(up - TILT) > 7.0
+
+
+def test_the_shift_scales_with_the_desired_force() -> None:
+    # f_y = f_d tan(delta): eq. 6 adds f_x f_y (N^2) to lambda ||f|| (N), so its optimum depends on
+    # the force's size, 3.3 deg at 2 N against 8.4 deg at 5 N for delta = 0.5 deg.
+    at_2, fy_2 = eq6_argmax("linear", 0.5, force_n=2.0)
+    at_5, _ = eq6_argmax("linear", 0.5, force_n=5.0)
+    assert fy_2 == pytest.approx(-2.0 * math.tan(math.radians(0.5)), rel=0.05)
+    assert at_2 - TILT == pytest.approx(math.degrees(fy_2 / LAMBDA), abs=0.5)
+    assert abs(at_2 - TILT) < 0.5 * abs(at_5 - TILT)
 
 
 def test_without_an_unsearched_tilt_the_maximiser_is_the_normal() -> None:
