@@ -20,7 +20,7 @@ real arm instead of a free slide:
   axis, and the joints follow on position servos. The wrist stage holds the probe's tangential
   position by the free rig's spring-damper (40 kN/m, :func:`sim.control.check_lateral_loop`, the
   same moving mass): with the servos alone, Bullet's velocity-level joint motors competed with the
-  friction rows and friction came out 15-143 deg off the slip; with the stage it is within 13.6
+  friction rows and friction came out 4-143 deg off the slip; with the stage it is within 13.6
   deg of the slip and mu times the normal force (``tests/sim/test_robot.py``; the free probe's is
   within 4.9 deg). Along the probe axis the arm is force
   controlled by admittance: the tip's set point moves along the axis at
@@ -56,7 +56,7 @@ from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, travel_error, wrench_from_ft_state
-from sim.simulator import _X_CARRIAGE_MASS_KG, APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG
+from sim.simulator import APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG, X_CARRIAGE_MASS_KG
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
 #: Where the arm's base stands relative to the contact point (world frame), metres.
@@ -196,7 +196,7 @@ def probe_urdf(arm: ArmModel, probe: ProbeGeometry, directory: str) -> str:
     shaft = probe.sensor_offset_m - probe.body_height_m  # visual only: flange to the housing
     link = f"""
 {_prismatic("carriage_x", arm.flange_link, "carriage_x", "1 0 0", f"0 0 {arm.flange_offset_m}", 0.01)}
-  <link name="carriage_x">{_inertial(_X_CARRIAGE_MASS_KG, 1e-6)}</link>
+  <link name="carriage_x">{_inertial(X_CARRIAGE_MASS_KG, 1e-6)}</link>
 {_prismatic("carriage_y", "carriage_x", "carriage_y", "0 1 0", "0 0 0", 0.01)}
   <link name="carriage_y">{_inertial(WRIST_STAGE_MASS_KG, 1e-4)}</link>
 {_prismatic("ft_sensor", "carriage_y", "probe", "0 0 1", "0 0 0", 0.02)}
@@ -261,6 +261,9 @@ class ArmSimulator(ClientOwner):
             self.sensor_joint = names.index("ft_sensor")
             self.lateral_joints = (names.index("carriage_x"), names.index("carriage_y"))
             self.arm_joints = [j for j in range(c.getNumJoints(self.rig_id)) if c.getJointInfo(self.rig_id, j)[2] == pybullet.JOINT_REVOLUTE]
+            if self.arm_joints != list(range(len(self.arm_joints))) or len(self.arm_joints) != len(arm.rest_pose):
+                # The IK solution and its lists are in degree-of-freedom order: the arm's joints first.
+                raise RobotError(f"the {arm.name} URDF must have its {len(arm.rest_pose)} revolute joints first; got joints {self.arm_joints}")
             self._flange_link = c.getJointInfo(self.rig_id, self.lateral_joints[0])[16]  # the stage's parent
             # PyBullet's inverse kinematics uses the limits and the rest pose (null space) only when
             # every list has one entry per degree of freedom, the stage's and the sensor's included;
@@ -271,9 +274,9 @@ class ArmSimulator(ClientOwner):
             self._upper = [i[9] for i in movable]
             self._ranges = [u - lo for lo, u in zip(self._lower, self._upper)]
             self._rest = [rest.get(i[0], 0.0) for i in movable]
-            # Separate calls: PyBullet drops a link's whole changeDynamics call that sets
-            # linearDamping or angularDamping without jointDamping (bullet3 issue #3314); the
-            # probe's friction stayed at the URDF default 0.5, so friction read half of mu N.
+            # Separate calls: a changeDynamics call that sets linearDamping or angularDamping
+            # without jointDamping applies to the base whatever link it names (bullet3 issue
+            # #3314); the probe's friction stayed at the URDF default 0.5 and friction read half of mu N.
             c.changeDynamics(self.rig_id, -1, linearDamping=0.0, angularDamping=0.0)
             for j in range(-1, c.getNumJoints(self.rig_id)):
                 c.changeDynamics(self.rig_id, j, lateralFriction=1.0)
@@ -344,7 +347,7 @@ class ArmSimulator(ClientOwner):
             v = float(np.clip(ADMITTANCE_M_PER_S_N * (cfg.force_n - fz), -MAX_AXIAL_SPEED_M_S, MAX_AXIAL_SPEED_M_S))
             s += v * cfg.timestep_s
             if s > cfg.max_travel_m:
-                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=self.sensor_joint), cfg.max_travel_m, where)
+                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=self.sensor_joint), cfg, where)
             q = self._solve_ik(line0 + axis * s, quat, r, where, teleport=False)
             k = steps % w
             ss[k] = s

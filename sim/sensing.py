@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.errors import ConfigError
+from sim.control import ControlConfig
+from sim.errors import ConfigError, ContactLostError, MeasurementError, PenetrationError, SettleError
 
 
 @dataclass(frozen=True)
@@ -99,8 +100,9 @@ def contact_wrench(client, probe: int, link: int, sensor_pos_m: np.ndarray, r_wo
 
     Each PyBullet contact point gives the normal force along ``contactNormalOnB`` and two friction
     forces along their directions. We ask with the probe as body A (the scene may be many bodies);
-    the normal on B points towards A, and the three components together are the force on A, so
-    the force the probe exerts on the tissue is their negative.
+    the normal on B points towards A. The friction forces keep Bullet's internal body order, which
+    the handedness of the reported triad reveals (:func:`contact_wrench_from_points`); the result
+    is the force the probe exerts on the tissue.
 
     Returns:
         ``(wrench, n_points)``: the wrench the probe exerts on the tissue (probe frame, moment about
@@ -132,23 +134,29 @@ def contact_wrench_from_points(pts, sensor_pos_m: np.ndarray, r_world: np.ndarra
     return Wrench(force_n=r_world.T @ f_world, torque_nm=r_world.T @ t_world), len(pts)
 
 
-def travel_error(pts, travel_m: float, where: str) -> Exception:
-    """The error for a probe that ran out of axial travel: lost contact, or in contact without f_d.
+def travel_error(pts, control: ControlConfig, where: str) -> MeasurementError:
+    """The error for a probe that ran out of axial travel before reaching f_d.
 
     Args:
         pts: the probe's ``getContactPoints`` at that step.
-        travel_m: the travel limit, metres.
+        control: the :class:`sim.control.ControlConfig` (travel and penetration limits).
         where: the pose, for the message (``"at angles (a, b) deg"``).
-    """
-    from sim.errors import ContactLostError, SettleError
 
+    Returns:
+        :class:`~sim.errors.ContactLostError` without contact, :class:`~sim.errors.PenetrationError`
+        when the probe is deeper than ``max_penetration_m`` (a surface too soft for the force),
+        else :class:`~sim.errors.SettleError` (the probe slides along the surface at this pose).
+    """
+    travel = f"{control.max_travel_m * 1e3:.0f} mm of travel (the stand-off included)"
     if len(pts) == 0:
-        return ContactLostError(f"no contact within {travel_m * 1e3:.0f} mm of travel {where}")
-    depth = max(-p[8] for p in pts)
-    return SettleError(
-        f"the probe used its {travel_m * 1e3:.0f} mm of travel in contact ({depth * 1e3:.0f} mm deep) without reaching the "
-        f"desired force {where}: the surface is too soft for that force, or the probe slides along it at this pose"
-    )
+        return ContactLostError(f"no contact within {travel} {where}")
+    depth = max(max(-p[8] for p in pts), 0.0)
+    if depth > control.max_penetration_m:
+        return PenetrationError(
+            f"the probe went {depth * 1e3:.0f} mm into the surface within {travel} without reaching the desired force "
+            f"{where}; allowed: {control.max_penetration_m * 1e3:.0f} mm (the surface is too soft for that force)"
+        )
+    return SettleError(f"the probe used {travel} in contact without reaching the desired force {where}: it slides along the surface at this pose")
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ WRIST_MASS_KG = 0.3
 CARRIAGE_MASS_KG = 0.3  # the tangential position loop's moving mass (besides the wrist and probe)
 # The outer (x) carriage link is nearly massless so that both tangential axes move the same mass:
 # with unequal masses Bullet's friction rows tilt the friction toward the heavier axis.
-_X_CARRIAGE_MASS_KG = 1e-3
+X_CARRIAGE_MASS_KG = 1e-3
 _LATERAL = (0, 1)  # the carriage's spring-held lateral joints (probe x, probe y)
 _PRISMATIC, _SENSOR = 2, 3  # joint (= link) indices of the rig
 #: Link index of the probe in the rig (``getContactPoints(bodyA=sim.rig_id, linkIndexA=PROBE_LINK)``).
@@ -131,7 +131,7 @@ class ProbeSimulator(ClientOwner):
             if not math.isfinite(qpos):
                 raise NonFiniteReadingError(f"the engine returned a non-finite probe state at angles ({in_plane_deg}, {out_plane_deg}) deg")
             if qpos > cfg.max_travel_m:
-                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR), cfg.max_travel_m, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
+                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR), cfg, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
             # Keep the raw sensor state of the last w steps; the wrenches are computed once, at the end.
             k = steps % w
             qs[k] = qpos
@@ -239,7 +239,7 @@ class ProbeSimulator(ClientOwner):
         rig = c.createMultiBody(
             baseMass=0.0,
             basePosition=(0.0, 0.0, 1.0),
-            linkMasses=[_X_CARRIAGE_MASS_KG, CARRIAGE_MASS_KG, WRIST_MASS_KG, probe.mass_kg],
+            linkMasses=[X_CARRIAGE_MASS_KG, CARRIAGE_MASS_KG, WRIST_MASS_KG, probe.mass_kg],
             linkCollisionShapeIndices=[-1, -1, -1, col],
             linkVisualShapeIndices=[-1, -1, -1, vis],
             linkPositions=[(0.0, 0.0, 0.0)] * 4,

@@ -5,14 +5,15 @@ axis, the probe reads a steady lateral force there, ``f_perp = f_d tan(delta)``,
 denominator ``f_x f_y + lambda ||f|| + eps`` becomes ``f_perp f_d tan(theta) + lambda f_d /
 cos(theta) + ...``: the 1-D maximiser moves from the normal by ``f_perp / lambda`` rad (small
 angles), 4.2 deg for ``delta`` = 0.25 deg at f_d = 5 N and lambda = 0.3, while the best a 1-D
-search can do is ``|delta|``. This is why the replica misses the paper's level on the rough
+search can do is the run's ``error_floor_deg``, about ``|delta|``. This is why the replica misses the paper's level on the rough
 phantom, whose contact facet leans 0.35-0.70 deg off the mean plane (README, "The replica on the
 paper's protocol"); here the same effect is measured on exact planes.
 
 Each run is a tilted phantom with the replica protocol's seeded tilt on the searched axis
 (:func:`studies.paper_protocol.tilt_for_run`, inside the limits) and ``delta`` on the other, a 1-D
 search over ``--limits`` with ``--budget`` readings; run ``r`` has seed ``--seed + r``. Writes
-``unsearched_tilt.png`` (mean error vs ``delta`` with the shift eq. 6 predicts), ``runs.csv``,
+``unsearched_tilt.png`` (mean error vs ``delta`` with the error eq. 6's optimum predicts and the
+searched space's floor), ``runs.csv``,
 ``summary.json`` and ``report.md`` in ``--out``.
 """
 
@@ -26,14 +27,13 @@ import sys
 
 import numpy as np
 
-from rusopt_mobo import SearchSpace
+from rusopt_mobo import RusoptError, SearchSpace
 from sim.cli import OneLineArgumentParser, finite_float, nonnegative_float, positive_float, positive_int, run_cli, seed_int
 from sim.control import ControlConfig
 from sim.errors import MeasurementError, SimError
 from sim.probes import PROBES, get_probe
 from sim.scenes import TiltedPhantom
 from sim.tissue import DEFAULT_FRICTION, TissueContact
-from rusopt_mobo import RusoptError
 from studies.errors import StudyConfigError, StudyError
 from studies.methods import get_method
 from studies.normalization import run_normalization
@@ -53,7 +53,12 @@ def predicted_error_deg(delta_deg: float, force_n: float, lam: float) -> float:
     """Angle of eq. 6's noise-free 1-D maximiser from the normal, degrees (frictionless statics).
 
     The maximiser moves by ``f_perp / lambda`` rad on the searched axis, ``f_perp = f_d
-    tan(delta)``, and the unsearched axis keeps its ``delta``.
+    tan(delta)``, and the unsearched axis keeps its ``delta``: ``hypot(shift, delta)``.
+
+    Args:
+        delta_deg: tilt on the unsearched axis, degrees.
+        force_n: the desired force f_d, N.
+        lam: eq. 6's lambda, > 0.
     """
     shift = math.degrees(force_n * math.tan(math.radians(abs(delta_deg))) / lam)
     return math.hypot(shift, delta_deg)
@@ -95,21 +100,24 @@ def run_grid(
                             try:
                                 scene = TiltedPhantom(tilt_deg=tilt, tissue=TissueContact(friction=friction))
                                 out = run_normalization(scene, probe, space, method, budget=budget, seed=seed, control=control)
-                                row.update(angular_error_deg=out["angular_error_deg"], failed="")
+                                row.update(angular_error_deg=out["angular_error_deg"], error_floor_deg=out["error_floor_deg"], failed="")
                             except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
-                                row.update(angular_error_deg=None, failed=str(exc))
+                                row.update(angular_error_deg=None, error_floor_deg=None, failed=str(exc))
                             rows.append(row)
                             bar.update(1)
     return rows
 
 
 def summarise(rows: list[dict], *, force_n: float, lam: float) -> list[dict]:
-    """Mean and SD of the error per (method, probe, rotation, delta), with eq. 6's predicted shift."""
+    """Mean and SD of the error per (method, probe, rotation, delta), with the mean floor of the
+    searched space and the error eq. 6's noise-free optimum predicts."""
     keys = sorted({(r["method"], r["probe"], r["rotation"], r["unsearched_deg"]) for r in rows})
     out = []
     for method, probe, rotation, delta in keys:
-        errs = [r["angular_error_deg"] for r in rows if (r["method"], r["probe"], r["rotation"], r["unsearched_deg"]) == (method, probe, rotation, delta)]
+        sel = [r for r in rows if (r["method"], r["probe"], r["rotation"], r["unsearched_deg"]) == (method, probe, rotation, delta)]
+        errs = [r["angular_error_deg"] for r in sel]
         ok = [e for e in errs if e is not None]
+        floors = [r["error_floor_deg"] for r in sel if r["error_floor_deg"] is not None]
         out.append(
             {
                 "method": method,
@@ -120,6 +128,7 @@ def summarise(rows: list[dict], *, force_n: float, lam: float) -> list[dict]:
                 "failed": len(errs) - len(ok),
                 "mean_deg": float(np.mean(ok)) if ok else None,
                 "sd_deg": float(np.std(ok)) if ok else None,
+                "floor_deg": float(np.mean(floors)) if floors else None,
                 "eq6_predicted_deg": predicted_error_deg(delta, force_n, lam),
             }
         )
@@ -127,6 +136,7 @@ def summarise(rows: list[dict], *, force_n: float, lam: float) -> list[dict]:
 
 
 def plot(cells: list[dict], path: str, *, force_n: float, lam: float, budget: int) -> None:
+    """Mean error vs the unsearched tilt, one panel per rotation, with the prediction and the floor."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -137,8 +147,10 @@ def plot(cells: list[dict], path: str, *, force_n: float, lam: float, budget: in
     deltas = sorted({c["unsearched_deg"] for c in cells})
     grid = np.linspace(min(deltas), max(deltas), 200)
     for ax, rotation in zip(axes[0], rotations):
-        ax.plot(grid, [predicted_error_deg(d, force_n, lam) for d in grid], color="k", lw=1, ls="--", label=f"eq. 6's noise-free optimum (f_d tan δ / λ, λ = {lam:g})")
-        ax.plot(grid, np.abs(grid), color="grey", lw=1, ls=":", label="|δ|: the best a 1-D search can do")
+        ax.plot(grid, [predicted_error_deg(d, force_n, lam) for d in grid], color="k", lw=1, ls="--", label=f"error of eq. 6's noise-free optimum (shift f_d tan δ / λ, λ = {lam:g})")
+        floor = sorted((c["unsearched_deg"], c["floor_deg"]) for c in cells if c["rotation"] == rotation and c["floor_deg"] is not None)
+        if floor:
+            ax.plot(*zip(*floor), color="grey", lw=1, ls=":", label="the searched space's floor (the best a 1-D search can do)")
         ax.axhline(3.5, color="tab:red", lw=0.8, alpha=0.6, label="the paper's level, 3.5 deg")
         styles = {"paper": "o-", "best": "s--"}
         for k, (method, probe) in enumerate(sorted({(c["method"], c["probe"]) for c in cells})):
@@ -159,6 +171,7 @@ def plot(cells: list[dict], path: str, *, force_n: float, lam: float, budget: in
 
 
 def build_parser() -> OneLineArgumentParser:
+    """The study's flags."""
     p = OneLineArgumentParser(prog=PROG, description="Measure how a tilt on the unsearched axis moves a 1-D search's result.")
     p.add_argument("--unsearched-deg", nargs="+", type=finite_float, default=[0.0, 0.1, 0.25, 0.5, 1.0], metavar="DELTA", help="tilts on the unsearched axis, degrees, within [-10, 10] (default: 0 0.1 0.25 0.5 1)")
     p.add_argument("--method", nargs="+", choices=METHODS, default=list(METHODS), help="methods (default: paper best)")
@@ -169,7 +182,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--budget", type=positive_int, default=30, help="readings per run (default: 30, the replica protocol's)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
     p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
-    p.add_argument("--lambda", dest="lam", type=nonnegative_float, default=0.3, help="eq. 6's lambda for the replica (default: 0.3)")
+    p.add_argument("--lambda", dest="lam", type=positive_float, default=0.3, help="eq. 6's lambda for the replica and the prediction, > 0 (default: 0.3)")
     p.add_argument("--force", type=positive_float, default=ControlConfig().force_n, help="desired force f_d, N (default: 5)")
     p.add_argument("--out", default=os.path.join("results", "unsearched_tilt"), help="output directory (default: results/unsearched_tilt)")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
@@ -177,6 +190,7 @@ def build_parser() -> OneLineArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)
     bad = [d for d in args.unsearched_deg if abs(d) > MAX_UNSEARCHED_DEG]
     if bad:
@@ -186,8 +200,8 @@ def main(argv: list[str] | None = None) -> int:
         raise StudyConfigError(f"--limits LO HI needs LO < HI, got {lo:g} {hi:g}")
     if lo < -45.0 or hi > 45.0:
         raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
-    if args.lam == 0.0 and "paper" in args.method:
-        raise StudyConfigError("--lambda must be > 0 here: the predicted shift f_perp / lambda is unbounded at 0")
+    TissueContact(friction=args.friction)  # refused with one line before any output is made
+    ControlConfig(force_n=args.force)
     out_dir = prepare_out(args.out)
     settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
     rows = run_grid(
@@ -215,10 +229,11 @@ def main(argv: list[str] | None = None) -> int:
         json.dump(summary, fh, indent=2)
     with open(os.path.join(out_dir, "report.md"), "w") as fh:
         fh.write("# Tilt on the unsearched axis\n\n" + __doc__.split("\n\n", 1)[1].strip() + "\n\n")
-        fh.write("| method | probe | rotation | delta (deg) | mean ± SD (deg) | eq. 6 predicts (deg) | failed |\n|---|---|---|---|---|---|---|\n")
+        fh.write("| method | probe | rotation | delta (deg) | mean ± SD (deg) | floor (deg) | eq. 6's optimum (deg) | failed |\n|---|---|---|---|---|---|---|---|\n")
         for c in cells:
             mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
-            fh.write(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |\n")
+            floor = "n/a" if c["floor_deg"] is None else f"{c['floor_deg']:.2f}"
+            fh.write(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {floor} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |\n")
         fh.write("\n![unsearched tilt](unsearched_tilt.png)\n")
     if args.json:
         print(json.dumps(summary))

@@ -3,7 +3,6 @@ inverse kinematics' null space, reachability errors."""
 
 from __future__ import annotations
 
-
 import numpy as np
 import pytest
 
@@ -44,46 +43,48 @@ def test_unknown_robot():
 
 
 @pytest.mark.parametrize("robot", ["panda", "iiwa"])
-def test_the_arms_friction_is_mu_times_the_normal_force_along_the_slip(robot, coulomb):
+@pytest.mark.parametrize("probe", ["linear", "convex"])
+@pytest.mark.parametrize("mu", [0.05, 0.2])
+def test_the_arms_friction_is_mu_times_the_normal_force_along_the_slip(robot, probe, mu, coulomb):
     """As the free probe's (tests/sim/test_sensing.py), on a surface tilted on both axes and at
     poses off both axes. Before the wrist stage and the separate changeDynamics calls the arm read
     0.25-0.50 of mu N (the probe kept PyBullet's default friction, 0.5) at 4-143 deg off the slip;
     the stage leaves up to 13.6 deg (the free probe: 4.9)."""
-    mu = 0.2
     scene = TiltedPhantom(tilt_deg=(4.0, -3.0), tissue=TissueContact(friction=mu))
     n = scene.true_normal()
-    with make_simulator(robot, scene, get_probe("linear"), noise=NOISELESS) as arm:
+    with make_simulator(robot, scene, get_probe(probe), noise=NOISELESS) as arm:
         for angles in [(15.0, 3.0), (8.0, 8.0), (3.0, 10.0), (-10.0, 6.0), (12.0, -12.0)]:
             r = probe_rotation(*angles, scene.nominal)
             reading = arm.measure(*angles)
             # The arm's two read-outs agree with friction on (its URDF link's compound shape
             # reverses Bullet's internal body order: the friction sign follows the triad).
-            np.testing.assert_allclose(reading.contact_force_n, reading.true_force_n, atol=0.01)
+            np.testing.assert_allclose(reading.contact_force_n, reading.true_force_n, atol=0.005)
             angle, ratio = coulomb(r @ reading.true_force_n, r, n)  # force on the tissue, world frame
             assert angle < 15.0, angles
             assert ratio == pytest.approx(mu, rel=0.05), angles
 
 
-def test_the_inverse_kinematics_lists_cover_every_degree_of_freedom():
+def test_the_inverse_kinematics_follows_the_rest_pose():
     """PyBullet uses the joint limits and the rest pose (null space) only when each list has one
     entry per degree of freedom, the wrist stage's and the sensor's included; shorter lists are
-    silently ignored (the arm passed 7 of 10 until session 10). From the same start, the arm's
-    lists then make the solution follow the rest pose."""
+    silently ignored (the arm passed 7 of 8 until session 10). From the same start, the arm's
+    solve for the same probe pose then moves with the rest pose it is given."""
     with ArmSimulator(PlanarPhantom(), get_probe("linear"), get_arm("panda"), noise=NOISELESS) as arm:
         c, rig = arm._client, arm.rig_id
         dofs = sum(1 for j in range(c.getNumJoints(rig)) if c.getJointInfo(rig, j)[2] != c.JOINT_FIXED)
         assert len(arm._lower) == len(arm._upper) == len(arm._ranges) == len(arm._rest) == dofs == 10
         r = probe_rotation(6.0, -4.0)
-        flange = arm.scene.contact_point_m - r[:, 2] * (arm.probe.sensor_offset_m + 0.01 + arm.arm.flange_offset_m)
+        sensor = arm.scene.contact_point_m - r[:, 2] * (arm.probe.sensor_offset_m + 0.01)
 
         def solve(rest: list[float]) -> np.ndarray:
+            arm._rest = rest
             for j, q in zip(arm.arm_joints, arm.arm.rest_pose):
                 c.resetJointState(rig, j, q)
-            kw = dict(lowerLimits=arm._lower, upperLimits=arm._upper, jointRanges=arm._ranges, restPoses=rest, maxNumIterations=200)
-            return np.array(c.calculateInverseKinematics(rig, arm._flange_link, flange.tolist(), quaternion_xyzw(r), **kw)[:7])
+            return np.array(arm._solve_ik(sensor, quaternion_xyzw(r), r, "in the test", teleport=True))
 
-        moved = [q + 0.5 if i < 7 else q for i, q in enumerate(arm._rest)]
-        assert np.abs(solve(arm._rest) - solve(moved)).max() > 0.005
+        default = list(arm._rest)
+        moved = [q + 0.5 if i < 7 else q for i, q in enumerate(default)]
+        assert np.abs(solve(default) - solve(moved)).max() > 0.005
 
 
 def test_an_unstable_wrist_stage_is_refused():

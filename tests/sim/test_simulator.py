@@ -11,7 +11,7 @@ from sim.errors import ConfigError, ContactLostError, PenetrationError, SettleEr
 from sim.probes import get_probe
 from sim.scenes import PlanarPhantom
 from sim.robot import make_simulator
-from sim.sensing import NOISELESS
+from sim.sensing import NOISELESS, travel_error
 from sim.simulator import ProbeSimulator
 from sim.tissue import TissueContact
 
@@ -41,11 +41,20 @@ def test_penetration_detected_on_very_soft_tissue():
 
 @pytest.mark.parametrize("robot", ["none", "panda"])
 def test_a_surface_too_soft_for_the_force_is_not_called_lost_contact(robot):
-    # 5 N on 5 N/m would need a metre: the probe uses its travel in contact, which is no lost contact.
+    # 5 N on 5 N/m would need a metre: the probe sinks through its travel, which is no lost contact.
     soft = PlanarPhantom(tissue=TissueContact(stiffness_n_per_m=5.0))
     with make_simulator(robot, soft, get_probe("linear"), noise=NOISELESS) as sim:
-        with pytest.raises(SettleError, match="travel in contact .* too soft"):
+        with pytest.raises(PenetrationError, match="too soft"):
             sim.measure(0.0, 0.0)
+
+
+def test_running_out_of_travel_is_named_by_what_the_probe_touches():
+    control = ControlConfig()
+    assert isinstance(travel_error((), control, "here"), ContactLostError)
+    deep, shallow = [(0,) * 8 + (-0.03,)], [(0,) * 8 + (-0.002,)]  # contact distance is the 9th field
+    assert isinstance(travel_error(deep, control, "here"), PenetrationError)
+    sliding = travel_error(shallow, control, "here")
+    assert isinstance(sliding, SettleError) and "slides along" in str(sliding)
 
 
 def test_settle_failure_reported():

@@ -77,8 +77,11 @@ def test_cli_writes_its_outputs_and_a_1d_search_cannot_beat_the_unsearched_tilt(
     cells = {c["unsearched_deg"]: c for c in summary["cells"]}
     assert set(cells) == {0.0, 0.5} and summary["failed"] == 0
     assert all(c["runs"] == 2 for c in cells.values())
-    # The unsearched axis keeps its tilt whatever the 1-D search returns.
-    assert cells[0.5]["mean_deg"] >= 0.5 - 1e-6
+    # The unsearched axis keeps its tilt whatever the 1-D search returns: no run beats its floor,
+    # asin(sin(delta) cos(searched tilt)) here, and best lands on it.
+    assert cells[0.0]["floor_deg"] == 0.0 and 0.45 < cells[0.5]["floor_deg"] <= 0.5
+    assert cells[0.5]["mean_deg"] >= cells[0.5]["floor_deg"] - 1e-6
+    assert cells[0.5]["mean_deg"] < cells[0.5]["floor_deg"] + 0.1
 
 
 @pytest.mark.parametrize(
@@ -89,6 +92,9 @@ def test_cli_writes_its_outputs_and_a_1d_search_cannot_beat_the_unsearched_tilt(
         (["--limits", "5", "5"], "--limits"),
         (["--limits", "-50", "10"], "--limits"),
         (["--lambda", "0"], "--lambda"),
+        (["--method", "best", "--lambda", "0"], "--lambda"),
+        (["--friction", "3"], "friction"),
+        (["--force", "60"], "force"),
         (["--seeds", "0"], "--seeds"),
         (["--method", "grid"], "--method"),
     ],
