@@ -37,18 +37,22 @@ def error_floor_deg(scene: Scene, space: SearchSpace) -> tuple[float, dict[str, 
     (a 1-D search of a surface also tilted on the other axis, a normal beyond the limits) no
     method can do better, so a run's error is best read against it.
 
+    Args:
+        scene: the scene (its true normal and nominal frame).
+        space: the searched rotation and limits.
+
     Returns:
-        ``(floor_deg, {"in_plane": ..., "out_plane": ...})``.
+        ``(floor_deg, {"in_plane": ..., "out_plane": ...})``: the floor and a pose that reaches it.
     """
     from scipy.optimize import minimize, minimize_scalar
 
     lo, hi = space.limits_deg
     true = dict(zip(("in_plane", "out_plane"), angles_for_axis(-scene.true_normal(), scene.nominal)))
 
-    def pose(x) -> dict[str, float]:
+    def pose(x: np.ndarray) -> dict[str, float]:
         return space.angles_deg(np.atleast_1d(np.asarray(x, dtype=float)))
 
-    def error(x) -> float:
+    def error(x: np.ndarray) -> float:
         return angular_error_deg(scene, **_ip_op(pose(x)))
 
     if all(lo <= true[n] <= hi for n in space.names) and all(abs(v) < 1e-9 for k, v in true.items() if k not in space.names):

@@ -3,7 +3,8 @@
 The replica runs on the tilted phantom with the same seeds, once with the free probe and once on
 the Panda arm (frictionless, default noise): the returned errors agree within the run-to-run noise.
 With the default friction the arm's friction is the free probe's in size (mu N) and within 13.6
-deg of it in direction, and ``best`` returns the same errors within 0.5 deg on both arms; the
+deg of the slip in direction (the free probe's: 4.9), and ``best`` returns the same errors within
+0.5 deg on both arms; the
 replica's flat objective amplifies the small differences (README, Bodies: the arm).
 """
 

@@ -38,3 +38,10 @@ def test_a_normal_beyond_the_limits_is_as_far_as_the_nearest_limit():
     floor, pose = error_floor_deg(scene, space)
     grid = [angular_error_deg(scene, a, b) for a in range(-15, 16) for b in range(-15, 16)]
     assert 0.0 < floor <= min(grid) + 1e-9
+
+
+@pytest.mark.parametrize(("limits", "expected"), [((5.0, 15.0), 5.0), ((-15.0, -5.0), 5.0)])
+def test_limits_that_leave_out_the_normal(limits, expected):
+    scene = TiltedPhantom(tilt_deg=(0.0, 0.0))
+    assert error_floor_deg(scene, SearchSpace(rotation="in-plane", limits_deg=limits))[0] == pytest.approx(expected, abs=1e-5)
+    assert error_floor_deg(scene, SearchSpace(rotation="both", limits_deg=limits))[0] == pytest.approx(math.degrees(math.acos(math.cos(math.radians(5.0)) ** 2)), abs=1e-5)

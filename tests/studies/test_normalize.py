@@ -212,8 +212,9 @@ def test_different_seed_gives_a_different_history(seeded_runs):
 
 def test_json_has_the_contract_keys_and_types(seeded_runs):
     record = seeded_runs[3][0]
-    for key in ("angular_error_deg", "evaluations", "best_angles_deg", "true_normal", "estimated_normal", "forces_at_best_n", "method", "wall_s"):
+    for key in ("angular_error_deg", "error_floor_deg", "evaluations", "best_angles_deg", "true_normal", "estimated_normal", "forces_at_best_n", "method", "wall_s"):
         assert key in record, f"--json lacks {key!r}"
+    assert 0.0 <= record["error_floor_deg"] <= record["angular_error_deg"]
     err = record["angular_error_deg"]
     assert isinstance(err, float) and math.isfinite(err) and 0.0 <= err <= 90.0
     assert set(record["best_angles_deg"]) >= {"in_plane", "out_plane"}
@@ -392,3 +393,12 @@ def test_bad_plugin_or_acquisition_fails_before_the_run(tmp_path, monkeypatch, c
     assert info.value.code == 2 and captured.out == "" and "Traceback" not in captured.err
     lines = captured.err.splitlines()
     assert len(lines) == 1 and lines[0].startswith(ERROR_PREFIX) and expected in lines[0]
+
+
+def test_the_summary_says_when_the_normal_is_outside_the_searched_space():
+    # Tilted 20 deg in-plane, searched in [-15, 15]: no pose in the space is closer than 5 deg.
+    out = run_normalize("--surface", "tilted", "--tilt-deg", "20", "0", "--rotation", "in-plane", "--budget", "3")
+    assert out.returncode == 0, out.stderr
+    assert "outside the searched space: no pose in it is closer than 5.00 deg" in out.stdout, out.stdout
+    inside = run_normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", "3")
+    assert inside.returncode == 0 and "outside the searched space" not in inside.stdout, inside.stdout
