@@ -89,6 +89,17 @@ class ControlConfig:
         if self.settle_position_m <= 0 or self.settle_lateral_m <= 0 or self.settle_force_tol <= 0:
             raise ConfigError("settle_position_m, settle_lateral_m and settle_force_tol must be > 0")
 
+    def settled(self, axial_m: np.ndarray, lateral_m: np.ndarray, axial_force_n: float) -> bool:
+        """The settle rule over one window: the probe at rest on its axis and sideways, at f_d.
+
+        Args:
+            axial_m: ``(w,)`` axial positions over the window (the joint or the set point).
+            lateral_m: ``(w, 2)`` positions of the tangential loop over the window.
+            axial_force_n: the window-mean axial force.
+        """
+        still = np.ptp(axial_m) < self.settle_position_m and np.ptp(lateral_m, axis=0).max() < self.settle_lateral_m
+        return bool(still and abs(axial_force_n - self.force_n) < self.settle_force_tol * self.force_n)
+
 
 def check_lateral_loop(control: ControlConfig, mass_kg: float) -> None:
     """Refuse a lateral position loop that the explicit step would make unstable.

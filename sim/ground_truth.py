@@ -66,6 +66,27 @@ def ray_cast_surface(
     return np.asarray(locations[k], dtype=float), normal / np.linalg.norm(normal), int(faces[k])
 
 
+def topmost_hit(mesh: trimesh.Trimesh, xy_m, intersector=None) -> tuple[np.ndarray, np.ndarray, int]:
+    """The first surface a vertical ray from above the mesh meets at world ``(x, y)``.
+
+    What a probe coming down from ``+z`` touches first (a closed mesh's underside never is).
+
+    Returns:
+        ``(hit_m (3,), outward_normal (3,), face_index)``, oriented as :func:`ray_cast_surface`'s.
+
+    Raises:
+        SceneError: if the vertical misses the mesh.
+    """
+    down = np.array([0.0, 0.0, -1.0])
+    origin = np.array([float(xy_m[0]), float(xy_m[1]), float(mesh.bounds[1][2]) + 0.05])
+    engine = intersector if intersector is not None else ray_intersector(mesh)
+    locations, _, _ = engine.intersects_location(origin[None, :], down[None, :], multiple_hits=True)
+    if len(locations) == 0:
+        raise SceneError(f"a vertical ray at x={origin[0]:.3f} y={origin[1]:.3f} m misses the mesh")
+    # Re-cast through the topmost hit so its normal is oriented like every other ground truth.
+    return ray_cast_surface(mesh, locations[int(np.argmax(locations[:, 2]))], down, standoff_m=0.01, intersector=engine)
+
+
 def footprint_normal(
     mesh: trimesh.Trimesh,
     point_m: np.ndarray,

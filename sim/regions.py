@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.errors import BodyError, SceneError
-from sim.ground_truth import ray_cast_surface
+from sim.ground_truth import topmost_hit
 
 #: Region names, canonical first.
 REGIONS: tuple[str, ...] = ("suprapubic", "left-lower-quadrant", "right-lower-quadrant", "ribs")
@@ -132,28 +132,11 @@ def skin_point_below(mesh, xy_m: np.ndarray, intersector=None, what: str = "poin
         BodyError: no skin there, or the skin there faces sideways or down (steeper than
             :data:`MAX_SKIN_TILT_DEG`).
     """
-    top = float(mesh.bounds[1][2]) + 0.05
-    origin = np.array([xy_m[0], xy_m[1], top])
     try:
-        hit, normal, _ = _first_hit(mesh, origin, intersector)
+        hit, normal, _ = topmost_hit(mesh, xy_m, intersector)
     except SceneError:
         raise BodyError(f"{what} at x={xy_m[0]:.3f} y={xy_m[1]:.3f} m is off the body (a vertical ray misses it)") from None
     tilt = float(np.degrees(np.arccos(np.clip(normal[2], -1.0, 1.0))))
     if tilt > MAX_SKIN_TILT_DEG:
         raise BodyError(f"{what} at x={xy_m[0]:.3f} y={xy_m[1]:.3f} m: the skin there is {tilt:.0f} deg from horizontal; allowed: up to {MAX_SKIN_TILT_DEG:.0f}")
     return hit
-
-
-def _first_hit(mesh, origin: np.ndarray, intersector=None):
-    """The first surface a downward ray from ``origin`` meets: ``(hit, outward normal, face)``."""
-    down = np.array([0.0, 0.0, -1.0])
-    if intersector is None:
-        from sim.ground_truth import ray_intersector
-
-        intersector = ray_intersector(mesh)
-    locations, _, faces = intersector.intersects_location(origin[None, :], down[None, :], multiple_hits=True)
-    if len(locations) == 0:
-        raise SceneError("miss")
-    k = int(np.argmax(locations[:, 2]))
-    # Re-cast through the topmost hit so its normal is oriented like every other ground truth.
-    return ray_cast_surface(mesh, locations[k], down, standoff_m=0.01, intersector=intersector)

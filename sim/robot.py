@@ -357,8 +357,7 @@ class ArmSimulator(ClientOwner):
             raw_contacts[k] = c.getContactPoints(bodyA=rig, linkIndexA=self.sensor_joint)
             if steps >= w:
                 fz_mean = raw_ft[:, 6].mean() + weight[2]
-                still = ss.max() - ss.min() < cfg.settle_position_m and np.ptp(lateral_qs, axis=0).max() < cfg.settle_lateral_m
-                if still and abs(fz_mean - cfg.force_n) < cfg.settle_force_tol * cfg.force_n:
+                if cfg.settled(ss, lateral_qs, fz_mean):
                     settled = True
                     break
         com = np.zeros(3)  # the probe link's inertial frame is its sensor frame

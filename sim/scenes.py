@@ -18,7 +18,7 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
-from sim.ground_truth import ray_cast_surface, ray_intersector
+from sim.ground_truth import ray_cast_surface, ray_intersector, topmost_hit
 from sim.tissue import TissueContact
 
 SURFACES = ("planar", "tilted", "rough", "mesh")
@@ -341,7 +341,7 @@ class MeshScene(_MeshSurface):
             )
         # The normal is oriented against the ray whatever the winding, so a point on a closed mesh's
         # underside would pass the check above; the probe comes down from +z and meets the top first.
-        above = self._surface_above(hit)
+        above = float(topmost_hit(self.mesh, hit[:2], self.ray_engine)[0][2] - hit[2])
         if above > OCCLUSION_TOL_M:
             raise SceneError(
                 f"contact point {p.round(4).tolist()} m lies {above * 1e3:.1f} mm under another surface of {self.source}; "
@@ -349,12 +349,6 @@ class MeshScene(_MeshSurface):
             )
         self._contact = hit
         self._normal = normal
-
-    def _surface_above(self, hit: np.ndarray) -> float:
-        """How far the topmost surface on the vertical through ``hit`` lies above it, metres."""
-        origin = np.array([hit[0], hit[1], float(self.mesh.bounds[1][2]) + 0.01])
-        locations, _, _ = self.ray_engine.intersects_location(origin[None, :], np.array([[0.0, 0.0, -1.0]]), multiple_hits=True)
-        return max(float(locations[:, 2].max()) - float(hit[2]), 0.0) if len(locations) else 0.0
 
     @classmethod
     def from_file(cls, path: str, point_m, tissue: TissueContact | None = None) -> MeshScene:

@@ -142,8 +142,7 @@ class ProbeSimulator(ClientOwner):
             if steps >= w:
                 fz = raw_ft[:, 6].mean() + weight[2]
                 # The probe's inertia is in the sensor's reading: the carriage must be at rest too.
-                still = qs.max() - qs.min() < cfg.settle_position_m and np.ptp(lateral_qs, axis=0).max() < cfg.settle_lateral_m
-                if still and abs(fz - cfg.force_n) < cfg.settle_force_tol * cfg.force_n:
+                if cfg.settled(qs, lateral_qs, fz):
                     settled = True
                     break
         ft_samples = [wrench_from_ft_state(row[:6], row[6], self._probe_com, weight) for row in raw_ft]

@@ -7,6 +7,7 @@ the returned pose, the forces there, and the history of the run.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, Callable
 
@@ -44,9 +45,8 @@ def error_floor_deg(scene: Scene, space: SearchSpace) -> tuple[float, dict[str, 
     Returns:
         ``(floor_deg, {"in_plane": ..., "out_plane": ...})``: the floor and a pose that reaches it.
     """
-    from scipy.optimize import minimize, minimize_scalar
-
     lo, hi = space.limits_deg
+    target = scene.nominal.T @ -scene.true_normal()  # the inward normal in the nominal frame
     true = dict(zip(("in_plane", "out_plane"), angles_for_axis(-scene.true_normal(), scene.nominal)))
 
     def pose(x: np.ndarray) -> dict[str, float]:
@@ -57,13 +57,16 @@ def error_floor_deg(scene: Scene, space: SearchSpace) -> tuple[float, dict[str, 
 
     if all(lo <= true[n] <= hi for n in space.names) and all(abs(v) < 1e-9 for k, v in true.items() if k not in space.names):
         return 0.0, true
-    candidates = [np.clip([true[n] for n in space.names], lo, hi)]
     if space.dim == 1:
-        # The angle to a fixed axis along one great circle has a single minimum within +-90 deg.
-        candidates.append(np.atleast_1d(minimize_scalar(error, bounds=(lo, hi), method="bounded", options={"xatol": 1e-7}).x))
+        # The probe axis sweeps a great circle, (sin t, 0, cos t) in-plane or (0, -sin t, cos t)
+        # out-plane: nearest the target at its projection's angle, and the angle grows away from it.
+        nearest = math.atan2(target[0], target[2]) if space.rotation == "in-plane" else math.atan2(-target[1], target[2])
+        x = np.clip([math.degrees(nearest)], lo, hi)
     else:
-        candidates.append(minimize(error, candidates[0], bounds=[(lo, hi)] * 2, method="L-BFGS-B", options={"ftol": 1e-14, "gtol": 1e-10}).x)
-    x = min(candidates, key=error)
+        from scipy.optimize import minimize
+
+        start = np.clip([true["in_plane"], true["out_plane"]], lo, hi)
+        x = min([start, minimize(error, start, bounds=[(lo, hi)] * 2, method="L-BFGS-B", options={"ftol": 1e-14, "gtol": 1e-10}).x], key=error)
     return error(x), pose(x)
 
 

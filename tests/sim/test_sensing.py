@@ -107,14 +107,14 @@ def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu, coulomb):
     n = scene.true_normal()
     for angles in [(15.0, 3.0), (8.0, 8.0), (3.0, 10.0), (-10.0, 6.0), (12.0, -12.0)]:
         r = probe_rotation(*angles, scene.nominal)
-        angle, ratio = coulomb(r @ sim.measure(*angles).true_force_n, r, n)  # force on the tissue, world frame
+        reading = sim.measure(*angles)
+        angle, ratio = coulomb(r @ reading.true_force_n, r, n)  # force on the tissue, world frame
         assert angle < 6.0, angles
         assert ratio == pytest.approx(mu, rel=0.02), angles
         # The summed contact wrench (normal plus both friction directions) agrees off the axes
         # too, for both probes: the friction's sign follows the handedness of PyBullet's reported
         # triad (sim.sensing.contact_wrench_from_points). With a fixed sign the convex tip's
         # summed friction pointed the other way, 0.45 N off the sensor at mu = 0.05.
-        reading = sim.measure(*angles)
         np.testing.assert_allclose(reading.true_force_n, reading.contact_force_n, atol=0.02 * np.linalg.norm(reading.true_force_n))
         np.testing.assert_allclose(reading.true_torque_nm, reading.contact_torque_nm, atol=2e-3)
     sim.close()
