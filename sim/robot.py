@@ -59,11 +59,12 @@ from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points,
 from sim.simulator import APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG, X_CARRIAGE_MASS_KG
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
-#: Where the arm's base stands relative to the contact point (world frame), metres.
-BASE_OFFSET_M = np.array([0.0, -0.55, -0.10])
 #: Reachability tolerances of the flange pose.
 POSITION_TOL_M = 1e-3
 ORIENTATION_TOL_DEG = 0.2
+#: Restarts of the teleport's inverse kinematics when the rest pose's start fails: (joint, turn in
+#: rad) added to the rest pose, the shoulder's, upper arm's and forearm's roll joints each way.
+IK_RESTARTS: tuple[tuple[int, float], ...] = ((0, 0.6), (0, -0.6), (2, 0.6), (2, -0.6), (4, 0.6), (4, -0.6))
 #: Admittance gain of the axial force loop, (m/s)/N, and the set point's speed limit, m/s.
 ADMITTANCE_M_PER_S_N = 0.004
 MAX_AXIAL_SPEED_M_S = 0.05
@@ -83,6 +84,8 @@ class ArmModel:
         flange_offset_m: distance along that link's ``z`` from its frame to the flange face.
         keep_links: the URDF links kept (the panda's hand and fingers are dropped).
         rest_pose: joint angles the inverse kinematics is pulled towards (null space), radians.
+        base_offset_m: where the base stands relative to the contact point, world frame, metres:
+            beside the point and below it, far enough that the elbow stays inside its limits.
     """
 
     name: str
@@ -91,6 +94,7 @@ class ArmModel:
     flange_offset_m: float
     keep_links: tuple[str, ...]
     rest_pose: tuple[float, ...]
+    base_offset_m: tuple[float, float, float]
 
 
 def _data_path(*parts: str) -> str:
@@ -107,6 +111,7 @@ ARMS: dict[str, ArmModel] = {
         flange_offset_m=0.107,
         keep_links=tuple(f"panda_link{i}" for i in range(8)),
         rest_pose=(0.0, 0.3, 0.0, -1.9, 0.0, 2.2, 0.785),
+        base_offset_m=(0.0, -0.55, -0.10),
     ),
     "iiwa": ArmModel(
         name="iiwa",
@@ -115,6 +120,10 @@ ARMS: dict[str, ArmModel] = {
         flange_offset_m=0.045,
         keep_links=tuple(f"lbr_iiwa_link_{i}" for i in range(8)),
         rest_pose=(0.0, 0.5, 0.0, -1.5, 0.0, 1.1, 0.0),
+        # At the Panda's 0.55 m the iiwa's elbow (joint 4, +-120 deg) hit its limit at out-plane
+        # >= 12 deg on a planar phantom (57 of 169 poses of the +-45 deg grid unreachable); from
+        # here all 169 are reachable.
+        base_offset_m=(0.0, -0.68, -0.15),
     ),
 }
 
@@ -228,7 +237,8 @@ class ArmSimulator(ClientOwner):
         seed: seed of the noise generator (see :meth:`reset`).
         gui: open PyBullet's GUI (needs a display).
         base_offset_m: ``(3,)`` where the arm's base stands relative to the contact point, world
-            frame, metres (default :data:`BASE_OFFSET_M`); the base turns to face the point.
+            frame, metres (default: the arm's :attr:`ArmModel.base_offset_m`); the base turns to
+            face the point.
     """
 
     def __init__(
@@ -240,7 +250,7 @@ class ArmSimulator(ClientOwner):
         noise: NoiseModel | None = None,
         seed: int = 0,
         gui: bool = False,
-        base_offset_m=BASE_OFFSET_M,
+        base_offset_m=None,
     ) -> None:
         self.scene, self.probe, self.arm = scene, probe, arm
         self.control = control or ControlConfig()
@@ -249,7 +259,7 @@ class ArmSimulator(ClientOwner):
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._samples = probe.face_samples()
-            offset = np.asarray(base_offset_m, dtype=float)
+            offset = np.asarray(arm.base_offset_m if base_offset_m is None else base_offset_m, dtype=float)
             if offset.shape != (3,) or not np.all(np.isfinite(offset)) or np.linalg.norm(offset[:2]) < 0.2:
                 raise RobotError(f"base offset must be three finite numbers, at least 0.2 m to the side of the contact point; got {list(np.ravel(offset))}")
             self.base_position = scene.contact_point_m + offset
@@ -322,8 +332,6 @@ class ArmSimulator(ClientOwner):
         c.resetBasePositionAndOrientation(rig, (0.0, 0.0, 100.0), self.base_orientation)
         c.performCollisionDetection()
         c.resetBasePositionAndOrientation(rig, self.base_position.tolist(), self.base_orientation)
-        for j, q in zip(self.arm_joints, self.arm.rest_pose):
-            c.resetJointState(rig, j, q, 0.0)
         for j in (*self.lateral_joints, self.sensor_joint):
             c.resetJointState(rig, j, 0.0, 0.0)
         q = self._solve_ik(line0 + axis * s, quat, r, where, teleport=True)
@@ -402,29 +410,41 @@ class ArmSimulator(ClientOwner):
         """Joint angles that put the probe's sensor frame at ``sensor_pos`` with orientation ``r``.
 
         With ``teleport`` the joints are reset to the solution and the pose is checked against the
-        reachability tolerances (:class:`~sim.errors.ReachabilityError`).
+        reachability tolerances (:class:`~sim.errors.ReachabilityError`). The solve starts from the
+        rest pose; when that ends at a joint limit or off the pose it starts again from the rest
+        pose with one of the arm's roll joints turned (:data:`IK_RESTARTS`), since damped least
+        squares from a single start misses poses the arm can reach (the Panda at (45, 37.5) deg).
         """
         c, rig = self._client, self.rig_id
         flange_pos = sensor_pos - r[:, 2] * self.arm.flange_offset_m
         plain = dict(maxNumIterations=200, residualThreshold=1e-7)
-        # From the rest pose the null-space solve picks the arm's configuration (limits, near the
-        # rest pose) but stops 1-2 mm short; plain damped least squares from there then closes
-        # the gap, and is what the control loop runs from the current state.
-        null_space = dict(lowerLimits=self._lower, upperLimits=self._upper, jointRanges=self._ranges, restPoses=self._rest, **plain)
-        q = None
-        for kw in [null_space] * 4 + [plain] * 4 if teleport else [plain]:
-            sol = c.calculateInverseKinematics(rig, self._flange_link, flange_pos.tolist(), quat, **kw)
-            q = list(sol[: len(self.arm_joints)])
-            if not teleport:
-                return q
-            for j, qj in zip(self.arm_joints, q):
+        if not teleport:  # the control loop: from the current state
+            sol = c.calculateInverseKinematics(rig, self._flange_link, flange_pos.tolist(), quat, **plain)
+            return list(sol[: len(self.arm_joints)])
+        first_error = None
+        for joint, turn in ((None, 0.0), *IK_RESTARTS):
+            rest = list(self._rest)
+            if joint is not None:
+                rest[joint] += turn
+            for j, qj in zip(self.arm_joints, rest):
                 c.resetJointState(rig, j, qj, 0.0)
-        for qj, lo, hi in zip(q, self._lower, self._upper):
-            if not lo - 1e-6 <= qj <= hi + 1e-6:
-                raise ReachabilityError(f"the {self.arm.name} arm cannot reach the probe pose {where}: a joint is at its limit")
-        pos, orn = c.getLinkState(rig, self.sensor_joint, computeForwardKinematics=True)[4:6]
-        self._check_pose(np.asarray(pos), np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3), sensor_pos, r, where, after="")
-        return q
+            # From the start the null-space solve picks the arm's configuration (limits, near the
+            # rest pose) but stops 1-2 mm short; plain damped least squares from there closes the gap.
+            null_space = dict(lowerLimits=self._lower, upperLimits=self._upper, jointRanges=self._ranges, restPoses=rest, **plain)
+            for kw in [null_space] * 4 + [plain] * 4:
+                sol = c.calculateInverseKinematics(rig, self._flange_link, flange_pos.tolist(), quat, **kw)
+                q = list(sol[: len(self.arm_joints)])
+                for j, qj in zip(self.arm_joints, q):
+                    c.resetJointState(rig, j, qj, 0.0)
+            try:
+                if not all(lo - 1e-6 <= qj <= hi + 1e-6 for qj, lo, hi in zip(q, self._lower, self._upper)):
+                    raise ReachabilityError(f"the {self.arm.name} arm cannot reach the probe pose {where}: a joint is at its limit")
+                pos, orn = c.getLinkState(rig, self.sensor_joint, computeForwardKinematics=True)[4:6]
+                self._check_pose(np.asarray(pos), np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3), sensor_pos, r, where, after="")
+                return q
+            except ReachabilityError as e:
+                first_error = first_error or e
+        raise first_error
 
     def _check_pose(self, pos: np.ndarray, r_actual: np.ndarray, pos_target: np.ndarray, r_target: np.ndarray, where: str, after: str) -> None:
         axis = r_target[:, 2]

@@ -37,6 +37,18 @@ def test_a_far_base_is_a_reachability_error_not_a_reading():
             arm.measure(0.0, 0.0)
 
 
+@pytest.mark.parametrize("robot", ["panda", "iiwa"])
+def test_the_arm_reaches_every_pose_of_the_widest_search_space(robot):
+    """Limits may go to +-45 deg on both axes. Until session 11 the iiwa's elbow hit its limit from
+    out-plane 12 deg (its base stood where the Panda's does) and the Panda missed (45, 30) deg,
+    where damped least squares from the rest pose alone ends at a joint limit."""
+    grid = np.arange(-45.0, 46.0, 15.0)
+    with make_simulator(robot, PlanarPhantom(), get_probe("linear"), noise=NOISELESS) as arm:
+        for a in grid:
+            for b in grid:
+                assert arm.measure(float(a), float(b)).contact
+
+
 def test_unknown_robot():
     with pytest.raises(RobotError, match="unknown robot 'ur5'; allowed: none, panda, iiwa"):
         get_arm("ur5")
