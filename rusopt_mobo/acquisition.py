@@ -10,7 +10,10 @@ Factory contract::
 
 with ``train_X`` ``n x d`` angles in degrees, ``train_Y`` ``n x 1`` objective values and
 ``bounds`` ``2 x d`` degrees. The acquisition is evaluated on ``b x 1 x d`` points in degrees
-and returns ``b`` values, larger is better. :func:`build_acquisition` checks that contract.
+and returns ``b`` values, larger is better. :func:`build_acquisition` checks that contract, and
+the loops check every call while they maximise a plug-in (:func:`checked_acquisition`). Before
+their first evaluation the loops build the acquisition once on three placeholder points
+(:mod:`rusopt_mobo.preflight`), so a factory is called once more than there are iterations.
 
 Multi-objective factories (registered with ``multi_objective=True``, used by
 :func:`rusopt_mobo.run_mobo`) follow the same contract with ``train_Y`` ``n x k`` (every modelled
@@ -50,7 +53,7 @@ from botorch.optim import optimize_acqf
 from botorch.sampling import SobolQMCNormalSampler
 from torch import Tensor
 
-from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, PluginError
+from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, PluginError, one_line
 
 PAPER_XI: float = 0.45
 r"""The paper's EI exploration margin xi (Sec. IV: eps = 1.0, xi = 0.45, lam = 0.3)."""
@@ -386,11 +389,6 @@ def _is_builtin(factory: AcquisitionFactory) -> bool:
     return any(factory is f for f in _BUILTIN_FACTORIES)
 
 
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
 def check_acquisition_options(
     name: str, options: Mapping[str, Any], *, multi_objective: bool | None = False
 ) -> AcquisitionFactory:
@@ -418,14 +416,32 @@ def check_acquisition_options(
             f"acquisition {name!r} is {kind}; this loop needs one of: {', '.join(allowed)}"
         )
     try:
-        # Placeholders stand in for (model, train_X, train_Y, bounds): only names are checked.
-        inspect.signature(factory).bind(None, None, None, None, **options)
+        signature = inspect.signature(factory)
+    except (TypeError, ValueError):  # no signature to inspect (e.g. a C callable): let the call decide
+        return factory
+    # Placeholders stand in for (model, train_X, train_Y, bounds): only names are checked.
+    try:
+        signature.bind_partial(None, None, None, None)
     except TypeError:
         raise AcquisitionError(
-            f"acquisition {name!r} does not take option(s) {', '.join(sorted(options))}"
+            f"acquisition {name!r}: its factory must take (model, train_X, train_Y, bounds) "
+            f"positionally; its signature is {signature}"
         ) from None
-    except ValueError:  # no signature to inspect (e.g. a C callable): let the call decide
-        pass
+    try:
+        signature.bind(None, None, None, None, **options)
+    except TypeError as exc:
+        params = signature.parameters.values()
+        takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params)
+        accepted = {p.name for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)}
+        unknown = [] if takes_any else sorted(set(options) - accepted)
+        if unknown:
+            raise AcquisitionError(
+                f"acquisition {name!r} does not take option(s) {', '.join(unknown)}"
+            ) from None
+        raise AcquisitionError(
+            f"acquisition {name!r}: its factory cannot be called with (model, train_X, train_Y, "
+            f"bounds) and option(s) {', '.join(sorted(options)) or 'none'}: {exc}"
+        ) from None
     return factory
 
 
@@ -464,7 +480,7 @@ def build_acquisition(
         try:
             acqf = factory(model, train_X, train_Y, bounds, **options)
         except Exception as exc:
-            raise PluginError(f"acquisition plug-in {name!r} failed: {_one_line(exc)}") from exc
+            raise PluginError(f"acquisition plug-in {name!r} failed: {one_line(exc)}") from exc
     if not isinstance(acqf, AcquisitionFunction):
         raise PluginError(
             f"acquisition plug-in {name!r} returned {type(acqf).__name__}, "
@@ -482,7 +498,7 @@ def build_acquisition(
             values = acqf(probe)
     except Exception as exc:
         raise PluginError(
-            f"acquisition plug-in {name!r} failed on a 2 x 1 x d batch: {_one_line(exc)}"
+            f"acquisition plug-in {name!r} failed on a 2 x 1 x d batch: {one_line(exc)}"
         ) from exc
     if not isinstance(values, Tensor) or tuple(values.shape) != (2,):
         got = (
@@ -498,6 +514,54 @@ def build_acquisition(
             "on a 2 x 1 x d batch of in-bounds points"
         )
     return acqf
+
+
+class _CheckedPlugin(AcquisitionFunction):
+    r"""A plug-in acquisition whose every call is checked against the factory contract.
+
+    :func:`build_acquisition` probes a plug-in on 2 points; the maximiser then calls it on up to
+    4096 at once, where a plug-in may still raise or return the wrong shape. This wrapper turns
+    either into a one-line :class:`~rusopt_mobo.errors.PluginError`.
+    """
+
+    def __init__(self, acqf: AcquisitionFunction, name: str) -> None:
+        super().__init__(model=getattr(acqf, "model", None))
+        self.acqf, self.name = acqf, name
+
+    def forward(self, X: Tensor) -> Tensor:
+        try:
+            values = self.acqf(X)
+        except PluginError:
+            raise
+        except Exception as exc:
+            raise PluginError(
+                f"acquisition plug-in {self.name!r} failed on a {' x '.join(map(str, X.shape))} "
+                f"batch: {one_line(exc)}"
+            ) from exc
+        if not isinstance(values, Tensor) or values.shape != X.shape[:-2]:
+            got = f"shape {tuple(values.shape)}" if isinstance(values, Tensor) else type(values).__name__
+            raise PluginError(
+                f"acquisition plug-in {self.name!r} returned {got} on a "
+                f"{' x '.join(map(str, X.shape))} batch; expected shape {tuple(X.shape[:-2])}"
+            )
+        return values
+
+
+def checked_acquisition(acqf: AcquisitionFunction, name: str) -> AcquisitionFunction:
+    r"""``acqf`` as the loops maximise it: a plug-in's calls checked, a built-in's as is.
+
+    Args:
+        acqf: the acquisition built (and perhaps prior-guided) for ``name``.
+        name: its registered name.
+
+    Returns:
+        ``acqf`` itself for a built-in; for a plug-in a wrapper that raises
+        :class:`~rusopt_mobo.errors.PluginError` when a call raises or returns a shape other than
+        the batch shape.
+    """
+    if _is_builtin(get_acquisition_factory(name)):
+        return acqf
+    return _CheckedPlugin(acqf, name)
 
 
 _GRID_DEFAULT: dict[int, int] = {1: 1001, 2: 101}

@@ -55,3 +55,9 @@ class PluginError(AcquisitionError):
 
     The message names the plug-in and what was wrong (what it raised or returned).
     """
+
+
+def one_line(exc: BaseException) -> str:
+    r"""``"TypeName: message"`` of an exception on one line, for wrapping it in a one-line error."""
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

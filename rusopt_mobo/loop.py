@@ -23,11 +23,13 @@ from torch import Tensor
 from rusopt_mobo.acquisition import (
     build_acquisition,
     check_acquisition_options,
+    checked_acquisition,
     maximize_acquisition,
 )
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
 from rusopt_mobo.friction_circle import force_normals_of, friction_circle_recommendation
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
+from rusopt_mobo.preflight import preflight
 from rusopt_mobo.pressure_bracket import check_flat_face_axes
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import residual_recommendation, residuals_of
@@ -328,6 +330,8 @@ def run_bo(
             )
         prior.check_space(space)
     options = dict(acquisition_options or {})
+    # Option values, the model factory, a plug-in's contract and the prior, before any reading.
+    preflight(acquisition, options, model_factory, space.bounds_deg, prior=prior)
     budget, seed = int(budget), int(seed)
     n_init = min(int(n_init), budget)
     bounds = space.bounds_deg
@@ -426,7 +430,9 @@ def run_bo(
             acqf = build_acquisition(acquisition, model, train_X, train_Y, bounds, **options)
             if prior is not None:
                 acqf = prior.guide(acqf, len(history))
-            x_next = maximize_acquisition(acqf, bounds, seed=_seed_for(seed, "acq", iteration))
+            x_next = maximize_acquisition(
+                checked_acquisition(acqf, acquisition), bounds, seed=_seed_for(seed, "acq", iteration)
+            )
             timings["acq_s"].append(time.perf_counter() - start)
             failed_X = [e.x_deg for e in history if e.failed is not None]
             if any(float((x_next - x).norm()) < _REPEAT_TOL_DEG for x in failed_X):

@@ -38,10 +38,12 @@ from torch import Tensor
 from rusopt_mobo.acquisition import (
     build_acquisition,
     check_acquisition_options,
+    checked_acquisition,
     maximize_acquisition,
 )
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
 from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp
+from rusopt_mobo.preflight import preflight
 from rusopt_mobo.pareto import as_ref_point, hypervolume_trace, infer_ref_point, pareto_front
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.search_space import SearchSpace
@@ -349,7 +351,8 @@ def run_mobo(
         constraints: outcome constraints (:class:`OutcomeConstraint` or ``"NAME>=BOUND"``).
         model_factory: ``(train_X, train_Y (n x k modelled), bounds) -> Model``, unfitted.
         grid_points: grid points per axis of the acquisition maximiser
-            (:func:`rusopt_mobo.maximize_acquisition`; default 1001 in 1-D, 101 in 2-D).
+            (:func:`rusopt_mobo.maximize_acquisition`), ``>= 2``; default its own (1001 in 1-D,
+            35 in 2-D, then refined on finer local grids).
         seed: makes the run reproducible: same seed, same history.
         callback: called with each :class:`MOEvaluation` as it is recorded.
         prior: optional piBO guidance (:class:`~rusopt_mobo.prior_guided.PriorGuidance`): the
@@ -416,8 +419,28 @@ def run_mobo(
     slacks = [c.slack(modelled.index(c.outcome)) for c in constraints_] or None
     loop_options = {"ref_point": ref, "objective": mc_objective, "constraints": slacks}
     options = dict(acquisition_options or {})
-    # Fail before the first (costly, perhaps robotic) evaluation.
+    # Fail before the first (costly, perhaps robotic) evaluation: names, then values, the model
+    # factory, a plug-in's contract and the prior on placeholder data.
     check_acquisition_options(acquisition, {**loop_options, **options}, multi_objective=True)
+    if grid_points is not None and (
+        isinstance(grid_points, bool) or not isinstance(grid_points, numbers.Integral) or grid_points < 2
+    ):
+        raise InvalidArgumentError(f"grid_points must be an integer >= 2 or None; got {grid_points!r}")
+    if prior is not None:
+        if not isinstance(prior, PriorGuidance):
+            raise InvalidArgumentError(
+                f"prior must be a PriorGuidance or None; got {type(prior).__name__}"
+            )
+        prior.check_space(space)
+    trial_ref = ref if ref is not None else torch.full((len(objectives_),), -2.0, dtype=torch.double)
+    preflight(
+        acquisition,
+        {**loop_options, "ref_point": trial_ref, **options},
+        model_factory,
+        space.bounds_deg,
+        n_outcomes=len(modelled),
+        prior=prior,
+    )
 
     bounds = space.bounds_deg
     history: list[MOEvaluation] = []
@@ -449,10 +472,6 @@ def run_mobo(
         ).reshape(-1, len(objectives_))
 
     if prior is not None:
-        if not isinstance(prior, PriorGuidance):
-            raise InvalidArgumentError(
-                f"prior must be a PriorGuidance or None; got {type(prior).__name__}"
-            )
         initial = prior.initial_design(space, n_init, seed)
     else:
         initial = draw_sobol_samples(bounds=bounds, n=n_init, q=1, seed=seed).squeeze(-2)
@@ -499,7 +518,7 @@ def run_mobo(
                         acqf = prior.guide(acqf, len(history))
                     batch.append(
                         maximize_acquisition(
-                            acqf,
+                            checked_acquisition(acqf, acquisition),
                             bounds,
                             grid_points=grid_points,
                             seed=_seed_for(seed, f"max{j}", iteration),

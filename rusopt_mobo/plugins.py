@@ -14,12 +14,7 @@ import os
 import sys
 from types import ModuleType
 
-from rusopt_mobo.errors import PluginError
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+from rusopt_mobo.errors import PluginError, one_line
 
 
 def load_plugin(spec: str) -> ModuleType:
@@ -67,6 +62,6 @@ def load_plugin(spec: str) -> ModuleType:
             raise PluginError(
                 f"plug-in {spec!r} not found (is its directory on PYTHONPATH?)"
             ) from None
-        raise PluginError(f"plug-in {spec!r} failed to import: {_one_line(exc)}") from exc
+        raise PluginError(f"plug-in {spec!r} failed to import: {one_line(exc)}") from exc
     except Exception as exc:
-        raise PluginError(f"plug-in {spec!r} failed to import: {_one_line(exc)}") from exc
+        raise PluginError(f"plug-in {spec!r} failed to import: {one_line(exc)}") from exc

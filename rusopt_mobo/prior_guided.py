@@ -17,7 +17,10 @@ them ``_log = True``: ``LogExpectedImprovement``, ``qLogNoisyExpectedImprovement
 ``qLogNoisyExpectedHypervolumeImprovement``, ``qLogNParEGO`` ...) it is applied in log space,
 ``log alpha(x) + (beta / n) log pi(x)``, with the prior's log density (``log=True``): no
 underflow where LogEI is tiny. Other acquisitions must be non-negative (EI, PI): the product
-with a density only makes sense for them, so signed ones (UCB, the posterior mean) are refused.
+with a density only makes sense for them (a negative value times a large density ranks the
+prior's mode worst), so BoTorch's signed ones (UCB, qUCB, the posterior mean, qSimpleRegret,
+qNIPV) are refused, and any other acquisition outside the EI/PI family (a plug-in) is checked
+at every call: a negative value is an ``AcquisitionError``.
 
 ``beta`` is the prior's confidence, in "evaluations' worth": ``pi`` enters with exponent 1 after
 ``beta`` evaluations, with exponent 1/2 after ``2 beta``. ``n`` counts every evaluation so far,
@@ -36,8 +39,17 @@ from dataclasses import dataclass
 import torch
 from botorch.acquisition import (
     AcquisitionFunction,
+    ExpectedImprovement,
+    NoisyExpectedImprovement,
     PosteriorMean,
     PriorGuidedAcquisitionFunction,
+    ProbabilityOfImprovement,
+    qExpectedImprovement,
+    qNegIntegratedPosteriorVariance,
+    qNoisyExpectedImprovement,
+    qProbabilityOfImprovement,
+    qSimpleRegret,
+    qUpperConfidenceBound,
     UpperConfidenceBound,
 )
 from botorch.acquisition.monte_carlo import SampleReducingMCAcquisitionFunction
@@ -51,7 +63,38 @@ from rusopt_mobo.search_space import SearchSpace
 DEFAULT_BETA: float = 10.0
 r"""The default prior confidence ``beta`` (exponent ``beta / n`` after ``n`` evaluations)."""
 
-_SIGNED_ACQUISITIONS: tuple[type, ...] = (UpperConfidenceBound, PosteriorMean)
+_SIGNED_ACQUISITIONS: tuple[type, ...] = (
+    UpperConfidenceBound,
+    PosteriorMean,
+    qUpperConfidenceBound,
+    qSimpleRegret,
+    qNegIntegratedPosteriorVariance,
+)
+# Non-negative by construction: no check at each call.
+_NON_NEGATIVE_ACQUISITIONS: tuple[type, ...] = (
+    ExpectedImprovement,
+    NoisyExpectedImprovement,
+    ProbabilityOfImprovement,
+    qExpectedImprovement,
+    qNoisyExpectedImprovement,
+    qProbabilityOfImprovement,
+)
+
+
+class _CheckedPriorGuided(PriorGuidedAcquisitionFunction):
+    # For an acquisition of unknown sign: refuse negative values instead of weighting them.
+    def forward(self, X: Tensor) -> Tensor:
+        if self._is_sample_reducing_af:
+            raw = self.acq_func._non_reduced_forward(X)
+        else:
+            raw = self.acq_func(X)
+        if bool((raw < 0).any()):
+            raise AcquisitionError(
+                f"piBO weights a non-negative or log-space acquisition by a density; "
+                f"{type(self.acq_func).__name__} returned {float(raw.min()):.3g} (mark a log-space "
+                "acquisition with _log = True)"
+            )
+        return super().forward(X)
 
 
 class _Density(Module):
@@ -62,6 +105,15 @@ class _Density(Module):
 
     def forward(self, X: Tensor) -> Tensor:
         return self.prior.prob(X)
+
+
+def _as_float(value: object) -> float:
+    if isinstance(value, bool):
+        return math.nan
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return math.nan
 
 
 def is_log_acquisition(acqf: AcquisitionFunction) -> bool:
@@ -101,10 +153,10 @@ class PriorGuidance:
             raise InvalidArgumentError(
                 f"prior must be a TruncatedGaussianMixturePrior; got {type(self.prior).__name__}"
             )
-        beta = float(self.beta)
+        beta = _as_float(self.beta)
         if not (math.isfinite(beta) and beta > 0):
             raise InvalidArgumentError(f"beta must be a finite number > 0; got {self.beta!r}")
-        fraction = float(self.init_fraction)
+        fraction = _as_float(self.init_fraction)
         if not (math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
             raise InvalidArgumentError(
                 f"init_fraction must be in [0, 1]; got {self.init_fraction!r}"
@@ -144,7 +196,9 @@ class PriorGuidance:
             BoTorch's ``PriorGuidedAcquisitionFunction``, in log space if ``acqf`` is.
 
         Raises:
-            AcquisitionError: if ``acqf`` is a signed acquisition (UCB, posterior mean).
+            AcquisitionError: if ``acqf`` is one of BoTorch's signed acquisitions (UCB, qUCB, the
+                posterior mean, qSimpleRegret, qNIPV); the returned acquisition raises it when
+                an acquisition outside the EI/PI family returns a negative value.
         """
         if isinstance(acqf, _SIGNED_ACQUISITIONS):
             raise AcquisitionError(
@@ -153,24 +207,27 @@ class PriorGuidance:
             )
         log = is_log_acquisition(acqf)
         module = self.prior if log else _Density(self.prior)
+        guided_cls = (
+            PriorGuidedAcquisitionFunction
+            if log or isinstance(acqf, _NON_NEGATIVE_ACQUISITIONS)
+            else _CheckedPriorGuided
+        )
         exponent = self.exponent(n)
         pending = getattr(acqf, "X_pending", None)
         if pending is None:
-            return PriorGuidedAcquisitionFunction(acqf, module, log=log, prior_exponent=exponent)
+            return guided_cls(acqf, module, log=log, prior_exponent=exponent)
         if isinstance(acqf, SampleReducingMCAcquisitionFunction):
             # BoTorch's way: pending points on the wrapper, which weights the whole q-batch
             # before the acquisition's own q- and sample-reductions.
             acqf.set_X_pending(None)
-            return PriorGuidedAcquisitionFunction(
-                acqf, module, log=log, prior_exponent=exponent, X_pending=pending
-            )
+            return guided_cls(acqf, module, log=log, prior_exponent=exponent, X_pending=pending)
         # Other acquisitions (qLogNEHVI, analytic ones) take q = 1 under the wrapper: the base
         # keeps its pending points (qLogNEHVI has cached them in its baseline) and the prior
         # weights the one candidate. The wrapper refuses a base with pending points set, so they
         # are lifted for its construction only.
         acqf.X_pending = None
         try:
-            guided = PriorGuidedAcquisitionFunction(acqf, module, log=log, prior_exponent=exponent)
+            guided = guided_cls(acqf, module, log=log, prior_exponent=exponent)
         finally:
             acqf.X_pending = pending
         return guided

@@ -212,6 +212,20 @@ def test_plugin_that_fails_when_evaluated(fitted, plugin_names):
         build_acquisition("raises", model, X, Y, BOUNDS_1D)
 
 
+@pytest.mark.parametrize(
+    "factory, fragment",
+    [
+        (lambda model, X: None, r"'sig': its factory must take \(model, train_X, train_Y, bounds\) positionally; its signature is \(model, X\)"),
+        (lambda model, X, Y, bounds, *, kappa: None, r"'sig': its factory cannot be called .* option\(s\) none: missing a required argument: 'kappa'"),
+    ],
+)
+def test_a_factory_with_the_wrong_signature_is_named_as_such(plugin_names, factory, fragment):
+    plugin_names.append("sig")
+    register_acquisition("sig", factory)
+    with pytest.raises(AcquisitionError, match=fragment):
+        check_acquisition_options("sig", {})
+
+
 def test_overwritten_builtin_is_checked_as_a_plugin(fitted):
     model, X, Y = fitted
     original = get_acquisition_factory("ucb")

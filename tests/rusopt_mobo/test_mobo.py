@@ -191,8 +191,10 @@ def test_multi_objective_plugin_gets_the_documented_arguments(plugin_names):
     register_acquisition("recording", recording_nehvi, multi_objective=True)
     r = mobo(two_parabolas, outcomes=("a", "b", "x"), constraints=["x>=-10"],
                  budget=7, n_init=4, acquisition="recording", seed=0)
-    assert len(r.history) == 7 and len(calls) == 3
-    X_shape, Y_shape, b_shape, ref, objective, constraints = calls[0]
+    # One trial call on 3 placeholder points before the first evaluation, then one per iteration.
+    assert len(r.history) == 7 and len(calls) == 4
+    assert calls[0][0] == (3, 1) and calls[0][1] == (3, 3)
+    X_shape, Y_shape, b_shape, ref, objective, constraints = calls[1]
     assert X_shape == (4, 1) and Y_shape == (4, 3) and b_shape == (2, 1)  # a, b and x (constrained)
     assert torch.equal(ref, r.ref_point)
     assert objective.outcomes.tolist() == [0, 1] and len(constraints) == 1

@@ -1,0 +1,135 @@
+"""Tests of rusopt_mobo/preflight.py: bad values and broken parts fail before the first reading,
+and the trial build leaves a run's results alone."""
+
+import pytest
+import torch
+from botorch.acquisition import AcquisitionFunction, qUpperConfidenceBound
+
+import rusopt_mobo.loop as loop
+from rusopt_mobo import (
+    AcquisitionError,
+    InvalidArgumentError,
+    PluginError,
+    PriorGuidance,
+    SearchSpace,
+    available_acquisitions,
+    register_acquisition,
+    run_bo,
+    run_mobo,
+    unregister_acquisition,
+)
+from rusopt_mobo.priors import fit_gaussian_prior
+
+SPACE = SearchSpace("in-plane", (-15.0, 15.0))
+
+
+class _Counting:
+    """A parabola that counts its calls: a reading taken is a reading that cost something."""
+
+    def __init__(self, outcomes: int = 1) -> None:
+        self.calls, self.outcomes = 0, outcomes
+
+    def __call__(self, x):
+        self.calls += 1
+        v = -float((x[0] - 4.0) ** 2)
+        return v if self.outcomes == 1 else [v, -float((x[0] + 4.0) ** 2)]
+
+
+@pytest.fixture
+def plugin_names():
+    names = []
+    yield names
+    for name in names:
+        if name in available_acquisitions():
+            unregister_acquisition(name)
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, fragment",
+    [
+        (dict(acquisition="ucb", acquisition_options={"beta": -1.0}), AcquisitionError, "beta of acquisition 'ucb' must be a finite number >= 0.0"),
+        (dict(acquisition="paper_ei", acquisition_options={"xi": float("nan")}), AcquisitionError, "xi of acquisition 'paper_ei'"),
+        (dict(model_factory=lambda X, Y, b: None), InvalidArgumentError, "model_factory must return a botorch Model; got NoneType"),
+        (dict(model_factory=lambda X, Y, b: 1 / 0), InvalidArgumentError, "model_factory failed on 3 placeholder points: ZeroDivisionError"),
+    ],
+)
+def test_run_bo_fails_before_the_first_reading(kwargs, error, fragment):
+    objective = _Counting()
+    with pytest.raises(error, match=fragment):
+        run_bo(objective, SPACE, budget=6, **kwargs)
+    assert objective.calls == 0
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, fragment",
+    [
+        (dict(acquisition_options={"mc_samples": 0}), AcquisitionError, "mc_samples of acquisition 'qlognehvi' must be an integer >= 1"),
+        (dict(acquisition="qlognparego", acquisition_options={"weights": [1.0, -1.0]}), AcquisitionError, "weights of acquisition 'qlognparego'"),
+        (dict(grid_points=1), InvalidArgumentError, "grid_points must be an integer >= 2"),
+    ],
+)
+def test_run_mobo_fails_before_the_first_reading(kwargs, error, fragment):
+    objective = _Counting(outcomes=2)
+    with pytest.raises(error, match=fragment):
+        run_mobo(objective, SPACE, outcomes=("a", "b"), budget=6, **kwargs)
+    assert objective.calls == 0
+
+
+def test_a_prior_with_a_signed_plugin_fails_before_the_first_reading(plugin_names):
+    plugin_names.append("my_qucb")
+    register_acquisition("my_qucb", lambda model, X, Y, bounds: qUpperConfidenceBound(model, beta=0.1))
+    prior = PriorGuidance(fit_gaussian_prior(torch.tensor([[4.0], [5.0]]), SPACE.bounds_deg))
+    objective = _Counting()
+    with pytest.raises(AcquisitionError, match="qUpperConfidenceBound is signed"):
+        run_bo(objective, SPACE, budget=6, acquisition="my_qucb", prior=prior)
+    assert objective.calls == 0
+
+
+def test_a_prior_with_a_plugin_that_goes_negative_is_refused(plugin_names):
+    """A class piBO does not know: its values are checked at each call. Multiplying a negative
+    value by the density would rank the prior's mode worst."""
+
+    class _Shifted(AcquisitionFunction):
+        def forward(self, X):
+            return self.model.posterior(X).mean.reshape(X.shape[:-2]) - 1.0
+
+    plugin_names.append("shifted_mean")
+    register_acquisition("shifted_mean", lambda model, X, Y, bounds: _Shifted(model))
+    prior = PriorGuidance(fit_gaussian_prior(torch.tensor([[4.0], [5.0]]), SPACE.bounds_deg))
+    with pytest.raises(AcquisitionError, match="_Shifted returned -"):
+        run_bo(_Counting(), SPACE, budget=6, acquisition="shifted_mean", prior=prior)
+
+
+def test_a_plugin_that_breaks_on_the_maximisers_batches_is_a_plugin_error(plugin_names):
+    """The contract is probed on 2 and 3 points; the grid then asks for up to 4096 at once."""
+
+    class _SmallBatchesOnly(AcquisitionFunction):
+        def forward(self, X):
+            if X.shape[0] > 3:
+                raise RuntimeError("batch too large\nfor me")
+            return X[..., 0, 0]
+
+    class _WrongShapeOnLargeBatches(AcquisitionFunction):
+        def forward(self, X):
+            return X[..., 0, 0] if X.shape[0] <= 3 else X[:3, 0, 0]
+
+    plugin_names.extend(["small", "shape"])
+    register_acquisition("small", lambda model, X, Y, bounds: _SmallBatchesOnly(model))
+    register_acquisition("shape", lambda model, X, Y, bounds: _WrongShapeOnLargeBatches(model))
+    with pytest.raises(PluginError, match=r"plug-in 'small' failed on a 1001 x 1 x 1 batch: RuntimeError: batch too large for me$"):
+        run_bo(_Counting(), SPACE, budget=6, acquisition="small")
+    with pytest.raises(PluginError, match=r"plug-in 'shape' returned shape \(3,\) on a 1001 x 1 x 1 batch; expected shape \(1001,\)"):
+        run_bo(_Counting(), SPACE, budget=6, acquisition="shape")
+
+
+def test_the_trial_build_does_not_change_a_run(monkeypatch):
+    """It runs under fork_rng: the same seed gives the same history with it and without it."""
+    space = SearchSpace("both", (-10.0, 10.0))
+
+    def objective(x):
+        return -float(((x - torch.tensor([3.0, -2.0], dtype=torch.double)) ** 2).sum())
+
+    with_trial = run_bo(objective, space, budget=7, acquisition="logei", seed=3)
+    monkeypatch.setattr(loop, "preflight", lambda *a, **k: None)
+    without = run_bo(objective, space, budget=7, acquisition="logei", seed=3)
+    assert with_trial.history == without.history
