@@ -99,6 +99,9 @@ def _where(path: str, row: int | None, line: int | None) -> str:
 def _number(where: str, key: str, raw: Any) -> float:
     if isinstance(raw, bool):
         raise DemonstrationError(f"{where}: {key} {raw!r} is not a number")
+    if isinstance(raw, str) and "_" in raw:
+        # Python's float() reads "1_0" as 10: no spreadsheet writes that, so it is a typo.
+        raise DemonstrationError(f"{where}: {key} {raw!r} is not a number")
     try:
         value = float(raw)
     except (TypeError, ValueError):
@@ -163,6 +166,9 @@ def _limits(space: SearchSpace | None) -> dict[str, tuple[float, float]]:
 
 def _check_columns(where: str, columns: Iterable[str]) -> None:
     columns = list(columns)
+    repeated = sorted({c for c in columns if columns.count(c) > 1})
+    if repeated:
+        raise DemonstrationError(f"{where}: column {repeated[0]!r} appears more than once")
     missing = [c for c in REQUIRED_COLUMNS if c not in columns]
     if missing:
         raise DemonstrationError(
@@ -176,7 +182,8 @@ def _check_columns(where: str, columns: Iterable[str]) -> None:
 
 
 def _load_csv(path: str, limits: dict[str, tuple[float, float]]) -> list[Demonstration]:
-    with open(path, newline="", encoding="utf-8") as stream:
+    # utf-8-sig: Excel's "CSV UTF-8" export starts with a byte-order mark.
+    with open(path, newline="", encoding="utf-8-sig") as stream:
         reader = csv.reader(stream)
         try:
             header = next(reader)
@@ -200,7 +207,7 @@ def _load_csv(path: str, limits: dict[str, tuple[float, float]]) -> list[Demonst
 
 
 def _load_json(path: str, limits: dict[str, tuple[float, float]]) -> list[Demonstration]:
-    with open(path, encoding="utf-8") as stream:
+    with open(path, encoding="utf-8-sig") as stream:
         try:
             data = json.load(stream)
         except json.JSONDecodeError as exc:
@@ -261,7 +268,8 @@ def load_demonstrations(
     except csv.Error as exc:
         raise DemonstrationError(f"{path}: malformed CSV ({exc})") from None
     if not demos:
-        raise DemonstrationError(f"{path}: no demonstrations (only a header)")
+        what = "an empty list" if path.lower().endswith(".json") else "only a header"
+        raise DemonstrationError(f"{path}: no demonstrations ({what})")
     return demos
 
 
@@ -330,10 +338,20 @@ def demonstration_angles(
     """
     if not demonstrations:
         raise DemonstrationError("no demonstrations to fit a prior on")
+    wrong = [d for d in demonstrations if not isinstance(d, Demonstration)]
+    if wrong:
+        raise DemonstrationError(
+            f"demonstrations must be Demonstration records (load_demonstrations reads a file); "
+            f"got {type(wrong[0]).__name__}"
+        )
     x_deg = torch.stack([d.angles_deg(space) for d in demonstrations])
     weights = torch.tensor(
         [1.0 if d.quality is None else d.quality for d in demonstrations], dtype=torch.double
     )
     if float(weights.sum()) <= 0.0:
-        raise DemonstrationError("every demonstration has quality 0: nothing to fit a prior on")
+        where = ", ".join(sorted({f"{d.scene}/{d.region}" for d in demonstrations}))
+        raise DemonstrationError(
+            f"every demonstration ({len(demonstrations)}, of {where}) has quality 0: nothing to "
+            "fit a prior on"
+        )
     return x_deg, weights

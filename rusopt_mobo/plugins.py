@@ -8,6 +8,7 @@ A plug-in is any Python module (importable by name, or a ``.py`` file) that call
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import os
@@ -20,8 +21,10 @@ from rusopt_mobo.errors import PluginError, one_line
 def load_plugin(spec: str) -> ModuleType:
     r"""Import a plug-in module by dotted name or by the path of a ``.py`` file.
 
-    A file is imported under its stem (``my_acq.py`` becomes module ``my_acq``); a module that
-    is already imported is returned as is, so loading twice registers once.
+    A file is imported under its stem (``my_acq.py`` becomes module ``my_acq``), or, when that
+    name is taken by another module (a plug-in file called ``json.py``), under the stem and a
+    hash of its path, so the other module is left alone; a module that is already imported is
+    returned as is, so loading twice registers once.
 
     Args:
         spec: a module name (``mylab.acquisitions``) or a path ending in ``.py``.
@@ -39,11 +42,17 @@ def load_plugin(spec: str) -> ModuleType:
         if spec.endswith(".py"):
             if not os.path.isfile(spec):
                 raise PluginError(f"plug-in {spec!r}: no such file")
+            path = os.path.abspath(spec)
             name = os.path.splitext(os.path.basename(spec))[0]
             loaded = sys.modules.get(name)
-            if loaded is not None and getattr(loaded, "__file__", None) == os.path.abspath(spec):
+            if loaded is not None and getattr(loaded, "__file__", None) != path:
+                # The stem names another module (json.py, a second plug-in's utils.py): keep
+                # that one and import the file under a name of its own.
+                name = f"{name}__plugin_{hashlib.sha1(path.encode()).hexdigest()[:10]}"
+                loaded = sys.modules.get(name)
+            if loaded is not None:
                 return loaded
-            file_spec = importlib.util.spec_from_file_location(name, os.path.abspath(spec))
+            file_spec = importlib.util.spec_from_file_location(name, path)
             if file_spec is None or file_spec.loader is None:
                 raise PluginError(f"plug-in {spec!r}: not an importable Python file")
             module = importlib.util.module_from_spec(file_spec)

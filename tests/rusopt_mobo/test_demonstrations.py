@@ -104,6 +104,7 @@ def test_nan_or_infinite_angle_names_the_row(tmp_path, bad):
         ("tilted,centre,1,2,nan,", "force_n is nan"),
         ("tilted,centre,1,2,,1.5", "quality 1.5 outside [0, 1]"),
         ("tilted,centre,1,2,,,7", "7 cells for 6 columns"),
+        ("tilted,centre,1_0,2,,", "in_plane_deg '1_0' is not a number"),  # float() reads 10
     ],
 )
 def test_bad_cells_name_the_row_and_the_value(tmp_path, row, expected):
@@ -120,6 +121,16 @@ def test_unknown_column_and_empty_files_are_refused(tmp_path):
     assert "cannot read" in error_of(tmp_path / "absent.csv")
 
 
+def test_a_byte_order_mark_is_read_and_a_repeated_column_refused(tmp_path):
+    """Excel's "CSV UTF-8" export starts with a BOM; a repeated column would silently keep the
+    last value."""
+    path = tmp_path / "excel.csv"
+    path.write_bytes(("\ufeff" + HEADER + "tilted,centre,1,2,,\n").encode("utf-8"))
+    assert load_demonstrations(path, SPACE) == [Demonstration("tilted", "centre", 1.0, 2.0)]
+    repeated = write(tmp_path, HEADER[:-1] + ",in_plane_deg\ntilted,centre,1,2,,,3\n")
+    assert error_of(repeated) == f"{repeated} header (line 1): column 'in_plane_deg' appears more than once"
+
+
 def test_json_errors_name_the_record(tmp_path):
     path = write(
         tmp_path,
@@ -131,6 +142,7 @@ def test_json_errors_name_the_record(tmp_path):
     assert "record 2" in message and "'out_plane_deg'" in message
     assert "not valid JSON" in error_of(write(tmp_path, "[{", "e.json"))
     assert "'demonstrations' list" in error_of(write(tmp_path, "{}", "f.json"))
+    assert "no demonstrations (an empty list)" in error_of(write(tmp_path, "[]", "h.json"))
     bool_angle = '[{"scene": "a", "region": "b", "in_plane_deg": true, "out_plane_deg": 2}]'
     assert "is not a number" in error_of(write(tmp_path, bool_angle, "g.json"))
 
@@ -148,6 +160,8 @@ def test_select_and_angles():
     x, w = demonstration_angles(DEMOS, SearchSpace("out-plane", (-15.0, 15.0)))
     assert torch.equal(x, torch.tensor([[-7.1], [-8.3], [3.5]], dtype=torch.double))
     assert torch.equal(w, torch.tensor([0.9, 1.0, 0.5], dtype=torch.double))
-    with pytest.raises(DemonstrationError):
+    with pytest.raises(DemonstrationError, match=r"every demonstration \(1, of a/b\) has quality 0"):
         demonstration_angles([Demonstration("a", "b", 0.0, 0.0, None, 0.0)], SPACE)
+    with pytest.raises(DemonstrationError, match="must be Demonstration records.*got tuple"):
+        demonstration_angles([(1.0, 2.0)], SPACE)
     assert math.isclose(float(DEMOS[0].angles_deg(SPACE)[1]), -7.1)

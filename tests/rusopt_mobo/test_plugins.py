@@ -55,6 +55,18 @@ def test_load_by_file_path(plugin_dir):
     assert load_plugin(str(path)) is module
 
 
+def test_a_plugin_file_named_like_a_module_leaves_that_module_alone(plugin_dir):
+    import json
+
+    path = plugin_dir / "json.py"
+    path.write_text(PLUGIN.format(name="json_named"))
+    module = load_plugin(str(path))
+    assert sys.modules["json"] is json and json.dumps([1]) == "[1]"
+    assert module is not json and module.__name__.startswith("json__plugin_")
+    assert "json_named" in available_acquisitions()
+    assert load_plugin(str(path)) is module  # still registers once
+
+
 @pytest.mark.parametrize(
     "source, spec, message",
     [
