@@ -408,6 +408,9 @@ def check_acquisition_options(
         AcquisitionError: on an unknown name, an acquisition of the other kind, or options the
             factory's signature does not take.
     """
+    if multi_objective is not None and not (isinstance(name, str) and name in _REGISTRY):
+        allowed = available_acquisitions(multi_objective=multi_objective)
+        raise AcquisitionError(f"unknown acquisition {name!r}; allowed: {', '.join(allowed)}")
     factory = get_acquisition_factory(name)
     if multi_objective is not None and is_multi_objective(name) != multi_objective:
         kind = "single-objective" if multi_objective else "multi-objective"

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import math
 import numbers
-import random
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
 
+import numpy as np
 import torch
 from botorch.acquisition import PosteriorMean
 from botorch.models.model import Model
@@ -34,6 +34,7 @@ from rusopt_mobo.pressure_bracket import check_flat_face_axes
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import residual_recommendation, residuals_of
 from rusopt_mobo.search_space import SearchSpace
+from rusopt_mobo.seeding import check_seed, derived_seed
 from rusopt_mobo.stopping import BOState, StoppingRule
 
 Objective = Callable[[Tensor], float | tuple[float, Mapping[str, Any]]]
@@ -147,9 +148,21 @@ class BOResult:
 
 
 def _seed_for(seed: int, stream: str, index: int) -> int:
-    # Independent, reproducible sub-seeds: str seeding of random.Random hashes with SHA-512,
-    # so it does not depend on PYTHONHASHSEED.
-    return random.Random(f"{seed}/{stream}/{index}").getrandbits(63)
+    return derived_seed(seed, stream, index)
+
+
+def _as_value(result: Any) -> float:
+    # A real number, or a one-element tensor or array (a 1-element batch); not a string or a
+    # bool, which float() would also take.
+    shape = tuple(result.shape) if isinstance(result, (Tensor, np.ndarray)) else None
+    if shape is not None and math.prod(shape) == 1:
+        result = result.item()
+    if isinstance(result, bool) or not isinstance(result, numbers.Real):
+        raise InvalidArgumentError(
+            f"objective must return a float or (float, mapping); got {type(result).__name__}"
+            + (f" of shape {shape}" if shape is not None else "")
+        )
+    return float(result)
 
 
 def _call(objective: Objective, x_deg: Tensor, index: int) -> Evaluation:
@@ -165,12 +178,7 @@ def _call(objective: Objective, x_deg: Tensor, index: int) -> Evaluation:
                 f"got a tuple of {len(result)} ({', '.join(type(r).__name__ for r in result)})"
             )
         result, info = result
-    try:
-        value = float(result)
-    except (TypeError, ValueError, RuntimeError):
-        raise InvalidArgumentError(
-            f"objective must return a float or (float, mapping); got {type(result).__name__}"
-        ) from None
+    value = _as_value(result)
     if not math.isfinite(value):
         return Evaluation(index, x_deg, None, dict(info), f"non-finite objective value {value}")
     return Evaluation(index, x_deg, value, dict(info), None)
@@ -194,8 +202,7 @@ def _validate(
     for name, value in (("budget", budget), ("n_init", n_init)):
         if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
             raise InvalidArgumentError(f"{name} must be an integer >= 1; got {value!r}")
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
-        raise InvalidArgumentError(f"seed must be an integer; got {seed!r}")
+    check_seed(seed)
     if stopping is not None and not callable(stopping):
         raise InvalidArgumentError(
             f"stopping must be a callable rule or None; got {type(stopping).__name__}"

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import random
 import re
 import time
 from dataclasses import dataclass, field
@@ -47,6 +46,7 @@ from rusopt_mobo.preflight import preflight
 from rusopt_mobo.pareto import as_ref_point, hypervolume_trace, infer_ref_point, pareto_front
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.search_space import SearchSpace
+from rusopt_mobo.seeding import check_seed, derived_seed
 
 VectorObjective = Callable[[Tensor], Any]
 r"""``objective(x_deg (d,)) -> outcomes`` or ``(outcomes, info)``.
@@ -214,7 +214,7 @@ class MOBOResult:
 
 
 def _seed_for(seed: int, stream: str, index: int) -> int:
-    return random.Random(f"{seed}/mobo/{stream}/{index}").getrandbits(63)
+    return derived_seed(seed, "mobo", stream, index)
 
 
 def _as_names(value: Any, what: str) -> tuple[str, ...]:
@@ -396,9 +396,7 @@ def run_mobo(
     q = _check_int("q", q, 1)
     n_init = 2 * (space.dim + 1) if n_init is None else _check_int("n_init", n_init, 1)
     n_init = min(n_init, budget)
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
-        raise InvalidArgumentError(f"seed must be an integer; got {seed!r}")
-    seed = int(seed)
+    seed = check_seed(seed)
     if acquisition_options is not None and not isinstance(acquisition_options, Mapping):
         raise InvalidArgumentError(
             f"acquisition_options must be a mapping; got {type(acquisition_options).__name__}"

@@ -26,12 +26,32 @@ ForceObjective = Callable[[Tensor], Tensor]
 r"""A map from ``... x 3`` forces (newtons, probe frame) to ``...`` values, larger is better."""
 
 
-def _split(force_n: Tensor) -> tuple[Tensor, Tensor, Tensor]:
-    if force_n.shape[-1:] != (3,):
-        raise ValueError(
-            f"force_n must have shape ... x 3 ([fx, fy, fz]); got {tuple(force_n.shape)}"
+def as_reading(value: Any, name: str, width: int) -> Tensor:
+    r"""A force or wrench reading as a ``... x width`` tensor: a tensor as is, else (a numpy
+    array, a list) converted to double.
+
+    Raises:
+        InvalidArgumentError: if it is not numeric or its last dimension is not ``width``.
+    """
+    if not isinstance(value, Tensor):
+        try:
+            value = torch.as_tensor(value, dtype=torch.double)
+        except (TypeError, ValueError, RuntimeError):
+            raise InvalidArgumentError(
+                f"{name} must be a tensor or array of numbers; got {type(value).__name__}"
+            ) from None
+    if value.shape[-1:] != (width,) or value.dtype == torch.bool or value.is_complex():
+        raise InvalidArgumentError(
+            f"{name} must have shape ... x {width} (real numbers); got {tuple(value.shape)} {value.dtype}"
         )
-    return force_n.unbind(-1)
+    return value
+
+
+def _finite_reading(force_n: Any) -> Tensor:
+    force_n = as_reading(force_n, "force_n", 3)
+    if not bool(torch.isfinite(force_n).all()):
+        raise EvaluationFailed(f"force reading is not finite: {force_n.tolist()}")
+    return force_n
 
 
 def paper_force_objective(force_n: Tensor, lam: float = 0.3, eps: float = 1.0) -> Tensor:
@@ -56,14 +76,21 @@ def paper_force_objective(force_n: Tensor, lam: float = 0.3, eps: float = 1.0) -
     No contact check is made: ``f = 0`` gives ``F = 0``, a valid (poor) value.
 
     Args:
-        force_n: ``... x 3`` forces ``[fx, fy, fz]`` in the probe frame, newtons.
+        force_n: ``... x 3`` forces ``[fx, fy, fz]`` in the probe frame, newtons (a tensor, or
+            an array or list converted to double).
         lam: penalty on the force norm, dimensionless.
         eps: keeps the denominator away from zero, newtons.
 
     Returns:
         ``...`` objective values, larger is better.
+
+    Raises:
+        InvalidArgumentError: if ``force_n`` is not ``... x 3`` numbers.
+        EvaluationFailed: if a force is not finite (a failed reading, as for the other
+            objectives).
     """
-    fx, fy, fz = _split(force_n)
+    force_n = _finite_reading(force_n)
+    fx, fy, fz = force_n.unbind(-1)
     return fz / (fx * fy + lam * force_n.norm(dim=-1) + eps)
 
 
@@ -84,11 +111,11 @@ def lateral_ratio_objective(force_n: Tensor, min_axial_n: float = 1e-3) -> Tenso
         ``...`` objective values, ``<= 0``, larger is better.
 
     Raises:
+        InvalidArgumentError: if ``force_n`` is not ``... x 3`` numbers.
         EvaluationFailed: if a force is not finite or ``f_z < min_axial_n`` (no contact).
     """
-    fx, fy, fz = _split(force_n)
-    if not bool(torch.isfinite(force_n).all()):
-        raise EvaluationFailed(f"force reading is not finite: {force_n.tolist()}")
+    force_n = _finite_reading(force_n)
+    fx, fy, fz = force_n.unbind(-1)
     if bool((fz < min_axial_n).any()):
         raise EvaluationFailed(
             f"no contact: axial force fz = {float(fz.min()):.4g} N "
@@ -106,7 +133,7 @@ def force_tilt_deg(force_n: Tensor) -> Tensor:
     Returns:
         ``...`` angles in ``[0, 180]`` degrees; 0 when the force is along the probe axis.
     """
-    fx, fy, fz = _split(force_n)
+    fx, fy, fz = as_reading(force_n, "force_n", 3).unbind(-1)
     # atan2 of lateral over axial magnitude: well-conditioned at both 0 and 90 degrees.
     return torch.rad2deg(torch.atan2(torch.hypot(fx, fy), fz))
 
@@ -211,8 +238,7 @@ def centre_of_pressure_residuals(
     """
     if axes not in _AXES:
         raise InvalidArgumentError(f"axes must be one of {', '.join(map(repr, _AXES))}; got {axes!r}")
-    if wrench.shape[-1:] != (6,):
-        raise ValueError(f"wrench must have shape ... x 6; got {tuple(wrench.shape)}")
+    wrench = as_reading(wrench, "wrench", 6)
     if not bool(torch.isfinite(wrench).all()):
         raise EvaluationFailed(f"wrench reading is not finite: {wrench.tolist()}")
     fx, fy, fz = wrench[..., 0], wrench[..., 1], wrench[..., 2]
@@ -309,7 +335,7 @@ def get_force_objective(name: str, **params: Any) -> ForceObjective:
                     f"parameter {key}={value!r} of force objective {name!r} must be a string"
                 )
             continue  # the objective checks its own choices
-        if not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
             raise InvalidArgumentError(
                 f"parameter {key}={value!r} of force objective {name!r} must be a finite number"
             )

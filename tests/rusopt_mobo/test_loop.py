@@ -215,11 +215,12 @@ def test_acquisition_options_reach_the_factory():
         ({"budget": 5, "n_init": 0}, InvalidArgumentError, "n_init must be an integer >= 1"),
         ({"budget": 5, "recommend": "best"}, InvalidArgumentError,
          "'best'; allowed: observed, posterior"),
-        ({"budget": 5, "acquisition": "qEI"}, AcquisitionError, "unknown acquisition 'qEI'"),
+        ({"budget": 5, "acquisition": "qEI"}, AcquisitionError, "unknown acquisition 'qEI'; allowed: ei, logei, paper_ei, ucb"),
         ({"budget": 5, "acquisition": "ei", "acquisition_options": {"xi": 0.1}},
          AcquisitionError, "'ei' does not take option(s) xi"),
         ({"budget": 5, "acquisition_options": [1]}, InvalidArgumentError, "must be a mapping"),
-        ({"budget": 5, "seed": 1.5}, InvalidArgumentError, "seed must be an integer; got 1.5"),
+        ({"budget": 5, "seed": 1.5}, InvalidArgumentError, "seed must be an integer in [-2**63, 2**64); got 1.5"),
+        ({"budget": 5, "seed": 2**70}, InvalidArgumentError, "[-2**63, 2**64); got 1180591620717411303424"),
         ({"budget": 5, "stopping": 3}, InvalidArgumentError, "stopping must be a callable"),
     ],
 )
@@ -243,7 +244,15 @@ def test_space_must_be_a_search_space_and_objective_callable():
         run_bo(None, SPACE_1D, budget=3)
 
 
-@pytest.mark.parametrize("bad", ["high", (1.0, 2.0, 3.0), (1.0, [1])])
+def test_one_element_arrays_count_as_values():
+    import numpy as np
+
+    for wrap in (lambda v: np.array([v]), lambda v: torch.tensor([[v]]), np.float32):
+        result = run_bo(lambda x: wrap(quadratic(x)), SPACE_1D, budget=3)
+        assert all(isinstance(e.value, float) and e.failed is None for e in result.history)
+
+
+@pytest.mark.parametrize("bad", ["high", "1.0", True, [1.0], torch.ones(2), (1.0, 2.0, 3.0), (1.0, [1])])
 def test_objective_returning_the_wrong_type(bad):
     with pytest.raises(InvalidArgumentError, match="float or \\(float, mapping\\)"):
         run_bo(lambda x: bad, SPACE_1D, budget=2)

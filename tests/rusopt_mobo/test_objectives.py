@@ -127,8 +127,24 @@ def test_force_tilt_deg():
 
 def test_force_shape_is_checked():
     for fn in (paper_force_objective, lateral_ratio_objective, force_tilt_deg):
-        with pytest.raises(ValueError, match=r"\.\.\. x 3"):
+        with pytest.raises(InvalidArgumentError, match=r"\.\.\. x 3"):
             fn(torch.ones(2, 2))
+        with pytest.raises(InvalidArgumentError, match="must be a tensor or array of numbers; got str"):
+            fn("1, 2, 3")
+
+
+def test_arrays_and_lists_read_as_tensors():
+    """A robot driver hands numpy arrays or lists; they give the tensor's values."""
+    f = tan_forces(torch.tensor([0.0, 5.0]))
+    for fn in (paper_force_objective, lateral_ratio_objective, force_tilt_deg):
+        expected = fn(f)
+        assert torch.allclose(fn(f.numpy()), expected)
+        assert torch.allclose(fn(f.tolist()), expected)
+
+
+def test_the_paper_objective_fails_a_non_finite_reading_as_the_others_do():
+    with pytest.raises(EvaluationFailed, match="not finite"):
+        paper_force_objective(torch.tensor([math.nan, 0.0, 10.0]))
 
 
 def test_registry_and_get_force_objective():
@@ -148,3 +164,5 @@ def test_get_force_objective_refuses_unknown_names_and_parameters():
         get_force_objective("paper", lamb=0.3)
     with pytest.raises(InvalidArgumentError, match="finite number"):
         get_force_objective("paper", lam=math.nan)
+    with pytest.raises(InvalidArgumentError, match="finite number"):
+        get_force_objective("paper", lam=True)
