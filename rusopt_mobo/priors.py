@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 from typing import Sequence
 
 import numpy as np
@@ -43,6 +44,7 @@ from torch.nn import Module
 
 from rusopt_mobo.demonstrations import Demonstration, demonstration_angles
 from rusopt_mobo.errors import InvalidArgumentError
+from rusopt_mobo.seeding import check_seed
 from rusopt_mobo.search_space import SearchSpace
 
 PRIOR_KINDS: tuple[str, ...] = ("gaussian", "kde")
@@ -224,7 +226,9 @@ class TruncatedGaussianMixturePrior(Module):
         Returns:
             An ``n x d`` double tensor of angles in the box, degrees.
         """
-        generator = torch.Generator().manual_seed(int(seed))
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 0:
+            raise InvalidArgumentError(f"n must be an integer >= 0; got {n!r}")
+        generator = torch.Generator().manual_seed(check_seed(seed))
         lo, hi = self.bounds_deg[0], self.bounds_deg[1]
         out = torch.empty(n, self.dim, dtype=torch.double)
         uniform = torch.rand(n, generator=generator, dtype=torch.double) < self.uniform_weight
@@ -269,9 +273,14 @@ def _check_points(
     w = torch.ones(x.shape[0], dtype=torch.double) if weights is None else torch.as_tensor(
         weights, dtype=torch.double
     )
-    if tuple(w.shape) != (x.shape[0],) or bool((w < 0).any()) or float(w.sum()) <= 0:
+    if (
+        tuple(w.shape) != (x.shape[0],)
+        or not bool(torch.isfinite(w).all())
+        or bool((w < 0).any())
+        or float(w.sum()) <= 0
+    ):
         raise InvalidArgumentError(
-            f"weights must be {x.shape[0]} numbers >= 0, not all zero; got {w.tolist()}"
+            f"weights must be {x.shape[0]} finite numbers >= 0, not all zero; got {w.tolist()}"
         )
     return x, w / w.sum()
 
@@ -285,11 +294,18 @@ def _weighted_cov(x: Tensor, w: Tensor) -> Tensor:
     return cov / denom if denom > 1e-12 else torch.zeros_like(cov)
 
 
-def _floor_eigenvalues(cov: Tensor, floor_deg: float) -> Tensor:
+def _floor_eigenvalues(cov: Tensor, floor_deg: float, name: str = "min_sd_deg") -> Tensor:
     cov = 0.5 * (cov + cov.transpose(-1, -2))
     values, vectors = torch.linalg.eigh(cov)
     values = values.clamp_min(floor_deg**2)
-    return vectors @ torch.diag_embed(values) @ vectors.transpose(-1, -2)
+    floored = vectors @ torch.diag_embed(values) @ vectors.transpose(-1, -2)
+    if torch.linalg.cholesky_ex(floored).info.any():
+        # A floor so small that the spread of collinear or repeated points stays singular.
+        raise InvalidArgumentError(
+            f"{name}={floor_deg:g} is too small: the demonstrations' spread is singular along "
+            "an axis (collinear or repeated points); use a larger floor"
+        )
+    return floored
 
 
 def _positive(name: str, value: float) -> float:
@@ -371,7 +387,7 @@ def fit_kde_prior(
     else:
         n_eff = 1.0 / float((w**2).sum())
         kernel = _weighted_cov(x, w) * n_eff ** (-2.0 / (d + 4))
-    kernel = _floor_eigenvalues(kernel, min_bandwidth_deg)
+    kernel = _floor_eigenvalues(kernel, min_bandwidth_deg, "min_bandwidth_deg")
     keep = w > 0
     x, w = x[keep], w[keep]
     return TruncatedGaussianMixturePrior(

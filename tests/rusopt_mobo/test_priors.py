@@ -140,3 +140,18 @@ def test_bad_arguments_are_refused():
         fit_prior(demos, SPACE_2D, "mixture")
     with pytest.raises(InvalidArgumentError, match="does not take option"):
         fit_prior(demos, SPACE_2D, "gaussian", bandwidth_deg=1.0)
+
+
+def test_bad_weights_floors_and_draw_counts_are_named():
+    b = SPACE_2D.bounds_deg
+    x = torch.tensor([[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])
+    with pytest.raises(InvalidArgumentError, match=r"weights must be 3 finite numbers >= 0.*nan"):
+        fit_gaussian_prior(x, b, weights=torch.tensor([math.nan, 1.0, 1.0]))
+    # Collinear points with a vanishing floor: the floor is named, not a covariance never passed.
+    with pytest.raises(InvalidArgumentError, match="min_sd_deg=1e-09 is too small"):
+        fit_gaussian_prior(x, b, min_sd_deg=1e-9)
+    prior = fit_gaussian_prior(x, b)
+    with pytest.raises(InvalidArgumentError, match="n must be an integer >= 0; got -1"):
+        prior.sample(-1, 0)
+    with pytest.raises(InvalidArgumentError, match="seed must be an integer"):
+        prior.sample(2, 2**70)
