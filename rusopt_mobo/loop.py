@@ -107,9 +107,10 @@ class BOResult:
             pose"), degrees; ``None`` if every evaluation failed.
         best_value: its objective value, or ``None``.
         recommended_x_deg: ``d`` argmax of the final posterior mean over the bounds, degrees
-            (with ``recommendation="residuals"``, the residual rule's pose); the best observed
+            (with ``recommendation="residuals"``, the residual rule's pose; with a
+            ``"friction-circle"`` one, the circle's centre, bracketed or not); the best observed
             pose when there is no model; ``None`` if every evaluation failed.
-        recommendation: ``"observed"``, ``"posterior"`` or ``"residuals"``, as asked for.
+        recommendation: the ``recommend`` asked for, one of :data:`RECOMMENDATIONS`.
         x_deg: the returned pose: ``best_x_deg`` or ``recommended_x_deg`` per
             ``recommendation``.
         history: every evaluation in order, failed ones included.
@@ -319,8 +320,11 @@ def run_bo(
         InvalidArgumentError: on a bad budget, ``n_init``, ``recommend``, seed, space or
             stopping rule, or an objective that returns neither a float nor
             ``(float, mapping)``.
-        AcquisitionError: on an unknown acquisition name or options it does not take.
+        AcquisitionError: on an unknown acquisition name, options it does not take or bad
+            option values (found before the first evaluation, :mod:`rusopt_mobo.preflight`).
         PluginError: if a plug-in acquisition breaks the factory contract.
+        botorch.exceptions.ModelFittingError: if every attempt to fit the model fails (e.g.
+            objective values so large that their variance overflows).
     """
     _validate(
         objective, space, budget, n_init, recommend, acquisition, acquisition_options, stopping, seed
