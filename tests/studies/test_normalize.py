@@ -353,12 +353,13 @@ def test_plugin_in_a_temp_module_runs_through_acquisition(tmp_path):
     assert record["method_config"]["acquisition"] == "lab_ucb"
     assert record["evaluations"] == 6
     calls = [json.loads(line) for line in (tmp_path / "calls.jsonl").read_text().splitlines()]
-    # Called once per BO iteration after the 3 initial readings, with the documented arguments.
-    assert [c[0] for c in calls] == [[3, 1], [4, 1], [5, 1]]
+    # Called once on 3 placeholder points before the first reading (rusopt_mobo.preflight), then
+    # once per BO iteration after the 3 initial readings, with the documented arguments.
+    assert [c[0] for c in calls] == [[3, 1], [3, 1], [4, 1], [5, 1]]
     assert all(c[1][1] == 1 and c[2] == [2, 1] and c[3] == [[-12.0], [12.0]] for c in calls)
 
 
-def test_broken_plugin_met_mid_run_is_one_line(tmp_path):
+def test_broken_plugin_is_one_line(tmp_path):
     (tmp_path / "broken_lab.py").write_text(
         "from rusopt_mobo import register_acquisition\n"
         "register_acquisition('half', lambda model, X, Y, bounds: 'oops')\n"
