@@ -80,8 +80,11 @@ def positive_int(text: str) -> int:
 
 
 def seed_int(text: str) -> int:
-    """argparse type: an integer >= 0 (a seed)."""
-    return _int_at_least(text, 0)
+    """argparse type: an integer in [0, 2**64) (a seed; torch's generators take no larger)."""
+    value = _int_at_least(text, 0)
+    if value >= 2**64:
+        raise argparse.ArgumentTypeError(f"{text!r} must be < 2**64")
+    return value
 
 
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
@@ -181,6 +184,8 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     _check_render_dir(args)
     body_flags = [f for f, v in (("--body", args.body), ("--region", args.region), ("--phenotype", args.phenotype)) if v is not None]
     body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, "patch"), ("--ground-truth", args.ground_truth, "ray")) if v != d]
+    if args.surface != "rough" and args.surface_seed != 0:
+        raise SceneError(f"--surface-seed applies to --surface rough, not --surface {args.surface}")
     if args.surface == "body":
         if args.mesh is not None:
             raise SceneError("--mesh applies to --surface mesh, not --surface body")

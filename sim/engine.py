@@ -15,6 +15,8 @@ from typing import TypeVar
 
 import numpy as np
 
+from sim.errors import ConfigError
+
 _Owner = TypeVar("_Owner", bound="ClientOwner")
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
@@ -45,7 +47,14 @@ with _silenced_fds():
 
 
 def connect(gui: bool = False):
-    """A new PyBullet client (headless unless ``gui``), without the engine's banner on stdout."""
+    """A new PyBullet client (headless unless ``gui``), without the engine's banner on stdout.
+
+    Raises:
+        ConfigError: ``gui`` on a machine without a display (PyBullet would exit the process,
+            or hang, instead of raising).
+    """
+    if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("--gui needs a display: DISPLAY is not set (use --render DIR for PNG frames instead)")
     with _silenced_fds():
         return bullet_client.BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
 

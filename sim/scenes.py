@@ -27,6 +27,9 @@ SURFACES = ("planar", "tilted", "rough", "mesh")
 PHANTOM_SIZE_M = (0.30, 0.30, 0.10)
 #: How far a given mesh contact point may lie from the surface.
 MAX_POINT_OFFSET_M = 0.005
+#: The largest mesh extent accepted, metres: a body is about 2 m; a mesh of hundreds of "metres"
+#: is almost always in millimetres.
+MAX_MESH_EXTENT_M = 10.0
 #: A mesh contact point with a surface more than this above it is occluded from the probe.
 OCCLUSION_TOL_M = 1e-4
 
@@ -220,7 +223,7 @@ class _MeshSurface(Scene):
         faces = mesh.faces[np.linalg.norm(closest - c, axis=1) < PATCH_RADIUS_M]
         if len(faces) == 0:
             raise SceneError("no triangle of the mesh lies near the contact point")
-        verts, _ = trimesh.remesh.subdivide_to_size(mesh.vertices, faces, max_edge=0.004, max_iter=12)
+        verts = _patch_vertices(mesh.vertices, faces, c, n)
         rel = verts - c
         lateral = rel - np.outer(rel @ n, n)
         near = np.linalg.norm(lateral, axis=1) < PATCH_RADIUS_M
@@ -242,6 +245,38 @@ class _MeshSurface(Scene):
         """Outward normal of the collision patch's facet on the nominal axis through the contact."""
         n = self.nominal[:, 2]  # into the body
         return ray_cast_surface(self.patch_hull, self.contact_point_m, n)[1]
+
+
+#: Longest triangle edge in the collision patch's point set, metres.
+PATCH_MAX_EDGE_M = 0.004
+#: Above this many triangles (estimated) the patch is refined only where it lies in the patch.
+_PATCH_MAX_TRIANGLES = 200_000
+
+
+def _patch_vertices(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Points of the triangles ``faces`` no farther apart than :data:`PATCH_MAX_EDGE_M`.
+
+    Small triangles (a body's, the rough phantom's) are cut whole by trimesh's
+    ``subdivide_to_size``. A triangle metres long (a coarse box, a plane of a few triangles) would
+    be cut into millions of pieces that way, nearly all outside the patch: it is cut in four
+    level by level, keeping only the pieces whose projection on the tangent plane comes within
+    :data:`PATCH_RADIUS_M` of the contact point (the only points the patch keeps).
+    """
+    tri = vertices[faces]
+    longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+    if float(np.sum(np.maximum(longest / PATCH_MAX_EDGE_M, 1.0) ** 2)) <= _PATCH_MAX_TRIANGLES:
+        verts, _ = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=PATCH_MAX_EDGE_M, max_iter=12)
+        return verts
+    v, f = np.asarray(vertices, dtype=float), np.asarray(faces)
+    while True:
+        tri = v[f]
+        longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
+        if not np.any(longest > PATCH_MAX_EDGE_M):
+            return v[np.unique(f)]
+        v, f = trimesh.remesh.subdivide(v, f, face_index=np.flatnonzero(longest > PATCH_MAX_EDGE_M))
+        flat = v[f] - np.einsum("fkj,j->fk", v[f] - centre, axis)[..., None] * axis  # on the tangent plane
+        closest = trimesh.triangles.closest_point(flat, np.tile(centre, (len(f), 1)))
+        f = f[np.linalg.norm(closest - centre, axis=1) < PATCH_RADIUS_M]
 
 
 @dataclass
@@ -304,11 +339,13 @@ class RoughPhantom(_MeshSurface):
 class MeshScene(_MeshSurface):
     """Any mesh trimesh reads, supine (skin facing ``+z``), scanned at a point in its coordinates.
 
-    The mesh's own coordinates are the world coordinates (metres). The contact point is snapped to
-    the surface along the vertical (the nominal axis) and must lie within
-    :data:`MAX_POINT_OFFSET_M` of the mesh and be the first surface a probe coming down from ``+z``
-    meets (a point on a closed mesh's underside is refused). Ground truth is the normal of the
-    triangle hit by that vertical ray.
+    The mesh's own coordinates are the world coordinates (metres; a mesh spanning more than
+    :data:`MAX_MESH_EXTENT_M` is refused as one in millimetres). The contact point is snapped to
+    the surface along the vertical (the nominal axis): it must lie within
+    :data:`MAX_POINT_OFFSET_M` of the mesh and of the surface along the vertical (a point beside a
+    steep side is refused, not moved onto the face above it), and the surface must be the first a
+    probe coming down from ``+z`` meets (a point on a closed mesh's underside is refused). Ground
+    truth is the normal of the triangle hit by that vertical ray.
     """
 
     mesh: trimesh.Trimesh | None = None
@@ -319,6 +356,12 @@ class MeshScene(_MeshSurface):
         self.name = "mesh"
         if self.mesh is None or len(self.mesh.faces) == 0:
             raise SceneError(f"mesh {self.source} has no triangles")
+        extent = float(np.max(self.mesh.extents))
+        if not extent <= MAX_MESH_EXTENT_M:
+            raise SceneError(
+                f"mesh {self.source} spans {extent:.3g} m; a body or phantom in metres spans at most "
+                f"{MAX_MESH_EXTENT_M:g} m (a mesh in millimetres? scale it by 0.001)"
+            )
         p = np.asarray(self.point_m, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise SceneError(f"contact point must be three finite numbers X Y Z in metres, got {self.point_m}")
@@ -334,10 +377,14 @@ class MeshScene(_MeshSurface):
             hit, normal, _ = ray_cast_surface(self.mesh, p, down, intersector=self.ray_engine)
         except SceneError:
             raise SceneError(f"contact point {p.round(4).tolist()} m: no surface of {self.source} above or below it") from None
-        if normal[2] <= 0.0:
+        # Close to the mesh is not enough: a point near a steep side (a box's wall) would be
+        # snapped along the vertical onto whatever lies above or below it.
+        snap = float(abs(hit[2] - p[2]))
+        if snap > MAX_POINT_OFFSET_M:
             raise SceneError(
-                f"contact point {p.round(4).tolist()} m is on a face of {self.source} that does not face +z "
-                "(the mesh must lie supine, skin up)"
+                f"contact point {p.round(4).tolist()} m is {snap * 1e3:.1f} mm {'below' if hit[2] > p[2] else 'above'} the surface "
+                f"of {self.source} along the vertical (the probe's axis); allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm "
+                "(a point on a steep side? give one on the upper, skin side)"
             )
         # The normal is oriented against the ray whatever the winding, so a point on a closed mesh's
         # underside would pass the check above; the probe comes down from +z and meets the top first.
@@ -356,11 +403,15 @@ class MeshScene(_MeshSurface):
         if not os.path.isfile(path):
             raise SceneError(f"mesh file {path!r} does not exist")
         try:
-            loaded = trimesh.load(path, force="mesh")
+            loaded = trimesh.load(path, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many types for unreadable files
             raise SceneError(f"cannot read mesh file {path!r}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
             raise SceneError(f"mesh file {path!r} holds no triangles")
+        bad = int(np.count_nonzero(~np.isfinite(loaded.vertices).all(axis=1)))
+        if bad:
+            raise SceneError(f"mesh file {path!r} has {bad} vertices with non-finite coordinates")
+        loaded.process()  # what trimesh.load does by default: merge duplicate vertices
         return cls(tissue=tissue or TissueContact(), mesh=loaded, point_m=tuple(point_m), source=repr(path))
 
     @property

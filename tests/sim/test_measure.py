@@ -89,6 +89,24 @@ def test_bad_angles_exit_2_with_one_line(angles, expected):
         assert text in message, f"{text!r} not named in the error: {message!r}"
 
 
+@pytest.mark.parametrize(
+    "argv, expected",
+    [
+        (["--surface", "planar", "--surface-seed", "5"], "--surface-seed applies to --surface rough, not --surface planar"),
+        (["--seed", str(2**64)], "must be < 2**64"),
+    ],
+)
+def test_flags_that_would_be_ignored_or_overflow_exit_2(argv, expected):
+    assert expected in one_line_error(run_measure("--json", *argv))
+
+
+def test_gui_without_a_display_is_one_line_not_an_exit_from_pybullet(monkeypatch):
+    # PyBullet's GUI without X exits the process with nothing on stderr (or hangs).
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert "--gui needs a display" in one_line_error(run_measure("--json", "--gui"))
+
+
 def test_rotation_off_a_body_exits_2_with_one_line():
     # --rotation only sets up a body's nominal frame; on a phantom it would be silently ignored.
     message = one_line_error(run_measure("--json", "--surface", "planar", "--rotation", "in-plane"))

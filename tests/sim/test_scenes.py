@@ -68,6 +68,42 @@ def test_mesh_scene_refuses_a_point_on_the_underside_of_a_closed_mesh():
     assert top.true_normal()[2] > 0.9
 
 
+def _box(extents, top_z=0.0):
+    box = trimesh.creation.box(extents=extents)  # 12 triangles
+    box.apply_translation((0.0, 0.0, top_z - extents[2] / 2))
+    return box
+
+
+def test_mesh_scene_refuses_a_point_snapped_far_along_the_vertical():
+    # 2 mm from the wall of a 0.3 m box, so close enough to the mesh, but 30 mm below its top:
+    # the vertical snap would have moved it onto the top face.
+    box = _box((0.3, 0.3, 0.1))
+    with pytest.raises(SceneError, match=r"is 30\.0 mm below the surface .* along the vertical"):
+        MeshScene(mesh=box, point_m=(0.148, 0.0, -0.03))
+    assert MeshScene(mesh=box, point_m=(0.148, 0.0, -0.004)).contact_point_m[2] == pytest.approx(0.0)
+
+
+def test_mesh_scene_refuses_a_mesh_in_millimetres():
+    with pytest.raises(SceneError, match=r"spans 300 m; .* at most 10 m \(a mesh in millimetres\?"):
+        MeshScene(mesh=_box((300.0, 300.0, 100.0)), point_m=(10.0, 10.0, 0.0))
+
+
+def test_a_few_large_triangles_make_a_small_patch():
+    """A 3 m box of 12 triangles: cut whole to 4 mm it took 2 GB; only its patch is cut now."""
+    scene = MeshScene(mesh=_box((3.0, 3.0, 0.1)), point_m=(0.0, 0.0, 0.0))
+    hull = scene.patch_hull
+    lateral = np.linalg.norm(hull.vertices[:, :2], axis=1)
+    assert lateral.max() < 0.046 and len(hull.vertices) < 2000
+    assert angle_between_deg(scene.collision_normal(), [0.0, 0.0, 1.0]) < 1e-9
+
+
+def test_mesh_file_with_a_non_finite_vertex_is_refused(tmp_path):
+    path = tmp_path / "nan.obj"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nf 1 2 3\nf 2 3 4\n")
+    with pytest.raises(SceneError, match="has 1 vertices with non-finite coordinates"):
+        MeshScene.from_file(str(path), (0.1, 0.1, 0.0))
+
+
 def test_mesh_file_errors(tmp_path):
     with pytest.raises(SceneError, match="does not exist"):
         MeshScene.from_file(str(tmp_path / "none.obj"), (0, 0, 0))
