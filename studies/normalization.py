@@ -112,7 +112,8 @@ def run_normalization(
         prior: optional piBO guidance over the searched angles (:class:`rusopt_mobo.PriorGuidance`):
             a prior-informed initial design and prior-weighted acquisitions.
         callback: called with each evaluation (progress bars).
-        plot_path: write a PNG of the GP posterior and the readings there (1-D searches).
+        plot_path: write a PNG of the GP posterior and the readings there (a curve in 1-D, maps of
+            the mean and sd in 2-D).
         robot: ``"none"`` (the free probe), ``"panda"`` or ``"iiwa"`` (:mod:`sim.robot`).
         gui: open the PyBullet GUI.
         render_dir: after the run, write PNG frames (:func:`sim.render.render_frames`) of the
@@ -162,16 +163,19 @@ def run_normalization(
             _render(sim, angles, render_dir)
     true_n = scene.true_normal()
     est_n = -probe_axis(angles["in_plane"], angles["out_plane"], scene.nominal)
-    if plot_path is not None and space.dim == 1:
-        from studies.plots import plot_bo_run
+    if plot_path is not None:
+        from studies.plots import plot_bo_run, plot_bo_run_2d
 
         true_angles = angles_for_axis(-true_n, scene.nominal)
-        true_deg = true_angles[0] if space.rotation == "in-plane" else true_angles[1]
         title = f"{method.name} on {scene.name}, {probe.name} probe, seed {seed}: error {angular_error_deg(scene, angles['in_plane'], angles['out_plane']):.2f} deg"
-        plot_bo_run(
-            result, true_deg, title, plot_path, acquisition=(method.acquisition, method.acquisition_options),
-            flat_face_axes=method.recommend_options.get("flat_face_axes"),
-        )
+        if space.dim == 1:
+            true_deg = true_angles[0] if space.rotation == "in-plane" else true_angles[1]
+            plot_bo_run(
+                result, true_deg, title, plot_path, acquisition=(method.acquisition, method.acquisition_options),
+                flat_face_axes=method.recommend_options.get("flat_face_axes"),
+            )
+        else:
+            plot_bo_run_2d(result, (float(true_angles[0]), float(true_angles[1])), title, plot_path)
     history = [
         {
             "index": e.index,

@@ -19,6 +19,7 @@ in a 1-D search the true normal lies inside the limits (the paper's protocol).
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 from rusopt_mobo import (
@@ -36,6 +37,7 @@ from sim.cli import (
     add_scene_arguments,
     check_writable_file,
     control_from_args,
+    fail,
     finite_float,
     noise_from_args,
     positive_int,
@@ -71,7 +73,7 @@ def build_parser() -> OneLineArgumentParser:
     b.add_argument("--stop-tol-deg", type=finite_float, default=None, help="also stop when the recommended pose moves less than this over 5 iterations")
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the run (initial design, BO, sensor noise; default: 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object (no progress bar)")
-    p.add_argument("--plot", metavar="PNG", help="write the GP posterior and the readings of a 1-D run to this PNG")
+    p.add_argument("--plot", metavar="PNG", help="write the GP posterior and the readings to this .png (a curve in 1-D, mean and sd maps in 2-D)")
     return p
 
 
@@ -79,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     configure_torch()
+    if args.plot is not None and (not args.plot.lower().endswith(".png") or os.path.isdir(args.plot)):
+        fail(PROG, f"--plot {args.plot!r}: give the path of a .png file to write")
     check_writable_file(PROG, "--plot", args.plot)
     for plugin in args.plugin:
         load_plugin(plugin)

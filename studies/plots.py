@@ -102,6 +102,58 @@ def plot_bo_run(
     plt.close(fig)
 
 
+def plot_bo_run_2d(result: BOResult, true_deg: tuple[float, float] | None, title: str, path: str) -> None:
+    """GP posterior mean and sd over a 2-D search, with the readings and the returned pose.
+
+    Args:
+        result: the BO result (``"both"`` search space: in-plane, out-plane).
+        true_deg: the (in-plane, out-plane) angles at which the probe is normal, if known.
+        title: plot title (what was run).
+        path: PNG file to write.
+    """
+    (lo_i, lo_o), (hi_i, hi_o) = result.space.bounds_deg.tolist()
+    ok = [e for e in result.history if e.failed is None]
+    failed = [e for e in result.history if e.failed is not None]
+    fig, axes = plt.subplots(1, 2 if result.model is not None else 1, figsize=(12.0 if result.model is not None else 6.5, 5.2), dpi=120, squeeze=False)
+    maps = []
+    if result.model is not None:
+        gi = torch.linspace(lo_i, hi_i, 121, dtype=torch.double)
+        go = torch.linspace(lo_o, hi_o, 121, dtype=torch.double)
+        grid = torch.cartesian_prod(gi, go)
+        with torch.no_grad():
+            post = result.model.posterior(grid)
+            mean = post.mean.reshape(121, 121).numpy()
+            sd = post.variance.clamp_min(0).sqrt().reshape(121, 121).numpy()
+        maps = [(mean, "GP posterior mean of the objective", "viridis"), (sd, "GP posterior sd", "magma")]
+    for k, ax in enumerate(axes[0]):
+        if maps:
+            values, label, cmap = maps[k]
+            image = ax.contourf(gi.numpy(), go.numpy(), values.T, levels=30, cmap=cmap)
+            fig.colorbar(image, ax=ax, label=label)
+        if ok:
+            xy = np.array([[float(v) for v in e.x_deg] for e in ok])
+            ax.scatter(xy[:, 0], xy[:, 1], c="w", edgecolors="k", s=22, zorder=3, label=f"readings ({len(ok)})")
+        if failed:
+            xy = np.array([[float(v) for v in e.x_deg] for e in failed])
+            ax.scatter(xy[:, 0], xy[:, 1], marker="x", color="r", s=30, zorder=3, label=f"failed readings ({len(failed)})")
+        if result.x_deg is not None:
+            ax.scatter([float(result.x_deg[0])], [float(result.x_deg[1])], marker="+", color="C3", s=160, lw=2, zorder=5,
+                       label=f"returned pose ({result.recommendation})")
+        if true_deg is not None:
+            ax.scatter([true_deg[0]], [true_deg[1]], facecolors="none", edgecolors="C2", s=160, lw=2, zorder=4, label="true normal")
+        ax.set_xlim(lo_i, hi_i)
+        ax.set_ylim(lo_o, hi_o)
+        ax.set_aspect("equal")
+        ax.set_xlabel("in-plane angle (deg)")
+        ax.set_ylabel("out-plane angle (deg)")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, fontsize=8, loc="lower center", ncol=len(labels))
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout(rect=(0.0, 0.09, 1.0, 1.0))
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None, flat_face_axes: tuple[str, ...] | None) -> None:
     """The readings' force normals (moved back by the fitted curvature), the circle, its centre."""
     points, offsets = force_normals_of(result.history), pressure_centres_of(result.history)

@@ -310,11 +310,22 @@ def test_unwritable_plot_path_fails_before_the_run():
     assert proc.stdout == ""  # failed before any reading: nothing was printed or lost
 
 
-def test_plot_writes_a_png(tmp_path):
+@pytest.mark.parametrize("rotation", ["in-plane", "both"])
+def test_plot_writes_a_png(tmp_path, rotation):
+    # A 2-D run gets maps of the posterior mean and sd (it wrote nothing until session 11).
     out = tmp_path / "run.png"
-    proc = run_normalize("--budget", "5", "--json", "--plot", str(out))
+    proc = run_normalize("--budget", "5", "--json", "--rotation", rotation, "--plot", str(out))
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize("name", ["run.xyz", "", "."])
+def test_a_plot_path_that_is_not_a_png_file_fails_before_the_run(tmp_path, name):
+    # matplotlib refused an unknown extension after the whole run; a directory got "DIR.png".
+    path = {"": str(tmp_path) + "/", ".": str(tmp_path)}.get(name, str(tmp_path / name))
+    proc = run_normalize("--budget", "4", "--plot", path)
+    assert "give the path of a .png file to write" in one_line_error(proc)
+    assert proc.stdout == ""
 
 
 # ---------------------------------------------------------------------------------------------
