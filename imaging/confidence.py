@@ -188,8 +188,8 @@ class ConfidenceMap:
                 (e.g. the previous map in a BO loop).
 
         Raises:
-            ImagingConfigError: an image that is not 2-D, has fewer than 3 rows (after
-                downsampling), or holds non-finite values.
+            ImagingConfigError: an image that is not 2-D, has fewer than 3 rows or 3 lines
+                (after downsampling), or holds non-finite values.
         """
         t0 = time.perf_counter()
         img = np.asarray(image, dtype=np.float32)
@@ -205,8 +205,12 @@ class ConfidenceMap:
             img = cv2.GaussianBlur(img, (0, 0), self.smooth_px)
         k = self.downsample
         small_shape = (max(n_s // k, 1), max(n_l // k, 1))
-        if small_shape[0] < 3:
-            raise ImagingConfigError(f"confidence maps need at least 3 rows after downsampling by {k}, got {small_shape[0]}")
+        if small_shape[0] < 3 or small_shape[1] < 3:
+            # The banded system couples each pixel to its neighbours in 3 columns.
+            raise ImagingConfigError(
+                f"confidence maps need at least 3 rows and 3 lines after downsampling by {k}, got "
+                f"{small_shape[0]} x {small_shape[1]} (from {n_s} samples x {n_l} lines)"
+            )
         if not src.any():  # nothing sends: no confidence anywhere
             return ConfidenceResult(np.zeros((n_s, n_l)), self.solver, 0, 0.0, (time.perf_counter() - t0) * 1e3)
         if k > 1:

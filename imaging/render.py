@@ -91,6 +91,13 @@ def _check(args) -> None:
         args.indentation_mm = 1.0
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         raise ImagingConfigError(f"--out {args.out!r} exists and is not a directory")
+    # The scene flags are sim.measure's; the arm and the viewers are not part of the image.
+    for flag, given in (("--robot", args.robot != "none"), ("--render", args.render is not None), ("--gui", args.gui)):
+        if given:
+            raise ImagingConfigError(f"{flag} does not apply to imaging.render (it images the free probe's settled pose); use it with sim.measure or studies.normalize")
+    k = args.downsample
+    if args.lines // k < 3:
+        raise ImagingConfigError(f"--lines {args.lines} gives {args.lines // k} lines after --downsample {k}; the confidence map needs at least 3")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -100,7 +107,12 @@ def main(argv: list[str] | None = None) -> int:
     probe = probe_from_args(args)
     transducer = transducer_for(probe, n_lines=args.lines, n_samples=args.samples, depth_m=None if args.depth_mm is None else args.depth_mm * 1e-3)
     quality = ImageQuality(scene, probe, score=args.score, seed=args.seed, transducer=transducer, confidence=ConfidenceMap(solver=args.solver, downsample=args.downsample))
-    os.makedirs(args.out, exist_ok=True)
+    try:
+        os.makedirs(args.out, exist_ok=True)
+    except OSError as exc:
+        raise ImagingConfigError(f"--out {args.out!r}: cannot create the directory ({exc.strerror})") from None
+    if not os.access(args.out, os.W_OK):
+        raise ImagingConfigError(f"--out {args.out!r}: the directory is not writable")
     simulator = None
     try:
         if args.pose == "sim":

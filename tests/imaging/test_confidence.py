@@ -99,3 +99,10 @@ def test_bad_images_are_refused():
         ConfidenceMap()(np.full((8, 8), np.nan))
     with pytest.raises(ImagingConfigError, match="at least 3 rows"):
         ConfidenceMap(downsample=4)(np.zeros((8, 8)))
+
+
+def test_too_few_lines_are_refused_not_a_scipy_traceback():
+    # Two columns left scipy's banded constructor with duplicate offsets (session 11).
+    with pytest.raises(ImagingConfigError, match="3 lines after downsampling by 1, got 16 x 2"):
+        ConfidenceMap()(np.ones((16, 2)))
+    assert ConfidenceMap()(np.ones((16, 3))).confidence.shape == (16, 3)

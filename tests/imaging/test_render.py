@@ -81,8 +81,19 @@ def test_convex_mesh_and_sweep(tmp_path):
         (("--pose", "geometry", "--indentation-mm", -5), "no contact at angles"),
         (("--angles-deg", 0, 60), "within [-45, 45]"),
         (("--indentation-mm", 2), "--indentation-mm applies to --pose geometry"),
+        # Until session 11 these ended in a traceback (scipy's banded matrix) or were ignored.
+        (("--lines", 5), "--lines 5 gives 2 lines after --downsample 2; the confidence map needs at least 3"),
+        (("--robot", "panda"), "--robot does not apply to imaging.render"),
+        (("--gui",), "--gui does not apply to imaging.render"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
     line = one_line_error(render("--out", tmp_path, *args))
     assert needle in line, line
+
+
+def test_an_out_directory_that_cannot_be_made_is_one_line(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    line = one_line_error(render("--out", blocker / "sub"))
+    assert "cannot create the directory" in line and "sub" in line, line
