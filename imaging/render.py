@@ -39,6 +39,7 @@ from imaging.transducer import transducer_for
 from sim.cli import (
     OneLineArgumentParser,
     add_scene_arguments,
+    make_output_dir,
     control_from_args,
     finite_float,
     noise_from_args,
@@ -107,12 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     probe = probe_from_args(args)
     transducer = transducer_for(probe, n_lines=args.lines, n_samples=args.samples, depth_m=None if args.depth_mm is None else args.depth_mm * 1e-3)
     quality = ImageQuality(scene, probe, score=args.score, seed=args.seed, transducer=transducer, confidence=ConfidenceMap(solver=args.solver, downsample=args.downsample))
-    try:
-        os.makedirs(args.out, exist_ok=True)
-    except OSError as exc:
-        raise ImagingConfigError(f"--out {args.out!r}: cannot create the directory ({exc.strerror})") from None
-    if not os.access(args.out, os.W_OK):
-        raise ImagingConfigError(f"--out {args.out!r}: the directory is not writable")
+    make_output_dir("--out", args.out, ImagingConfigError)
     simulator = None
     try:
         if args.pose == "sim":

@@ -139,16 +139,24 @@ def add_body_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
 
 
+def make_output_dir(flag: str, path: str, error: type[Exception] = SimError) -> None:
+    """Create the directory ``path`` that ``flag`` names, or raise ``error`` in one line.
+
+    Raises:
+        error: the directory cannot be created or is not writable.
+    """
+    try:
+        os.makedirs(path, exist_ok=True)
+    except OSError as exc:
+        raise error(f"{flag} {path!r}: cannot create the directory ({exc.strerror})") from None
+    if not os.access(path, os.W_OK):
+        raise error(f"{flag} {path!r}: the directory is not writable")
+
+
 def _check_render_dir(args: argparse.Namespace) -> None:
     """``--render DIR`` must be a directory that can be created and written, before any run."""
-    if getattr(args, "render", None) is None:
-        return
-    try:
-        os.makedirs(args.render, exist_ok=True)
-    except OSError as exc:
-        raise SimError(f"--render {args.render!r}: cannot create the directory ({exc.strerror})") from None
-    if not os.access(args.render, os.W_OK):
-        raise SimError(f"--render {args.render!r}: the directory is not writable")
+    if getattr(args, "render", None) is not None:
+        make_output_dir("--render", args.render)
 
 
 def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact) -> Scene:

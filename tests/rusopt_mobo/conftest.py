@@ -3,6 +3,8 @@
 import pytest
 import torch
 
+from rusopt_mobo import available_acquisitions, unregister_acquisition
+
 
 @pytest.fixture(autouse=True)
 def _single_intra_op_thread():
@@ -12,3 +14,13 @@ def _single_intra_op_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(threads)
+
+
+@pytest.fixture
+def plugin_names():
+    """Names registered by a test, removed afterwards so tests stay independent."""
+    names = []
+    yield names
+    for name in names:
+        if name in available_acquisitions():
+            unregister_acquisition(name)

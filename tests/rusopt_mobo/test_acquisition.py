@@ -39,16 +39,6 @@ def fitted():
     return fit_model(paper_gp(X, Y, BOUNDS_1D)), X, Y
 
 
-@pytest.fixture
-def plugin_names():
-    """Names registered by a test, removed afterwards so tests stay independent."""
-    names = []
-    yield names
-    for name in names:
-        if name in available_acquisitions():
-            unregister_acquisition(name)
-
-
 def known(center):
     """PosteriorMean of a deterministic model: ``-||x - center||^2``, maximal at ``center``."""
     c = torch.as_tensor(center, dtype=torch.double)

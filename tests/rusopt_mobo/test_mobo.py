@@ -11,12 +11,10 @@ from rusopt_mobo import (
     OutcomeConstraint,
     PluginError,
     SearchSpace,
-    available_acquisitions,
     hypervolume,
     register_acquisition,
     run_bo,
     run_mobo,
-    unregister_acquisition,
 )
 from rusopt_mobo.acquisition import qlognehvi
 
@@ -50,15 +48,6 @@ def nehvi_run():
                         budget=12, seed=0)
     finally:
         torch.set_num_threads(threads)
-
-
-@pytest.fixture
-def plugin_names():
-    names = []
-    yield names
-    for name in names:
-        if name in available_acquisitions():
-            unregister_acquisition(name)
 
 
 def test_qlognehvi_gets_close_to_the_true_front(nehvi_run):

@@ -12,11 +12,9 @@ from rusopt_mobo import (
     PluginError,
     PriorGuidance,
     SearchSpace,
-    available_acquisitions,
     register_acquisition,
     run_bo,
     run_mobo,
-    unregister_acquisition,
 )
 from rusopt_mobo.priors import fit_gaussian_prior
 
@@ -33,15 +31,6 @@ class _Counting:
         self.calls += 1
         v = -float((x[0] - 4.0) ** 2)
         return v if self.outcomes == 1 else [v, -float((x[0] + 4.0) ** 2)]
-
-
-@pytest.fixture
-def plugin_names():
-    names = []
-    yield names
-    for name in names:
-        if name in available_acquisitions():
-            unregister_acquisition(name)
 
 
 @pytest.mark.parametrize(
