@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_torch()
     t0 = time.perf_counter()
     settings = _settings(args)
-    out = prepare_out(args.out)
+    out = prepare_out(args.out, "benchmark")
     configs = study_plan(settings, args.quick, sections, tuple(args.peers))
     with ResultStore(os.path.join(out, STORE_FILE), study="benchmark", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(run_benchmark_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="benchmark runs")

@@ -42,9 +42,12 @@ from sim.tissue import DEFAULT_FRICTION, TissueContact
 from studies.methods import METHODS, get_method
 from studies.normalization import run_normalization
 from studies.progress import progress_bar
+from studies.errors import StudyError
 from studies.runtime import configure_torch
+from studies.study_cli import prepare_out
 
 PROG = "python -m studies.body_replica"
+STUDY = "body_replica"
 #: The paper's body result (abstract and §V-C): mean +/- SD over 60 runs, share below 3 deg.
 PAPER_MEAN_DEG, PAPER_SD_DEG, PAPER_SHARE_BELOW_3 = 2.1, 1.3, 0.75
 ROTATIONS = ("in-plane", "out-plane")
@@ -82,9 +85,7 @@ def summarise(errors: list[float]) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     configure_torch()
-    os.makedirs(args.out, exist_ok=True)
-    if not os.access(args.out, os.W_OK):
-        raise SimError(f"--out {args.out!r} is not writable")
+    prepare_out(args.out, STUDY)
     seeds = list(range(args.seed, args.seed + (2 if args.quick else args.seeds)))
     probe = get_probe("linear")
     tissue = TissueContact(friction=args.friction)
@@ -115,6 +116,7 @@ def main(argv: list[str] | None = None) -> int:
                     bar.update(1)
     errors = [r["angular_error_deg"] for r in rows]
     summary = {
+        "study": STUDY,
         "command": " ".join([PROG] + (argv if argv is not None else sys.argv[1:])),
         "method": args.method,
         "region": args.region,
@@ -191,4 +193,4 @@ def _plot(rows: list[dict], args, path: str) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(run_cli(PROG, main, errors=(SimError, RusoptError)))
+    sys.exit(run_cli(PROG, main, errors=(SimError, RusoptError, StudyError)))

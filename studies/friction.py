@@ -42,9 +42,12 @@ from sim.sensing import NOISELESS
 from sim.simulator import ProbeSimulator
 from sim.tissue import TissueContact
 from studies.force_objective import tip_torque_nm
+from studies.errors import StudyError
 from studies.progress import progress_bar
+from studies.study_cli import prepare_out
 
 PROG = "python -m studies.friction"
+STUDY = "friction"
 
 
 def sweep(mus: list[float], tilts_deg: np.ndarray, probes: list[str], progress: bool = True) -> list[dict]:
@@ -136,12 +139,9 @@ def main(argv=None) -> int:
     p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
     args = p.parse_args(argv)
     try:
-        os.makedirs(args.out, exist_ok=True)
-        probe_file = os.path.join(args.out, ".write_test")
-        open(probe_file, "w").close()
-        os.remove(probe_file)
-    except OSError as exc:
-        fail(PROG, f"--out {args.out!r} is not a writable directory: {exc.strerror}")
+        prepare_out(args.out, STUDY)
+    except StudyError as exc:
+        fail(PROG, str(exc))
     tilts = np.arange(-20, 20.1, 4.0 if args.quick else 1.0)
     rows = sweep(args.mu, tilts, args.probe, progress=not args.json)
     with open(os.path.join(args.out, "friction.csv"), "w", newline="") as fh:
@@ -149,7 +149,7 @@ def main(argv=None) -> int:
         w.writeheader()
         w.writerows(rows)
     plot(rows, args.mu, os.path.join(args.out, "friction.png"))
-    summary = {"mu": args.mu, "probes": args.probe, "tilts_deg": tilts.tolist(), "law_rms_error": {}}
+    summary = {"study": STUDY, "mu": args.mu, "probes": args.probe, "tilts_deg": tilts.tolist(), "law_rms_error": {}}
     for probe in args.probe:
         for mu in args.mu:
             sel = [r for r in rows if r["probe"] == probe and r["friction"] == mu and not r["failed"] and abs(r["tilt_deg"]) > math.degrees(math.atan(mu)) + 1]

@@ -124,7 +124,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_torch()
     t0 = time.perf_counter()
     settings = settings_from_args(args)
-    out = prepare_out(args.out)
+    out = prepare_out(args.out, "pareto")
     plugins = list(args.plugin)
     common = {"executor": args.executor, "workers": args.workers, "address": args.address, "quiet": args.json}
     with ResultStore(os.path.join(out, STORE_FILE), study="pareto", protocol_version=PROTOCOL_VERSION) as store:

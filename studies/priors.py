@@ -167,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     n_seeds = args.seeds or (2 if args.quick else DEFAULT_SEEDS)
     seeds = [args.seed + r for r in range(n_seeds)]
     _check_file_covers(settings, surfaces, seeds[0])
-    prepare_out(args.out)
+    prepare_out(args.out, "priors")
     configs = study_plan(settings, surfaces, seeds)
     with ResultStore(os.path.join(args.out, STORE_FILE), study="priors", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(

@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     check_executor_arguments(args)
     configure_torch()
     t0 = time.perf_counter()
-    out = prepare_out(args.out)
+    out = prepare_out(args.out, "reproduce_paper")
     settings = replace(Settings(), base_seed=args.seed, budget=args.budget)
     tables = tuple(args.tables)
     bodies_missing = bodies_unavailable() if "bodies" in tables else None

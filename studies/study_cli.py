@@ -8,6 +8,7 @@ defined once here so that the studies' contracts stay the same (DESIGN.md, secti
 from __future__ import annotations
 
 import argparse
+import json
 import os
 
 from sim.cli import positive_int
@@ -28,12 +29,35 @@ def check_executor_arguments(args: argparse.Namespace) -> None:
         raise StudyError("--address needs --executor ray")
 
 
-def prepare_out(out: str) -> str:
-    """Create the study's output directory and check it is writable (raises :class:`StoreError`)."""
+def study_of(out: str) -> str | None:
+    """The study whose outputs ``out`` holds: its ``summary.json``'s ``"study"``, else ``None``."""
+    try:
+        with open(os.path.join(out, "summary.json"), encoding="utf-8") as stream:
+            study = json.load(stream).get("study")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return study if isinstance(study, str) else None
+
+
+def prepare_out(out: str, study: str | None = None) -> str:
+    """Create the study's output directory and check it is writable and not another study's.
+
+    Args:
+        out: the ``--out`` directory.
+        study: the study about to write there (its ``summary.json``'s ``"study"``); a directory
+            holding another study's summary is refused, since the same file names would overwrite
+            it. ``None`` skips that check.
+
+    Raises:
+        StoreError: in one line, naming the directory.
+    """
     try:
         os.makedirs(out, exist_ok=True)
     except OSError as exc:
         raise StoreError(f"--out {out!r} cannot be created: {exc.strerror}") from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise StoreError(f"--out {out!r} is not writable")
+    owner = study_of(out)
+    if study is not None and owner is not None and owner != study:
+        raise StoreError(f"--out {out!r} holds the outputs of studies.{owner}; give another directory (writing here would overwrite them)")
     return out

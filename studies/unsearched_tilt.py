@@ -43,6 +43,7 @@ from studies.runtime import configure_torch
 from studies.study_cli import prepare_out
 
 PROG = "python -m studies.unsearched_tilt"
+STUDY = "unsearched_tilt"
 METHODS = ("paper", "best")
 ROTATIONS = ("in-plane", "out-plane")
 #: The largest unsearched tilt the study takes, degrees (beyond it the question is a 2-D search's).
@@ -202,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
     TissueContact(friction=args.friction)  # refused with one line before any output is made
     ControlConfig(force_n=args.force)
-    out_dir = prepare_out(args.out)
+    out_dir = prepare_out(args.out, STUDY)
     settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
     rows = run_grid(
         sorted(set(args.unsearched_deg)),
@@ -224,7 +225,7 @@ def main(argv: list[str] | None = None) -> int:
         w.writerows(rows)
     cells = summarise(rows, force_n=args.force, lam=args.lam)
     plot(cells, os.path.join(out_dir, "unsearched_tilt.png"), force_n=args.force, lam=args.lam, budget=args.budget)
-    summary = {"settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
+    summary = {"study": STUDY, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     with open(os.path.join(out_dir, "report.md"), "w") as fh:
