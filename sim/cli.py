@@ -80,10 +80,14 @@ def positive_int(text: str) -> int:
 
 
 def seed_int(text: str) -> int:
-    """argparse type: an integer in [0, 2**64) (a seed; torch's generators take no larger)."""
+    """argparse type: an integer in [0, 2**63) (a seed).
+
+    torch's generators take seeds below 2**64; the studies seed their runs ``SEED + r``, so the
+    flag stops at 2**63 to leave them room.
+    """
     value = _int_at_least(text, 0)
-    if value >= 2**64:
-        raise argparse.ArgumentTypeError(f"{text!r} must be < 2**64")
+    if value >= 2**63:
+        raise argparse.ArgumentTypeError(f"{text!r} must be < 2**63")
     return value
 
 

@@ -30,15 +30,21 @@ import os
 import shlex
 import sys
 import time
+from dataclasses import replace
+
+import torch
 
 from rusopt_mobo import (
     OutcomeConstraint,
     RusoptError,
+    SearchSpace,
     check_acquisition_options,
     infer_ref_point,
     load_plugin,
+    multi_output_gp,
     pareto_mask,
 )
+from rusopt_mobo.preflight import preflight
 from sim.cli import OneLineArgumentParser, finite_float, nonnegative_float, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from studies import pareto_protocol
@@ -62,8 +68,8 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--out", default=DEFAULT_OUT, metavar="DIR", help=f"output directory and results store (default: {DEFAULT_OUT})")
     p.add_argument("--quick", action="store_true", help="2 seeds x 12 evaluations, the same code path")
     p.add_argument("--seed", type=seed_int, default=0, help="base seed: seed s of every method is SEED + s (default: 0)")
-    p.add_argument("--seeds", type=positive_int, default=Settings.seeds, help=f"seeds per method (default: {Settings.seeds})")
-    p.add_argument("--budget", type=positive_int, default=Settings.budget, help=f"evaluations per run, each a force reading and an image (default: {Settings.budget})")
+    p.add_argument("--seeds", type=positive_int, default=None, help=f"seeds per method (default: {Settings.seeds}; 2 with --quick)")
+    p.add_argument("--budget", type=positive_int, default=None, help=f"evaluations per run, each a force reading and an image (default: {Settings.budget}; 12 with --quick)")
     p.add_argument("--q", type=positive_int, default=1, help="candidates per BO iteration (default: 1)")
     p.add_argument("--rotation", choices=("out-plane", "in-plane", "both"), default=Settings.rotation, help=f"searched angle(s) (default: {Settings.rotation})")
     p.add_argument("--limits", nargs=2, type=finite_float, default=Settings.limits_deg, metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
@@ -87,6 +93,14 @@ def settings_from_args(args) -> Settings:
         raise StudyConfigError(f"--methods {' '.join(unknown)}: unknown; allowed: {', '.join(METHODS)} (add plug-ins with --acquisition)")
     for name in args.acquisition:
         check_acquisition_options(name, {"ref_point": None, "objective": None, "constraints": None}, multi_objective=True)
+    lo, hi = args.limits
+    if args.acquisition and -45.0 <= lo < hi <= 45.0:
+        # A plug-in that breaks its contract fails here, before any reading, not in every run of
+        # its method (which would then drop out of the tables).
+        bounds = SearchSpace(args.rotation, (lo, hi)).bounds_deg
+        trial = {"ref_point": torch.full((2,), -2.0, dtype=torch.double), "objective": None, "constraints": None}
+        for name in args.acquisition:
+            preflight(name, trial, multi_output_gp, bounds, n_outcomes=2)
     if args.acquisition and not set(args.acquisition).isdisjoint(args.methods):
         raise StudyConfigError(f"--acquisition {' '.join(args.acquisition)}: already a method")
     for text in args.constraint:
@@ -99,8 +113,8 @@ def settings_from_args(args) -> Settings:
     settings = Settings(
         rotation=args.rotation,
         limits_deg=(lo, hi),
-        budget=args.budget,
-        seeds=args.seeds,
+        budget=args.budget or Settings.budget,
+        seeds=args.seeds or Settings.seeds,
         base_seed=args.seed,
         q=args.q,
         noise_n=args.noise_n,
@@ -110,7 +124,9 @@ def settings_from_args(args) -> Settings:
         sweep_points_per_axis=args.sweep_points,
     )
     if args.quick:
-        settings = quick(settings)
+        # --quick shortens what was not given: an explicit --budget or --seeds stands.
+        short = quick(settings)
+        settings = replace(settings, seeds=args.seeds or short.seeds, budget=args.budget or short.budget)
     if settings.sweep_points < 2:
         raise StudyConfigError(f"--sweep-points {settings.sweep_points}: need at least 2")
     if settings.budget <= settings.n_init:

@@ -9,6 +9,7 @@ the method's recommendation after every fit (the convergence curve) and where th
 
 from __future__ import annotations
 
+import json
 import math
 from functools import lru_cache
 from typing import Any
@@ -17,6 +18,8 @@ import numpy as np
 import trimesh
 
 from rusopt_mobo import Demonstration, PriorGuidance, SearchSpace, fit_prior, select_demonstrations
+from rusopt_mobo.errors import RusoptError
+from sim.errors import SimError
 from sim.probes import get_probe
 from sim.scenes import MeshScene, Scene
 from sim.tissue import TissueContact
@@ -57,6 +60,56 @@ def demonstrations_for(config: dict[str, Any], scene: Scene, space: SearchSpace)
     raise ValueError(f"unknown demonstrator type {spec['type']!r}")
 
 
+def prior_for(config: dict[str, Any], scene: Scene, space: SearchSpace) -> tuple[PriorGuidance | None, dict[str, Any] | None]:
+    """A run's piBO guidance and what is recorded of its prior, or ``(None, None)`` without one.
+
+    Raises:
+        DemonstrationError: the demonstrations cannot make a prior (none for the scene, every
+            quality 0).
+    """
+    if config["prior"] is None:
+        return None, None
+    p = config["prior"]
+    demos = demonstrations_for(config, scene, space)
+    options = {"uniform_weight": float(p["uniform_weight"])}
+    options["min_sd_deg" if p["kind"] == "gaussian" else "min_bandwidth_deg"] = float(p["min_sd_deg"])
+    prior = fit_prior(demos, space, p["kind"], **options)
+    guidance = PriorGuidance(prior, beta=float(p["beta"]), init_fraction=float(p["init_fraction"]))
+    mean = space.angles_deg(prior.mean_deg)
+    info = {
+        "mean_deg": {k: round(v, 6) for k, v in mean.items()},
+        "mean_error_deg": round(angular_error_deg(scene, mean["in_plane"], mean["out_plane"]), 6),
+        "demonstrations": len(demos),
+    }
+    return guidance, info
+
+
+def check_plan(configs: list[dict[str, Any]]) -> None:
+    """Build every distinct scene of a study plan, and every prior of a demonstrations file,
+    before any run: a bad body or region, or demonstrations that make no prior, fail here, in
+    one line, instead of in every run of a condition (which then drops out of the tables).
+
+    Raises:
+        SimError, RusoptError: prefixed with the surface.
+    """
+    scenes: dict[str, Scene] = {}
+    for config in configs:
+        label = json.dumps(config["surface"], sort_keys=True)
+        try:
+            if label not in scenes:
+                scenes[label] = scene_for(config["surface"], float(config["friction"]))
+            if config["prior"] is not None and config["demonstrator"]["type"] == "file":
+                prior_for(config, scenes[label], SearchSpace(config["rotation"], tuple(config["limits_deg"])))
+        except (SimError, RusoptError) as exc:
+            raise type(exc)(f"surface {_surface_name(config['surface'])}: {exc}") from None
+
+
+def _surface_name(surface: dict[str, Any]) -> str:
+    if surface.get("kind") == "body":
+        return f"body:{surface['body']}:{surface['region']}"
+    return str(surface.get("kind"))
+
+
 def run_prior_config(config: dict[str, Any]) -> dict[str, Any]:
     """Run one configuration of the priors study.
 
@@ -73,21 +126,7 @@ def run_prior_config(config: dict[str, Any]) -> dict[str, Any]:
     probe = get_probe(config["probe"])
     scene = scene_for(config["surface"], float(config["friction"]))
     method = get_method(config["method"], dim=space.dim, probe=probe, rotation=space.rotation)
-    guidance = None
-    prior_info = None
-    if config["prior"] is not None:
-        p = config["prior"]
-        demos = demonstrations_for(config, scene, space)
-        options = {"uniform_weight": float(p["uniform_weight"])}
-        options["min_sd_deg" if p["kind"] == "gaussian" else "min_bandwidth_deg"] = float(p["min_sd_deg"])
-        prior = fit_prior(demos, space, p["kind"], **options)
-        guidance = PriorGuidance(prior, beta=float(p["beta"]), init_fraction=float(p["init_fraction"]))
-        mean = space.angles_deg(prior.mean_deg)
-        prior_info = {
-            "mean_deg": {k: round(v, 6) for k, v in mean.items()},
-            "mean_error_deg": round(angular_error_deg(scene, mean["in_plane"], mean["out_plane"]), 6),
-            "demonstrations": len(demos),
-        }
+    guidance, prior_info = prior_for(config, scene, space)
     record = run_normalization(
         scene,
         probe,

@@ -46,7 +46,7 @@ from studies.errors import StudyConfigError, StudyError
 from studies.prior_plots import plot_convergence
 from studies.prior_protocol import PROTOCOL_VERSION, SURFACES, Settings, surface_config, study_plan
 from studies.prior_report import build_summary, render_report, write_runs_csv
-from studies.prior_run import run_prior_config, scene_for
+from studies.prior_run import check_plan, run_prior_config, scene_for
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, run_key
@@ -167,8 +167,9 @@ def main(argv: list[str] | None = None) -> int:
     n_seeds = args.seeds or (2 if args.quick else DEFAULT_SEEDS)
     seeds = [args.seed + r for r in range(n_seeds)]
     _check_file_covers(settings, surfaces, seeds[0])
-    prepare_out(args.out, "priors")
     configs = study_plan(settings, surfaces, seeds)
+    check_plan(configs)
+    prepare_out(args.out, "priors")
     with ResultStore(os.path.join(args.out, STORE_FILE), study="priors", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(
             run_prior_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="priors"

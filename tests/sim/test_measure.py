@@ -93,7 +93,7 @@ def test_bad_angles_exit_2_with_one_line(angles, expected):
     "argv, expected",
     [
         (["--surface", "planar", "--surface-seed", "5"], "--surface-seed applies to --surface rough, not --surface planar"),
-        (["--seed", str(2**64)], "must be < 2**64"),
+        (["--seed", str(2**63)], "must be < 2**63"),
     ],
 )
 def test_flags_that_would_be_ignored_or_overflow_exit_2(argv, expected):
