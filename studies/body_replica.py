@@ -44,7 +44,7 @@ from studies.normalization import run_normalization
 from studies.progress import progress_bar
 from studies.errors import StudyError
 from studies.runtime import configure_torch
-from studies.study_cli import prepare_out
+from studies.study_cli import check_budget, prepare_out
 
 PROG = "python -m studies.body_replica"
 STUDY = "body_replica"
@@ -85,6 +85,7 @@ def summarise(errors: list[float]) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     configure_torch()
+    check_budget(args.budget, args.method)
     prepare_out(args.out, STUDY)
     seeds = list(range(args.seed, args.seed + (2 if args.quick else args.seeds)))
     probe = get_probe("linear")

@@ -98,6 +98,14 @@ def _paper_overall(tables: dict[str, Any]) -> dict[str, dict[str, Any]]:
     }
 
 
+def _rho(x: list[float], y: list[float]) -> float | None:
+    """Spearman's rho, or ``None`` where it is undefined (a constant series; scipy gives NaN,
+    which is not JSON)."""
+    if len(set(x)) < 2 or len(set(y)) < 2:
+        return None
+    return round(float(spearmanr(x, y).statistic), 3)
+
+
 def _means(cells: list[dict[str, Any]], who: str, key=lambda c: c) -> list[tuple[Any, float]]:
     return [(key(c), c[who]["mean"]) for c in cells if c[who]["mean"] is not None]
 
@@ -123,7 +131,7 @@ def trends(tables: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
         pairs = _means(t1, who, key=lambda c: c["limits_deg"][1] - c["limits_deg"][0])
         if len({w for w, _ in pairs}) < 2:
             return None
-        return round(float(spearmanr([w for w, _ in pairs], [m for _, m in pairs]).statistic), 3)
+        return _rho([w for w, _ in pairs], [m for _, m in pairs])
 
     ours_rho, paper_rho = width_rho("ours"), width_rho("paper")
     out.append({
@@ -149,7 +157,8 @@ def trends(tables: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     def zero_worst(d: dict[float, float]) -> bool | None:
         if 0.0 not in d or len(d) < 2:
             return None
-        return bool(d[0.0] >= max(d.values()))
+        # Strictly largest: a tie (every lambda giving the same error) is not the trend.
+        return bool(all(d[0.0] > v for k, v in d.items() if k != 0.0))
 
     out.append({
         "trend": "lambda = 0 gives the largest error (Table III)",
@@ -161,9 +170,7 @@ def trends(tables: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     ours_s, paper_s = by_lambda("ours", "samples_to_converge"), by_lambda("paper", "sampled_points")
 
     def rho(d: dict[float, float]) -> float | None:
-        if len(d) < 2:
-            return None
-        return round(float(spearmanr(list(d), list(d.values())).statistic), 3)
+        return _rho(list(d), list(d.values())) if len(d) >= 2 else None
 
     ours_sr = rho(ours_s)
     out.append({

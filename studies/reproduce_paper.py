@@ -40,7 +40,7 @@ from studies.paper_run import run_paper_config
 from studies.runner import run_study
 from studies.runtime import bodies_unavailable, configure_torch
 from studies.store import ResultStore
-from studies.study_cli import add_executor_arguments, check_executor_arguments, prepare_out
+from studies.study_cli import add_executor_arguments, check_budget, check_executor_arguments, prepare_out
 
 PROG = "python -m studies.reproduce_paper"
 DEFAULT_OUT = os.path.join("results", "reproduce_paper")
@@ -64,6 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     check_executor_arguments(args)
     configure_torch()
     t0 = time.perf_counter()
+    check_budget(args.budget, "paper")
     out = prepare_out(args.out, "reproduce_paper")
     settings = replace(Settings(), base_seed=args.seed, budget=args.budget)
     tables = tuple(args.tables)

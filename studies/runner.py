@@ -30,13 +30,15 @@ class StudyStats:
         total: configurations asked for (distinct).
         reused: found in the store, not recomputed.
         ran: computed now.
-        failed: computed now and failed after their retry.
+        failed: stored as failed, computed now (after their retry) or reused from the store.
+        failed_now: of those, the ones computed now.
     """
 
     total: int
     reused: int
     ran: int
     failed: int
+    failed_now: int = 0
 
 
 def run_study(
@@ -90,4 +92,6 @@ def run_study(
             bar.update(1)
             if on_outcome is not None:
                 on_outcome(outcome)
-    return StudyStats(total=len(tasks), reused=reused, ran=len(todo), failed=failed)
+    # A rerun reuses failed runs as stored (they fail again the same way): count them too.
+    failed_stored = len(store.keys(status="failed") & (set(tasks) - {t.key for t in todo}))
+    return StudyStats(total=len(tasks), reused=reused, ran=len(todo), failed=failed + failed_stored, failed_now=failed)

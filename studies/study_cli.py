@@ -12,7 +12,7 @@ import json
 import os
 
 from sim.cli import positive_int
-from studies.errors import StoreError, StudyError
+from studies.errors import StoreError, StudyConfigError, StudyError
 from studies.executors import DEFAULT_EXECUTOR, EXECUTORS
 
 
@@ -61,3 +61,16 @@ def prepare_out(out: str, study: str | None = None) -> str:
     if study is not None and owner is not None and owner != study:
         raise StoreError(f"--out {out!r} holds the outputs of studies.{owner}; give another directory (writing here would overwrite them)")
     return out
+
+
+def check_budget(budget: int, method: str, dim: int = 1) -> None:
+    """Refuse a budget the method's initial design uses up (raises :class:`StudyConfigError`).
+
+    A run of only initial poses fits no model and returns a random pose; a study of such runs
+    gives ties and NaN correlations, not a result.
+    """
+    from studies.methods import get_method
+
+    n_init = get_method(method, dim=dim).n_init
+    if budget <= n_init:
+        raise StudyConfigError(f"--budget {budget}: must exceed the {n_init} initial poses of method {method!r}")

@@ -40,7 +40,7 @@ from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import prepare_out
+from studies.study_cli import check_budget, prepare_out
 
 PROG = "python -m studies.unsearched_tilt"
 STUDY = "unsearched_tilt"
@@ -203,6 +203,8 @@ def main(argv: list[str] | None = None) -> int:
         raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
     TissueContact(friction=args.friction)  # refused with one line before any output is made
     ControlConfig(force_n=args.force)
+    for name in args.method:
+        check_budget(args.budget, name)
     out_dir = prepare_out(args.out, STUDY)
     settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
     rows = run_grid(

@@ -69,4 +69,4 @@ def test_cli_writes_its_outputs_and_refuses_a_bad_out_directory(tmp_path, capsys
         main(["--quick", "--mu", "0.05", "--out", str(blocker / "sub")])
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "writable" in err[0]
+    assert len(err) == 1 and "cannot be created: Not a directory" in err[0]  # the shared --out check (studies.study_cli)
