@@ -246,6 +246,10 @@ def run_cli(prog: str, main, argv=None, errors: tuple[type[BaseException], ...] 
         return main(argv)
     except errors as exc:
         fail(prog, str(exc))
+    except KeyboardInterrupt:
+        # One line, not the traceback of wherever the study was waiting; what a study stored stays.
+        print(f"{prog}: interrupted; runs already stored are kept (a study resumes when rerun with the same command)", file=sys.stderr)
+        raise SystemExit(130) from None
 
 
 def check_writable_file(prog: str, flag: str, path: str | None) -> None:

@@ -45,6 +45,8 @@ from studies.store import ResultStore
 from studies.study_cli import add_executor_arguments, check_executor_arguments, prepare_out
 
 PROG = "python -m studies.benchmark"
+#: The smallest budget every method answers at (skopt's minimiser refuses fewer calls; the defaults start at 5).
+MIN_BUDGET = 5
 DEFAULT_OUT = os.path.join("results", "benchmark")
 STORE_FILE = "results.sqlite"
 
@@ -74,6 +76,10 @@ def _settings(args) -> Settings:
     if args.table1_runs is not None:
         s = replace(s, table1_runs=args.table1_runs)
     if args.budgets is not None:
+        # skopt's and the BO methods' initial designs need a few readings before the first model.
+        small = [b for b in args.budgets if b < MIN_BUDGET]
+        if small:
+            raise StudyError(f"--budgets {' '.join(map(str, small))}: every budget must be >= {MIN_BUDGET} (skopt's minimiser and the initial designs need that many readings)")
         s = replace(s, budgets=tuple(sorted(set(args.budgets))))
     headline = args.headline_budget if args.headline_budget is not None else (s.headline_budget if s.headline_budget in s.budgets else max(s.budgets))
     if headline not in s.budgets:

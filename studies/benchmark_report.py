@@ -193,9 +193,13 @@ def must_show(summary: dict[str, Any]) -> list[dict[str, Any]]:
     else:
         out.append(_check("joint 2-D on the phantoms: mean <= 1.2 deg with <= 30 readings", None, "not run"))
     losses = _losses(summary["by_search"])
-    compared = any(len(m) > 1 for m in summary["by_search"].values())
+    # Compared only if some search ran best and a peer at a budget the target covers (>= 10).
+    compared = any(
+        len(m) > 1 and any(int(b) >= 10 for r in m.values() for b in r.get("by_budget", {}))
+        for m in summary["by_search"].values()
+    )
     out.append(_check("best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over scenarios)", (not losses) if compared else None,
-                      "; ".join(losses) if losses else ("no peer at or below best" if compared else "not run")))
+                      "; ".join(losses) if losses else ("no peer at or below best" if compared else "not run (no budget >= 10 with best and a peer)")))
     if summary.get("bodies"):
         body_losses = _losses(summary["bodies"])
         out.append(_check("on the bodies too: best has the lowest mean error at every budget >= 10 (1-D and 2-D pooled over bodies)",

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import signal
+import socket
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -99,6 +101,8 @@ def _init_worker() -> None:
     from studies.runtime import configure_torch
 
     configure_torch()
+    # Ctrl-C is the study's to handle (it stops the pool): a worker would print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def execute(
@@ -116,7 +120,8 @@ def execute(
         fn: a module-level function ``config -> JSON-ready dict``.
         tasks: the runs to do.
         executor: one of :data:`EXECUTORS`.
-        workers: parallel workers (default: the usable CPUs); ignored by ``serial``.
+        workers: parallel workers (default, and at most, the usable CPUs; with a Ray cluster
+            ``address``, as many as asked); ignored by ``serial``.
         address: an existing Ray cluster's address (``ray`` only).
         retries: retries of a run that raises.
 
@@ -132,7 +137,10 @@ def execute(
         raise ExecutorError("--address is for the ray executor only")
     if not tasks:
         return
-    workers = min(workers or default_workers(), len(tasks))
+    # More processes than CPUs only share the cores (each run is one-threaded) and multiply the
+    # memory: a requested count is capped at the usable CPUs (Ray schedules a cluster's itself).
+    cap = len(tasks) if executor == "ray" and address is not None else min(len(tasks), default_workers())
+    workers = min(workers or default_workers(), cap)
     if executor == "serial":
         yield from _serial(fn, tasks, retries)
     elif executor == "process":
@@ -149,6 +157,7 @@ def _serial(fn: RunFn, tasks: Sequence[Task], retries: int) -> Iterator[Outcome]
 def _process(fn: RunFn, tasks: Sequence[Task], workers: int, retries: int) -> Iterator[Outcome]:
     context = multiprocessing.get_context("spawn")
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker)
+    interrupted = False
     try:
         pending = {pool.submit(attempt, fn, task.config, retries): task for task in tasks}
         while pending:
@@ -162,8 +171,17 @@ def _process(fn: RunFn, tasks: Sequence[Task], workers: int, retries: int) -> It
                         f"a worker process died (killed or crashed) while running {len(pending) + 1} runs: {exc}"
                     ) from None
                 yield Outcome(task, *outcome)
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        if interrupted:
+            # Do not wait for the runs in flight (minutes each): they are lost, the stored stay.
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+        else:
+            pool.shutdown(wait=True, cancel_futures=True)
 
 
 def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, retries: int) -> Iterator[Outcome]:
@@ -172,6 +190,8 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
     except ImportError:
         raise ExecutorError("the ray executor needs Ray: pip install -e '.[ray]'") from None
     started_here = not ray.is_initialized()
+    if started_here and address is not None:
+        _check_reachable(address)
     if started_here:
         try:
             if address is None:
@@ -196,6 +216,26 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
     finally:
         if started_here:
             ray.shutdown()
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """Fail fast on a cluster address nothing listens at: ``ray.init`` retries for minutes.
+
+    Raises:
+        ExecutorError: the host and port do not accept a TCP connection within ``timeout_s``.
+    """
+    host_port = address.split("://", 1)[-1]
+    if host_port == "auto" or ":" not in host_port:
+        return  # "auto" and bare names are resolved by Ray itself
+    host, _, port = host_port.rpartition(":")
+    try:
+        port_number = int(port)
+    except ValueError:
+        raise ExecutorError(f"--address {address!r}: the port {port!r} is not a number") from None
+    try:
+        socket.create_connection((host.strip("[]"), port_number), timeout=timeout_s).close()
+    except OSError as exc:
+        raise ExecutorError(f"cannot reach Ray at --address {address!r}: {exc.strerror or exc}") from None
 
 
 def _ray_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[str, Any, str | None, int, float]:

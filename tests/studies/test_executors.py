@@ -62,3 +62,24 @@ def test_bad_executor_arguments() -> None:
         list(execute(run_paper_config, _tasks(1), executor="process", workers=0))
     with pytest.raises(ExecutorError, match="ray executor only"):
         list(execute(run_paper_config, _tasks(1), executor="process", address="auto"))
+
+
+def test_a_cluster_address_nothing_listens_at_fails_fast() -> None:
+    # ray.init retried for minutes, printing "Failed to connect to GCS" every few seconds.
+    from studies.executors import _check_reachable
+
+    with pytest.raises(ExecutorError, match=r"cannot reach Ray at --address '127.0.0.1:1'"):
+        _check_reachable("127.0.0.1:1", timeout_s=2.0)
+    with pytest.raises(ExecutorError, match="port 'x' is not a number"):
+        _check_reachable("ray://host:x")
+    _check_reachable("auto")  # left to Ray
+
+
+def test_workers_are_capped_at_the_usable_cpus(monkeypatch) -> None:
+    import studies.executors as executors
+
+    seen = []
+    monkeypatch.setattr(executors, "_process", lambda fn, tasks, workers, retries: iter(seen.append(workers) or ()))
+    monkeypatch.setattr(executors, "default_workers", lambda: 2)
+    list(execute(len, [Task(str(k), {"k": k}) for k in range(50)], executor="process", workers=100_000))
+    assert seen == [2]
