@@ -160,7 +160,8 @@ def main(argv=None) -> int:
     with open(os.path.join(args.out, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     with open(os.path.join(args.out, "report.md"), "w") as fh:
-        fh.write("# Friction sweep\n\n" + __doc__.split("What the simulation does and why:")[1].strip() + "\n\n")
+        why = __doc__.split("What the simulation does and why:")[1].strip()
+        fh.write("# Friction sweep\n\nWhat the simulation does and why: " + why + "\n\n")
         fh.write("RMS deviation of the settled lateral/axial ratio from tan(theta - atan(mu) sign(theta)) outside the cone:\n\n")
         for k, v in summary["law_rms_error"].items():
             fh.write(f"- {k}: {'n/a' if v is None else f'{v:.4f}'}\n")

@@ -336,7 +336,7 @@ def render_report(summary: dict[str, Any], protocol_doc: str, figures: list[str]
             f"Overall: ours {_fmt(ov['ours'])} over {ov['ours']['runs']} runs"
             + ("" if share is None else f", {100 * share:.1f} % below 3°")
             + (f"; paper {ov['paper']['mean']}±{ov['paper']['sd']}" if ov["paper"]["mean"] is not None else "")
-            + (f", {ov['paper']['share_below_3deg']} below 3°" if ov["paper"].get("share_below_3deg") is not None else "")
+            + (f", {100 * ov['paper']['share_below_3deg']:.1f} % below 3°" if ov["paper"].get("share_below_3deg") is not None else "")
             + ".",
             "",
         ]
