@@ -98,6 +98,14 @@ def _paper_overall(tables: dict[str, Any]) -> dict[str, dict[str, Any]]:
     }
 
 
+def _percent(share: float | str) -> str:
+    """A share as a percentage; the paper's bodies give only "> 0.75"."""
+    if isinstance(share, str):
+        op, _, value = share.partition(" ")
+        return f"{op} {100 * float(value):g} %"
+    return f"{100 * share:.1f} %"
+
+
 def _rho(x: list[float], y: list[float]) -> float | None:
     """Spearman's rho, or ``None`` where it is undefined (a constant series; scipy gives NaN,
     which is not JSON)."""
@@ -336,7 +344,7 @@ def render_report(summary: dict[str, Any], protocol_doc: str, figures: list[str]
             f"Overall: ours {_fmt(ov['ours'])} over {ov['ours']['runs']} runs"
             + ("" if share is None else f", {100 * share:.1f} % below 3°")
             + (f"; paper {ov['paper']['mean']}±{ov['paper']['sd']}" if ov["paper"]["mean"] is not None else "")
-            + (f", {100 * ov['paper']['share_below_3deg']:.1f} % below 3°" if ov["paper"].get("share_below_3deg") is not None else "")
+            + (f", {_percent(ov['paper']['share_below_3deg'])} below 3°" if ov["paper"].get("share_below_3deg") is not None else "")
             + ".",
             "",
         ]
