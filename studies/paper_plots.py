@@ -115,7 +115,8 @@ def plot_convergence(grouped: list[tuple[CellRuns, list[StoredRun]]], budget: in
     ax.set_ylabel("error of the recommended pose (deg)")
     ax.set_title("Convergence, Table III protocol (band: interquartile range)", fontsize=10)
     ax.set_yscale("log")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:  # no curves when the protocol ran no Table III cell
+        ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

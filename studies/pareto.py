@@ -107,6 +107,9 @@ def settings_from_args(args) -> Settings:
         c = OutcomeConstraint.parse(text)
         if c.outcome not in OUTCOMES:
             raise RusoptError(f"--constraint {text!r}: unknown outcome {c.outcome!r}; outcomes: {', '.join(OUTCOMES)}")
+        if c.outcome == "contact_fraction" and not 0.0 < c.bound < 1.0:
+            # The coupled share of the array lies in [0, 1]: such a bound always or never holds.
+            raise StudyConfigError(f"--constraint {text!r}: contact_fraction lies in [0, 1]; give a bound strictly between 0 and 1")
     lo, hi = args.limits
     if not (-45.0 <= lo < hi <= 45.0):
         raise StudyConfigError(f"--limits {lo:g} {hi:g}: need -45 <= LO < HI <= 45 degrees")

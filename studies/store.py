@@ -103,6 +103,13 @@ class ResultStore:
             self._db = sqlite3.connect(self.path, timeout=30.0, isolation_level=None)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=FULL")
+            tables = {name for (name,) in self._db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")}
+            if tables and "meta" not in tables:
+                # Someone else's database under our file name: adding our tables to it would hide that.
+                raise StoreError(
+                    f"results store {self.path!r} is an SQLite database without a results store's meta table "
+                    f"(tables: {', '.join(sorted(tables))}); use another --out directory"
+                )
             self._db.executescript(_SCHEMA)
             meta = dict(self._db.execute("SELECT name, value FROM meta").fetchall())
         except sqlite3.DatabaseError as exc:

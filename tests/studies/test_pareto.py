@@ -40,6 +40,8 @@ def one_line_error(capsys, argv) -> str:
         (["--limits", "10", "-10"], "--limits 10 -10: need -45 <= LO < HI <= 45 degrees"),
         (["--address", "auto"], "--address needs --executor ray"),
         (["--seeds", "0"], "argument --seeds: '0' must be >= 1"),
+        (["--constraint", "contact_fraction>=2"], "contact_fraction lies in [0, 1]; give a bound strictly between 0 and 1"),
+        (["--quick", "--budget", "3"], "--budget 3: must exceed the 4 Sobol initial points"),  # --quick kept it 12
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, capsys, args, expected):

@@ -88,3 +88,13 @@ def test_sigkill_mid_write_loses_nothing_committed(tmp_path) -> None:
     # Every acknowledged put is there; at most the one in flight beyond them.
     assert set(acknowledged) <= stored
     assert len(stored) <= len(acknowledged) + 1
+
+
+def test_an_sqlite_file_of_something_else_is_refused(tmp_path) -> None:
+    path = tmp_path / "results.sqlite"
+    with sqlite3.connect(path) as db:
+        db.execute("CREATE TABLE patients (id INTEGER)")
+    with pytest.raises(StoreError, match="without a results store's meta table .tables: patients."):
+        ResultStore(path, study="t", protocol_version="1")
+    with sqlite3.connect(path) as db:  # and nothing was added to it
+        assert [n for (n,) in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")] == ["patients"]
