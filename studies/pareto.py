@@ -94,7 +94,9 @@ def settings_from_args(args) -> Settings:
     for name in args.acquisition:
         check_acquisition_options(name, {"ref_point": None, "objective": None, "constraints": None}, multi_objective=True)
     lo, hi = args.limits
-    if args.acquisition and -45.0 <= lo < hi <= 45.0:
+    if not (-45.0 <= lo < hi <= 45.0):
+        raise StudyConfigError(f"--limits {lo:g} {hi:g}: need -45 <= LO < HI <= 45 degrees")
+    if args.acquisition:
         # A plug-in that breaks its contract fails here, before any reading, not in every run of
         # its method (which would then drop out of the tables).
         bounds = SearchSpace(args.rotation, (lo, hi)).bounds_deg
@@ -107,12 +109,9 @@ def settings_from_args(args) -> Settings:
         c = OutcomeConstraint.parse(text)
         if c.outcome not in OUTCOMES:
             raise RusoptError(f"--constraint {text!r}: unknown outcome {c.outcome!r}; outcomes: {', '.join(OUTCOMES)}")
-        if c.outcome == "contact_fraction" and not 0.0 < c.bound < 1.0:
-            # The coupled share of the array lies in [0, 1]: such a bound always or never holds.
-            raise StudyConfigError(f"--constraint {text!r}: contact_fraction lies in [0, 1]; give a bound strictly between 0 and 1")
-    lo, hi = args.limits
-    if not (-45.0 <= lo < hi <= 45.0):
-        raise StudyConfigError(f"--limits {lo:g} {hi:g}: need -45 <= LO < HI <= 45 degrees")
+        if c.outcome == "contact_fraction" and not 0.0 <= c.bound <= 1.0:
+            # The coupled share of the array lies in [0, 1]: a bound outside never (or always) holds.
+            raise StudyConfigError(f"--constraint {text!r}: contact_fraction lies in [0, 1]; give a bound in [0, 1]")
     settings = Settings(
         rotation=args.rotation,
         limits_deg=(lo, hi),

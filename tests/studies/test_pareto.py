@@ -40,7 +40,7 @@ def one_line_error(capsys, argv) -> str:
         (["--limits", "10", "-10"], "--limits 10 -10: need -45 <= LO < HI <= 45 degrees"),
         (["--address", "auto"], "--address needs --executor ray"),
         (["--seeds", "0"], "argument --seeds: '0' must be >= 1"),
-        (["--constraint", "contact_fraction>=2"], "contact_fraction lies in [0, 1]; give a bound strictly between 0 and 1"),
+        (["--constraint", "contact_fraction>=2"], "contact_fraction lies in [0, 1]; give a bound in [0, 1]"),
         (["--quick", "--budget", "3"], "--budget 3: must exceed the 4 Sobol initial points"),  # --quick kept it 12
     ],
 )
