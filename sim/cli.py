@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import re
 import sys
 from typing import NoReturn
 
@@ -23,8 +24,21 @@ from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIF
 EXIT_BAD_INPUT = 2
 
 
+# argparse takes "-inf", "-nan" and "-1e3" for option names (it knows only "-1" and "-1.5"), so
+# "--limits -inf 10" failed with "expected 2 arguments" instead of the value's own check.
+_NEGATIVE_NUMBER = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf(?:inity)?|nan)$", re.IGNORECASE)
+
+
 class OneLineArgumentParser(argparse.ArgumentParser):
-    """An ``ArgumentParser`` whose errors are one line on stderr and exit code 2."""
+    """An ``ArgumentParser`` whose errors are one line on stderr and exit code 2.
+
+    Any negative number literal Python's ``float`` reads (``-1e3``, ``-inf``) is taken as a value,
+    so the flag's own type check can name what is wrong with it.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_NUMBER
 
     def error(self, message: str) -> NoReturn:
         fail(self.prog, message)

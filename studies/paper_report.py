@@ -184,7 +184,7 @@ def trends(tables: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     out.append({
         "trend": "larger lambda needs more samples (Table III)",
         "measure": "Spearman rho of mean samples to converge vs lambda",
-        "paper": {"rho": rho(paper_s), "samples": {f"{k:g}": v for k, v in paper_s.items()}},
+        "paper": {"rho": rho(paper_s), "samples": {f"{k:g}": round(v, 2) for k, v in paper_s.items()}},
         "ours": {"rho": ours_sr, "samples": {f"{k:g}": round(v, 2) for k, v in ours_s.items()}},
         "holds": None if ours_sr is None else bool(ours_sr > 0),
     })
@@ -306,6 +306,23 @@ def write_runs_csv(path: str, plan: list[CellRuns], store: ResultStore, settings
     return n
 
 
+def _trend_value(value: Any) -> str:
+    """A trend's measured value as report text: ``rho 1.00; samples 0: 56.7, 0.3: 105.3``."""
+    if value is None:
+        return "—"
+    if isinstance(value, bool) or not isinstance(value, (int, float, dict)):
+        return str(value)
+    if isinstance(value, (int, float)):
+        return f"{value:.2f}"
+    parts = []
+    for key, v in value.items():
+        if isinstance(v, dict):
+            parts.append(f"{key} " + (", ".join(f"{k}: {_trend_value(x)}" for k, x in v.items()) or "—"))
+        else:
+            parts.append(f"{key}: {_trend_value(v)}")
+    return "; ".join(parts) if any(isinstance(v, dict) for v in value.values()) else ", ".join(parts)
+
+
 def _fmt(stat: dict[str, Any]) -> str:
     if stat.get("mean") is None:
         return "—"
@@ -351,7 +368,7 @@ def render_report(summary: dict[str, Any], protocol_doc: str, figures: list[str]
     lines += ["## The paper's trends", "", "| trend | measure | paper | ours | holds for us |", "|---|---|---|---|---|"]
     for t in summary["trends"]:
         holds = {True: "yes", False: "**no**", None: "not enough runs"}[t["holds"]]
-        lines.append(f"| {t['trend']} | {t['measure']} | {t['paper']} | {t['ours']} | {holds} |")
+        lines.append(f"| {t['trend']} | {t['measure']} | {_trend_value(t['paper'])} | {_trend_value(t['ours'])} | {holds} |")
     lines += ["", "## Figures", ""] + [f"![{f}]({f})" for f in figures]
     lines += ["", "## Protocol: the choices the paper leaves open", "", protocol_doc.strip(), ""]
     if "wall_s" in summary:

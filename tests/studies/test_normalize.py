@@ -96,6 +96,11 @@ BAD_INPUT = {
     "limits-above-45": (["--limits", "-10", "46", "--budget", "3"], ["limits", "46", "45"]),
     "limits-nan": (["--limits", "nan", "10", "--budget", "3"], ["--limits", "nan"]),
     "limits-inf": (["--limits", "-10", "inf", "--budget", "3"], ["--limits", "inf"]),
+    # argparse alone reads "-inf" and "-1e400" as option names ("expected 2 arguments").
+    "limits-minus-inf": (["--limits", "-inf", "10", "--budget", "3"], ["--limits", "-inf", "finite"]),
+    "limits-minus-overflow": (["--limits", "-1e400", "10", "--budget", "3"], ["--limits", "-1e400", "finite"]),
+    "limits-minus-exponent": (["--limits", "-1e2", "10", "--budget", "3"], ["limits", "-100", "45"]),
+    "tilt-minus-nan": (["--surface", "tilted", "--tilt-deg", "-nan", "0", "--budget", "3"], ["--tilt-deg", "-nan"]),
     "force-nan": (["--force", "nan", "--budget", "3"], ["--force", "nan"]),
     "force-inf": (["--force", "inf", "--budget", "3"], ["--force", "inf"]),
     "friction-nan": (["--friction", "nan", "--budget", "3"], ["--friction", "nan"]),

@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -138,6 +139,22 @@ def test_trends_follow_the_data(tmp_path) -> None:
     plan, store, settings = _fake_store(tmp_path, shrinking)
     t = trends(build_summary(plan, store, settings, load_paper_tables(), quick=False)["tables"])
     assert t[0]["holds"] is False and t[3]["holds"] is False
+
+
+def test_the_report_prints_trends_as_rounded_text(tmp_path) -> None:
+    from studies.paper_protocol import load_paper_tables
+    from studies.paper_report import render_report
+
+    plan, store, settings = _fake_store(tmp_path, lambda cell: 1.0 + (2.0 if cell.lam == 0 else 0.0))
+    summary = build_summary(plan, store, settings, load_paper_tables(), quick=False)
+    rows = [line for line in render_report(summary, "", []).splitlines() if "Table III)" in line]
+    assert len(rows) == 2
+    for row in rows:
+        # No Python dict reprs, and no float printed with more than two decimals.
+        assert "{" not in row and "'" not in row, row
+        assert not re.search(r"\d\.\d{3,}", row), row
+    # The paper's mean sampled points per lambda (Table III), e.g. (50 + 57 + 63) / 3 at lambda 0.
+    assert "samples 0: 56.67, 0.3: 105.33" in rows[1], rows[1]
 
 
 def test_every_paper_cell_is_in_the_protocol() -> None:
