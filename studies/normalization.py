@@ -25,6 +25,10 @@ from studies.force_objective import SimulatedForceObjective
 from studies.methods import Method
 
 
+# A floor at or below this is rounding (the ray cast, the frames), not a tilt the search leaves.
+FLOOR_TOLERANCE_DEG = 0.005
+
+
 def angular_error_deg(scene: Scene, in_plane_deg: float, out_plane_deg: float) -> float:
     """Angle between the probe axis at the angles and the scene's true inward normal, degrees."""
     axis = probe_axis(in_plane_deg, out_plane_deg, scene.nominal)

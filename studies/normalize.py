@@ -48,7 +48,7 @@ from sim.cli import (
 )
 from sim.errors import SimError
 from studies.methods import METHODS, get_method
-from studies.normalization import run_normalization
+from studies.normalization import FLOOR_TOLERANCE_DEG, run_normalization
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
 
@@ -129,7 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{record['method']} on {scene.name} ({args.probe} probe, {space.rotation} in [{space.limits_deg[0]:g}, {space.limits_deg[1]:g}] deg)")
         print(f"  returned pose: in-plane {a['in_plane']:+.2f} deg, out-plane {a['out_plane']:+.2f} deg")
         print(f"  angular error: {record['angular_error_deg']:.2f} deg after {record['evaluations']} readings ({record['failed_evaluations']} failed, stopped: {record['stopped']})")
-        if record["error_floor_deg"] > 0.005:
+        if record["error_floor_deg"] > FLOOR_TOLERANCE_DEG:
             print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
         if f is not None:
             print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")

@@ -23,6 +23,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from studies.normalization import FLOOR_TOLERANCE_DEG
 from studies.prior_protocol import CONDITIONS
 from studies.prior_run import error_by_evaluation, evaluations_to, mean_sd
 
@@ -103,6 +104,11 @@ def build_summary(
                     "evaluations_to_3deg": {k: s["evaluations_to_3deg"][k] for k in ("mean", "sd", "reached")},
                     "final_error_deg": s["final_error_deg"],
                 }
+    # The same for every run on a surface (one scene, one space); runs stored before it was recorded lack it.
+    floors = {
+        surface: max((float(res["error_floor_deg"]) for cfg, res in runs if cfg["surface_name"] == surface and res.get("error_floor_deg") is not None), default=None)
+        for surface in surfaces
+    }
     must_show: dict[str, Any] = {}
     if {"none", "expert"} <= conditions.keys():
         none_m = conditions["none"]["evaluations_to_1deg"]["mean"]
@@ -132,6 +138,7 @@ def build_summary(
         "failed_runs": failed,
         "conditions": conditions,
         "by_surface": by_surface,
+        "error_floor_deg": {k: (None if v is None else _r(v)) for k, v in floors.items()},
         "must_show": must_show,
     }
 
@@ -197,10 +204,27 @@ def render_report(summary: dict[str, Any]) -> str:
             f"| {c} | {_fmt(e1, 1)} | {e1['reached']}/{e1['runs']} | {_fmt(e3, 1)} | {e3['reached']}/{e3['runs']} | "
             f"{_fmt(entry['final_error_deg'])} | {_fmt(entry.get('prior_mean_error_deg'))} |"
         )
-    lines += ["", "Per surface (evaluations to 1 deg / final error, deg):", "", "| surface | " + " | ".join(summary["conditions"]) + " |", "|---" * (1 + len(summary["conditions"])) + "|"]
+    floors = summary.get("error_floor_deg", {})
+    lines += [
+        "",
+        "Per surface (evaluations to 1 deg / final error, deg; error floor = the smallest error any pose of the searched space has):",
+        "",
+        "| surface | " + " | ".join(summary["conditions"]) + " | error floor (deg) |",
+        "|---" * (2 + len(summary["conditions"])) + "|",
+    ]
     for surface, per in summary["by_surface"].items():
         cells = [f"{_fmt(per[c]['evaluations_to_1deg'], 1)} / {_fmt(per[c]['final_error_deg'])}" if c in per else "-" for c in summary["conditions"]]
-        lines.append(f"| {surface} | " + " | ".join(cells) + " |")
+        floor = floors.get(surface)
+        lines.append(f"| {surface} | " + " | ".join(cells) + f" | {'-' if floor is None else f'{floor:.2f}'} |")
+    off = {k: v for k, v in floors.items() if v is not None and v > FLOOR_TOLERANCE_DEG}
+    if off:
+        lines += [
+            "",
+            "**The true normal is outside the searched space on "
+            + ", ".join(f"{k} ({v:.2f} deg)" for k, v in off.items())
+            + "**: a search of one axis keeps the other axis' tilt, so no run there can come closer than the floor,"
+            " and a 1 or 3 deg target below it is never reached. Search `both` axes (the default) to remove it.",
+        ]
     lines += ["", "## Checks", ""]
     m = summary["must_show"]
     if "expert_fewer_evaluations_to_1deg" in m:

@@ -120,7 +120,9 @@ def run_prior_config(config: dict[str, Any]) -> dict[str, Any]:
         ``angular_error_deg`` (final, degrees), ``recommendations`` (the method's recommended pose
         and its angular error after each fit), ``evaluations``, ``failed_evaluations``,
         ``initial_errors_deg`` (angular error of each initial-design pose), ``prior`` (``None``, or
-        the fitted prior's mean pose and its angular error) and ``wall_s``.
+        the fitted prior's mean pose and its angular error), ``error_floor_deg`` (the smallest error
+        any pose of the searched space has: above 0 when a 1-D search leaves a tilt on the other
+        axis) and ``wall_s``.
     """
     space = SearchSpace(config["rotation"], tuple(config["limits_deg"]))
     probe = get_probe(config["probe"])
@@ -148,6 +150,7 @@ def run_prior_config(config: dict[str, Any]) -> dict[str, Any]:
         ],
         "initial_errors_deg": [h["angular_error_deg"] for h in record["history"][:n_init]],
         "prior": prior_info,
+        "error_floor_deg": record["error_floor_deg"],
         "wall_s": record["wall_s"],
     }
 

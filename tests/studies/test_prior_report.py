@@ -15,11 +15,12 @@ SETTINGS = {
 }
 
 
-def result(errors_from_5, final, prior_error=None):
+def result(errors_from_5, final, prior_error=None, floor=0.0):
     recs = [{"evaluations": 5 + i, "angular_error_deg": e} for i, e in enumerate(errors_from_5)]
     return {
         "angular_error_deg": final, "recommendations": recs, "evaluations": BUDGET, "failed_evaluations": 0,
-        "prior": None if prior_error is None else {"mean_error_deg": prior_error}, "wall_s": 1.0,
+        "prior": None if prior_error is None else {"mean_error_deg": prior_error}, "error_floor_deg": floor,
+        "wall_s": 1.0,
     }
 
 
@@ -83,3 +84,20 @@ def test_checks_fail_when_the_numbers_say_so():
     checks = summary_of(runs)["must_show"]
     assert checks["expert_fewer_evaluations_to_1deg"]["holds"] is False
     assert checks["misleading_final_error_within_margin"]["holds"] is False
+
+
+def test_the_report_names_a_surface_whose_normal_a_1d_search_cannot_reach():
+    runs = [
+        (config("none", "planar"), result([0.5] * 4, 0.5)),
+        (config("none", "tilted"), result([16.5] * 4, 16.2, floor=16.04)),
+        (config("expert", "tilted"), result([16.3] * 4, 16.1, 16.5, floor=16.04)),
+    ]
+    s = summary_of(runs)
+    assert s["error_floor_deg"] == {"planar": 0.0, "tilted": 16.04}
+    report = render_report(s)
+    assert "outside the searched space on tilted (16.04 deg)" in report
+    assert "planar (" not in report.split("outside the searched space")[1]
+    # Stored results from before the floor was recorded have none: the column says so, no claim.
+    del runs[0][1]["error_floor_deg"]
+    s = summary_of(runs[:1])
+    assert s["error_floor_deg"]["planar"] is None and "outside the searched space" not in render_report(s)

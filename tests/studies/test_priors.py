@@ -77,6 +77,7 @@ def test_tiny_study_writes_its_outputs_and_resumes(tmp_path, capsys):
         assert len(entry["error_by_evaluation"]["mean_deg"]) == 6
     assert summary["conditions"]["misleading"]["prior_mean_error_deg"]["mean"] > 8.0
     assert summary["conditions"]["expert"]["prior_mean_error_deg"]["mean"] < 3.0
+    assert summary["error_floor_deg"] == {"planar": 0.0}  # the 2-D search reaches the normal
     assert summary["store"] == {"reused": 0, "ran": 3, "failed": 0}
     # Rerun: everything from the store, the same numbers.
     assert run(args) == 0
