@@ -202,6 +202,14 @@ class BodyScene(_MeshSurface):
             return self.ray_cast_normal()
         raise SceneError(f"collision_normal is not available for collision={self.collision!r}; allowed: patch, trimesh")
 
+    def arm_obstacle(self):
+        """The whole skin and, with :attr:`with_table`, the table, which an arm must keep clear of."""
+        from sim.bodies import table_mesh
+        from sim.clearance import BodyObstacle
+
+        boxes = (tuple(np.asarray(b, dtype=float) for b in table_mesh(self.body).bounds),) if self.with_table else ()
+        return BodyObstacle(skin=self.body.mesh, boxes=boxes)
+
     def _collision_shapes(self, client):
         shapes = []
         if self.collision == "patch":

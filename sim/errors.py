@@ -55,3 +55,8 @@ class RobotError(SimError, ValueError):
 class ReachabilityError(MeasurementError):
     """The arm cannot reach the asked probe pose (inverse kinematics misses it, or a joint
     limit stops it): the reading is not taken."""
+
+
+class ArmCollisionError(ReachabilityError):
+    """A link of the arm would be inside the body it scans (the body is not whole in PyBullet;
+    :mod:`sim.clearance` measures it): the reading is not taken."""

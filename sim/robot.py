@@ -51,7 +51,8 @@ import trimesh
 
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
-from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
+from sim.clearance import LinkSamples
+from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
@@ -65,6 +66,16 @@ ORIENTATION_TOL_DEG = 0.2
 #: Restarts of the teleport's inverse kinematics when the rest pose's start fails: (joint, turn in
 #: rad) added to the rest pose, the shoulder's, upper arm's and forearm's roll joints each way.
 IK_RESTARTS: tuple[tuple[int, float], ...] = ((0, 0.6), (0, -0.6), (2, 0.6), (2, -0.6), (4, 0.6), (4, -0.6))
+#: On a body (:meth:`sim.scenes.Scene.arm_obstacle`): a link deeper than this inside the skin or
+#: the table refuses the reading (the skin's distance is good to its 2-3 mm vertex spacing), and
+#: the base is placed where every link clears them by this margin with the probe at the normal.
+COLLISION_TOL_M = 0.005
+BASE_CLEARANCE_M = 0.01
+#: Base positions tried on a body, in order: the arm's offset moved this much further out, then
+#: this much higher, on its own side of the contact point and then on the opposite side (turned
+#: 180 deg about the vertical). The iiwa on H1's suprapubic point needs 0.10 m out and 0.10 m up.
+BASE_EXTRA_REACH_M: tuple[float, ...] = (0.0, 0.05, 0.10, 0.15)
+BASE_EXTRA_HEIGHT_M: tuple[float, ...] = (0.0, 0.10)
 #: Admittance gain of the axial force loop, (m/s)/N, and the set point's speed limit, m/s.
 ADMITTANCE_M_PER_S_N = 0.004
 MAX_AXIAL_SPEED_M_S = 0.05
@@ -298,6 +309,14 @@ class ArmSimulator(ClientOwner):
             c.enableJointForceTorqueSensor(self.rig_id, self.sensor_joint, enableSensor=True)
             for j, q in zip(self.arm_joints, arm.rest_pose):
                 c.resetJointState(self.rig_id, j, q)
+            self._obstacle = scene.arm_obstacle()
+            self._links = None
+            if self._obstacle is not None:
+                names = {-1: c.getBodyInfo(self.rig_id)[0].decode()}
+                names.update({j: c.getJointInfo(self.rig_id, j)[12].decode() for j in range(c.getNumJoints(self.rig_id))})
+                self._links = LinkSamples(c, self.rig_id, skip=(self.sensor_joint,), names=names)
+                if base_offset_m is None:
+                    self._place_base(offset)
             self.reset(seed)
 
     # -- Gymnasium-style API -------------------------------------------------------------------
@@ -384,6 +403,7 @@ class ArmSimulator(ClientOwner):
         if not settled:
             raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps {where}")
         self._check_pose(np.asarray(pos), r_actual, line0 + axis * s, r, where, after="while pressing")
+        self._check_clearance(f"{where} while pressing")
         noisy = self.noise.apply(true, self._rng)
         return Reading(
             force_n=noisy.force_n,
@@ -401,12 +421,62 @@ class ArmSimulator(ClientOwner):
         )
 
     # -- internals --------------------------------------------------------------------------------
+    def _set_base(self, offset: np.ndarray) -> None:
+        self.base_position = self.scene.contact_point_m + offset
+        yaw = math.atan2(-offset[1], -offset[0])
+        self.base_orientation = tuple(self._client.getQuaternionFromEuler((0.0, 0.0, yaw)))
+        self._client.resetBasePositionAndOrientation(self.rig_id, self.base_position.tolist(), self.base_orientation)
+
+    def _place_base(self, offset: np.ndarray) -> None:
+        """Stand the base where the arm clears the body with the probe at the normal pose.
+
+        The arm's own offset put the Panda's base in the patient's hand at the suprapubic point
+        of H1 (13 mm deep); the candidates (:data:`BASE_EXTRA_REACH_M`, :data:`BASE_EXTRA_HEIGHT_M`,
+        each side) are tried in order.
+
+        Raises:
+            RobotError: no candidate reaches the normal pose with every link clear.
+        """
+        radial = offset[:2] / np.linalg.norm(offset[:2])
+        where = "at angles (0, 0) deg"
+        r = probe_rotation(0.0, 0.0, self.scene.nominal)
+        axis = r[:, 2]
+        line0 = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + self.control.standoff_m)
+        target = line0 + axis * self._approach(r, line0)
+        tried = []
+        for extra in BASE_EXTRA_REACH_M:
+            for rise in BASE_EXTRA_HEIGHT_M:
+                for side in (1.0, -1.0):
+                    candidate = np.array([*(side * (offset[:2] + extra * radial)), offset[2] + rise])
+                    self._set_base(candidate)
+                    try:
+                        self._solve_ik(target, quaternion_xyzw(r), r, where, teleport=True, margin_m=BASE_CLEARANCE_M)
+                    except ReachabilityError as exc:
+                        tried.append(f"{np.round(candidate, 3).tolist()} ({exc})")
+                        continue
+                    return
+        raise RobotError(
+            f"no base position beside the body lets the {self.arm.name} arm reach the normal pose clear of the body; tried {len(tried)}: "
+            + "; ".join(tried[:2])
+            + ("; ..." if len(tried) > 2 else "")
+        )
+
+    def _check_clearance(self, where: str, margin_m: float = -COLLISION_TOL_M) -> None:
+        """Raise :class:`ArmCollisionError` if a link is closer than ``margin_m`` to the body."""
+        if self._links is None:
+            return
+        d, link = self._links.clearance(self._obstacle)
+        if d < margin_m:
+            state = f"{-d * 1e3:.1f} mm inside the body" if d < 0 else f"{d * 1e3:.1f} mm from the body"
+            allowed = f"at least {margin_m * 1e3:.0f} mm clear" if margin_m > 0 else f"at most {-margin_m * 1e3:.0f} mm inside"
+            raise ArmCollisionError(f"the {self.arm.name} arm's link {link} would be {state} {where}; allowed: {allowed}")
+
     def _servo(self, q: list[float]) -> None:
         self._client.setJointMotorControlArray(
             self.rig_id, self.arm_joints, pybullet.POSITION_CONTROL, targetPositions=q, forces=[500.0] * len(q), positionGains=[0.3] * len(q)
         )
 
-    def _solve_ik(self, sensor_pos: np.ndarray, quat, r: np.ndarray, where: str, teleport: bool) -> list[float]:
+    def _solve_ik(self, sensor_pos: np.ndarray, quat, r: np.ndarray, where: str, teleport: bool, margin_m: float = -COLLISION_TOL_M) -> list[float]:
         """Joint angles that put the probe's sensor frame at ``sensor_pos`` with orientation ``r``.
 
         With ``teleport`` the joints are reset to the solution and the pose is checked against the
@@ -414,6 +484,8 @@ class ArmSimulator(ClientOwner):
         rest pose; when that ends at a joint limit or off the pose it starts again from the rest
         pose with one of the arm's roll joints turned (:data:`IK_RESTARTS`), since damped least
         squares from a single start misses poses the arm can reach (the Panda at (45, 37.5) deg).
+        On a body a solution with a link closer than ``margin_m`` to the skin or table (negative:
+        inside by at most that) is passed over for the next start (:class:`ArmCollisionError`).
         """
         c, rig = self._client, self.rig_id
         flange_pos = sensor_pos - r[:, 2] * self.arm.flange_offset_m
@@ -441,6 +513,7 @@ class ArmSimulator(ClientOwner):
                     raise ReachabilityError(f"the {self.arm.name} arm cannot reach the probe pose {where}: a joint is at its limit")
                 pos, orn = c.getLinkState(rig, self.sensor_joint, computeForwardKinematics=True)[4:6]
                 self._check_pose(np.asarray(pos), np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3), sensor_pos, r, where, after="")
+                self._check_clearance(where, margin_m)
                 return q
             except ReachabilityError as e:
                 first_error = first_error or e

@@ -82,6 +82,15 @@ class Scene(ABC):
         """
         return self.true_normal()
 
+    def arm_obstacle(self):
+        """What an arm must keep clear of besides its collision geometry in PyBullet, or ``None``.
+
+        ``None`` here: a phantom is whole in PyBullet, so the arm's links collide with it there. A
+        body is not (only the patch under the probe is): :class:`sim.body_scene.BodyScene`
+        returns its skin and table as a :class:`sim.clearance.BodyObstacle`.
+        """
+        return None
+
     @abstractmethod
     def _collision_shapes(self, client) -> list[tuple[int, tuple, tuple]]:
         """``[(collision shape id, base position, base orientation), ...]`` in ``client``."""

@@ -1,0 +1,132 @@
+"""How far an arm's links are from the body it scans, which PyBullet does not see whole.
+
+On a body only the skin patch under the probe is collision geometry (:mod:`sim.body_scene`): the
+whole 438 720-triangle skin as a concave mesh made every arm link's collision test dearer than
+the rest of the step. Nothing then stops an arm's base standing in the patient's hand, or its
+elbow dipping into the belly at a steep pose. This module measures that geometrically instead:
+points sampled on every link's collision shapes, placed by the arm's forward kinematics, against
+the skin's signed distance (nearest skin vertex, signed by its normal; the skin's vertices are
+2-3 mm apart, so the distance is good to about that) and against the table, a box.
+
+A point more than :data:`HORIZON_M` from the skin counts as clear at that distance; the
+checks only ask whether a link is inside, or within a margin.
+"""
+
+from __future__ import annotations
+
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from sim.engine import pybullet
+
+#: Distance beyond which a point is not measured (clear), metres.
+HORIZON_M = 0.05
+#: Points sampled on each collision shape of a link.
+SAMPLES_PER_SHAPE = 120
+
+# The skin's vertex tree takes about a second to build; the scenes of one body share it.
+_TREES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _skin_tree(skin: trimesh.Trimesh) -> tuple[cKDTree, np.ndarray, np.ndarray]:
+    if skin not in _TREES:
+        vertices = np.asarray(skin.vertices, dtype=float)
+        _TREES[skin] = (cKDTree(vertices), vertices, np.asarray(skin.vertex_normals, dtype=float))
+    return _TREES[skin]
+
+
+@dataclass
+class BodyObstacle:
+    """The skin and the table as a signed distance: positive outside, negative inside.
+
+    Attributes:
+        skin: the body's closed skin mesh, world frame, metres (outward normals).
+        boxes: axis-aligned boxes ``(lo, hi)`` (the table), world frame, metres.
+    """
+
+    skin: trimesh.Trimesh
+    boxes: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance of ``n x 3`` points to the nearest obstacle, capped at :data:`HORIZON_M`."""
+        tree, vertices, normals = _skin_tree(self.skin)
+        d, i = tree.query(points, distance_upper_bound=HORIZON_M)
+        near = np.isfinite(d)
+        out = np.full(len(points), HORIZON_M)
+        side = np.einsum("ij,ij->i", points[near] - vertices[i[near]], normals[i[near]])
+        out[near] = np.where(side < 0.0, -d[near], d[near])
+        for lo, hi in self.boxes:
+            # Inside the box: minus the distance to its nearest face; outside: the distance to it.
+            below, above = lo - points, points - hi
+            outside = np.linalg.norm(np.maximum(np.maximum(below, above), 0.0), axis=1)
+            inside = np.min(np.minimum(points - lo, hi - points), axis=1)
+            out = np.minimum(out, np.where(outside > 0.0, outside, -inside))
+        return out
+
+
+def _shape_points(geom: int, dims, mesh_file: bytes, n: int) -> np.ndarray | None:
+    if geom == pybullet.GEOM_MESH:
+        shape = trimesh.load(mesh_file.decode(), force="mesh")
+        shape.apply_scale(np.asarray(dims, dtype=float))
+    elif geom == pybullet.GEOM_BOX:
+        shape = trimesh.creation.box(extents=dims)
+    elif geom == pybullet.GEOM_CYLINDER:
+        shape = trimesh.creation.cylinder(radius=dims[1], height=dims[0])
+    elif geom == pybullet.GEOM_CAPSULE:
+        shape = trimesh.creation.capsule(radius=dims[1], height=dims[0])
+    elif geom == pybullet.GEOM_SPHERE:
+        shape = trimesh.creation.icosphere(radius=dims[0])
+    else:
+        return None
+    return trimesh.sample.sample_surface(shape, n, seed=0)[0]
+
+
+class LinkSamples:
+    """Points on the collision shapes of a multibody's links, in each link's frame.
+
+    Args:
+        client: the PyBullet client the body is in.
+        body_id: the multibody (the arm).
+        skip: link indices left out (the probe, which is meant to touch the skin).
+        names: a name per link index, for messages (``-1`` the base).
+    """
+
+    def __init__(self, client, body_id: int, skip: tuple[int, ...] = (), names: dict[int, str] | None = None) -> None:
+        self._client, self._body = client, body_id
+        self.names = names or {}
+        self.points: dict[int, np.ndarray] = {}
+        for link in range(-1, client.getNumJoints(body_id)):
+            if link in skip:
+                continue
+            pts = []
+            for shape in client.getCollisionShapeData(body_id, link):
+                p = _shape_points(shape[2], shape[3], shape[4], SAMPLES_PER_SHAPE)
+                if p is not None:
+                    r = np.asarray(client.getMatrixFromQuaternion(shape[6])).reshape(3, 3)
+                    pts.append(p @ r.T + np.asarray(shape[5]))
+            if pts:
+                self.points[link] = np.vstack(pts)
+
+    def world(self) -> dict[int, np.ndarray]:
+        """The points in the world frame, at the body's current joint state."""
+        c, out = self._client, {}
+        for link, p in self.points.items():
+            if link == -1:
+                pos, orn = c.getBasePositionAndOrientation(self._body)
+            else:
+                pos, orn = c.getLinkState(self._body, link, computeForwardKinematics=True)[4:6]
+            out[link] = p @ np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3).T + np.asarray(pos)
+        return out
+
+    def clearance(self, obstacle: BodyObstacle) -> tuple[float, str]:
+        """The smallest signed distance of any link to the obstacle, metres, and that link's name."""
+        best, name = HORIZON_M, ""
+        for link, p in self.world().items():
+            d = float(obstacle.signed_distance(p).min())
+            if d < best:
+                best, name = d, self.names.get(link, f"link {link}")
+        return best, name

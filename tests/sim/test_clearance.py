@@ -1,0 +1,82 @@
+"""Tests of sim/clearance.py and of the arm keeping clear of the body (sim/robot.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+from sim.clearance import HORIZON_M, BodyObstacle
+
+
+def test_the_skin_distance_is_signed_by_the_outward_normal():
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.2)  # vertices about 4 mm apart
+    obstacle = BodyObstacle(skin=sphere)
+    directions = trimesh.sample.sample_surface_sphere(50, seed=1)
+    for depth in (-0.02, -0.01, 0.01, 0.02):
+        d = obstacle.signed_distance(directions * (0.2 + depth))
+        np.testing.assert_allclose(d, depth, atol=0.003)
+    assert np.all(obstacle.signed_distance(directions * 0.5) == HORIZON_M)  # beyond the horizon: clear
+
+
+def test_a_box_counts_inside_and_outside():
+    far_skin = trimesh.creation.icosphere(radius=0.1).apply_translation((10.0, 0.0, 0.0))
+    obstacle = BodyObstacle(skin=far_skin, boxes=((np.array([-1.0, -0.4, -0.05]), np.array([1.0, 0.4, 0.0])),))
+    points = np.array([[0.0, 0.0, -0.01], [0.0, 0.39, -0.025], [0.0, 0.0, 0.02], [0.0, 0.5, 0.0]])
+    np.testing.assert_allclose(obstacle.signed_distance(points), [-0.01, -0.01, 0.02, 0.05], atol=1e-12)
+
+
+def test_a_phantom_has_no_obstacle_beyond_its_physics():
+    from sim.scenes import PlanarPhantom
+
+    assert PlanarPhantom().arm_obstacle() is None
+
+
+@pytest.fixture(scope="module")
+def h1(bodies):
+    return bodies["H1"]
+
+
+def test_the_arm_stands_clear_of_the_body_where_its_own_offset_would_not(h1):
+    from sim.body_scene import BodyScene
+    from sim.probes import get_probe
+    from sim.robot import BASE_CLEARANCE_M, ArmSimulator, get_arm
+
+    arm = get_arm("panda")
+    scene = BodyScene(body=h1, region="suprapubic")
+    # Where the arm's own offset stands, its base is in the patient's hand (see _place_base).
+    fixed = ArmSimulator(scene, get_probe("linear"), arm, base_offset_m=arm.base_offset_m)
+    try:
+        fixed.measure(0.0, 0.0)
+        inside, link = fixed._links.clearance(fixed._obstacle)
+    except Exception as exc:  # the reading itself is refused for it
+        inside, link = -1.0, str(exc)
+    finally:
+        fixed.close()
+    assert inside < 0.0, link
+    placed = ArmSimulator(scene, get_probe("linear"), arm)
+    try:
+        offset = placed.base_position - scene.contact_point_m
+        assert not np.allclose(offset, arm.base_offset_m)
+        reading = placed.measure(0.0, 0.0)
+        assert reading.contact and abs(reading.force_n[2] - 5.0) < 0.2
+        clear, link = placed._links.clearance(placed._obstacle)
+        assert clear >= BASE_CLEARANCE_M - 0.003, (clear, link)  # pressing moves the arm by millimetres
+    finally:
+        placed.close()
+
+
+def test_a_pose_that_puts_a_link_into_the_body_is_refused(h1):
+    from sim.body_scene import BodyScene
+    from sim.errors import ArmCollisionError, ReachabilityError
+    from sim.probes import get_probe
+    from sim.robot import ArmSimulator, get_arm
+
+    sim = ArmSimulator(BodyScene(body=h1, region="suprapubic"), get_probe("linear"), get_arm("panda"))
+    try:
+        with pytest.raises(ArmCollisionError, match=r"link panda_link\d would be [\d.]+ mm inside the body at angles \(0, 45\) deg") as info:
+            sim.measure(0, 45)  # the elbow dips into the belly
+        assert isinstance(info.value, ReachabilityError)  # a failed reading the loops skip
+        assert sim.measure(0, 15).contact  # and the simulator goes on
+    finally:
+        sim.close()
