@@ -8,6 +8,7 @@ descriptors 1 and 2 pointed at /dev/null.
 
 from __future__ import annotations
 
+import ctypes
 import os
 import sys
 from contextlib import contextmanager
@@ -23,11 +24,20 @@ GRAVITY = np.array([0.0, 0.0, -9.81])
 r"""World gravity, m/s^2 (z up)."""
 
 
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)``: write out C stdio's buffers, where the C library has one to call."""
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no process-wide C library handle (Windows)
+        pass
+
+
 @contextmanager
 def _silenced_fds():
     """Point the process's stdout and stderr at /dev/null (C-level prints included)."""
     sys.stdout.flush()
     sys.stderr.flush()
+    _flush_c_stdio()
     saved = [os.dup(1), os.dup(2)]
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
@@ -35,6 +45,9 @@ def _silenced_fds():
         os.dup2(devnull, 2)
         yield
     finally:
+        # On a pipe C's stdout is block-buffered: PyBullet's "argv[0]=" sat in the buffer and came
+        # out after fd 1 was restored, into --json output (hidden where PYTHONUNBUFFERED is set).
+        _flush_c_stdio()
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
         for fd in (*saved, devnull):

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 from sim.engine import ClientOwner, connect, pybullet
 
 
@@ -52,3 +57,14 @@ def test_a_simulator_whose_scene_fails_to_build_leaves_no_client(monkeypatch) ->
         error = exc
     assert "no collision geometry" in str(error)
     assert len(made) == 1 and not pybullet.isConnected(physicsClientId=made[0]._client)
+
+
+def test_a_connection_prints_nothing_on_a_piped_stdout() -> None:
+    # On a pipe C's stdout is block-buffered unless PYTHONUNBUFFERED is set (as it is in many CI
+    # shells): PyBullet's "argv[0]=" then reached the output after the redirect, breaking --json.
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    env["PYTHONPATH"] = str(Path(__file__).resolve().parents[2])
+    code = "import sim.engine as e; c = e.connect(); c.disconnect(); e.connect(); print('{}')"
+    proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == "{}\n" and proc.stderr == ""
