@@ -438,12 +438,16 @@ def run_bo(
             x_next = random_pose()
         else:
             start = time.perf_counter()
-            acqf = build_acquisition(acquisition, model, train_X, train_Y, bounds, **options)
-            if prior is not None:
-                acqf = prior.guide(acqf, len(history))
-            x_next = maximize_acquisition(
-                checked_acquisition(acqf, acquisition), bounds, seed=_seed_for(seed, "acq", iteration)
-            )
+            # A plug-in's build may draw (qMES's max values, an unseeded sampler, qLogNEI's
+            # baseline pruning): seeded here, and the caller's generator left as it was.
+            with torch.random.fork_rng():
+                torch.manual_seed(_seed_for(seed, "acq", iteration))
+                acqf = build_acquisition(acquisition, model, train_X, train_Y, bounds, **options)
+                if prior is not None:
+                    acqf = prior.guide(acqf, len(history))
+                x_next = maximize_acquisition(
+                    checked_acquisition(acqf, acquisition), bounds, seed=_seed_for(seed, "acq", iteration)
+                )
             timings["acq_s"].append(time.perf_counter() - start)
             failed_X = [e.x_deg for e in history if e.failed is not None]
             if any(float((x_next - x).norm()) < _REPEAT_TOL_DEG for x in failed_X):

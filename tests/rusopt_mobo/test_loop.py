@@ -86,6 +86,24 @@ def test_same_seed_same_history_even_with_the_global_rng_disturbed():
     assert other.history != first.history
 
 
+def test_a_stochastic_plugin_repeats_for_the_same_seed_and_leaves_the_global_rng(plugin_names):
+    from botorch.acquisition import qNoisyExpectedImprovement
+
+    def qnei(model, train_X, train_Y, bounds, **options):
+        # No sampler given: BoTorch's default one draws from the global generator.
+        return qNoisyExpectedImprovement(model, X_baseline=train_X, prune_baseline=True)
+
+    register_acquisition("test_qnei_unseeded", qnei)
+    plugin_names.append("test_qnei_unseeded")
+    runs = []
+    for disturb in (1, 2):
+        torch.manual_seed(disturb)
+        before = torch.random.get_rng_state()
+        runs.append(run_bo(noisy_quadratic(OPT_2D), SPACE_2D, budget=8, n_init=3, acquisition="test_qnei_unseeded", seed=3))
+        assert torch.equal(torch.random.get_rng_state(), before)
+    assert runs[0].history == runs[1].history
+
+
 def test_failed_evaluations_are_recorded_and_not_trained_on():
     def objective(x_deg):
         x = float(x_deg)
