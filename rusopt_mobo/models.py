@@ -13,18 +13,22 @@ import math
 from typing import Any, Callable, Mapping
 
 from botorch.fit import fit_gpytorch_mll
-from botorch.models import SingleTaskGP
+from botorch.models import ModelListGP, SingleTaskGP
+from botorch.models.fully_bayesian import AbstractFullyBayesianSingleTaskGP
 from botorch.models.model import Model
 from botorch.models.transforms.input import Normalize
 from botorch.models.transforms.outcome import Standardize
 from gpytorch.constraints import GreaterThan
 from gpytorch.kernels import RBFKernel, ScaleKernel
 from gpytorch.likelihoods import GaussianLikelihood
+from gpytorch.likelihoods.gaussian_likelihood import _GaussianLikelihoodBase
 from gpytorch.means import Mean
-from gpytorch.mlls import ExactMarginalLogLikelihood
+from gpytorch.mlls import ExactMarginalLogLikelihood, SumMarginalLogLikelihood
+from gpytorch.models import ExactGP
 from gpytorch.priors import GammaPrior, LogNormalPrior
 from torch import Tensor
 
+from rusopt_mobo.errors import InvalidArgumentError, one_line
 from rusopt_mobo.fitting import analytic_map_fit, lean_mll_closure
 
 ModelFactory = Callable[[Tensor, Tensor, Tensor], Model]
@@ -87,8 +91,15 @@ def paper_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor, mean_module: Mean
 def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: bool = True) -> Model:
     r"""Fit a GP's hyper-parameters by L-BFGS-B on the exact log marginal likelihood.
 
+    The model a factory returns decides how: an exact GP with a Gaussian likelihood (the
+    default models) by the exact marginal likelihood; a ``ModelListGP`` by the sum of its
+    members' (``SumMarginalLogLikelihood``); a fully Bayesian GP (SAAS) is taken as its factory
+    fitted it (``fit_fully_bayesian_model_nuts`` there), or fitted by NUTS here with BoTorch's
+    defaults if it was not (which needs NumPyro).
+
     Args:
-        model: an exact GP (e.g. from :func:`paper_gp`).
+        model: an exact GP (e.g. from :func:`paper_gp`), a ``ModelListGP`` of exact GPs, or a
+            fully Bayesian GP.
         warm_start: optionally, a previous model's ``state_dict()``. Its hyper-parameters
             (the model's trainable parameters, where names and shapes match) become the
             starting point of this fit, which usually converges in fewer steps. Buffers such as
@@ -103,15 +114,18 @@ def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: b
 
     Raises:
         botorch.exceptions.ModelFittingError: if every fitting attempt fails.
+        InvalidArgumentError: a model none of the above covers (not an exact GP, a likelihood
+            that is not Gaussian), or an unfitted fully Bayesian GP without NumPyro.
     """
-    if warm_start is not None:
-        own = dict(model.named_parameters())
-        hyper = {
-            key: value
-            for key, value in warm_start.items()
-            if key in own and own[key].shape == value.shape
-        }
-        model.load_state_dict(hyper, strict=False)
+    if isinstance(model, AbstractFullyBayesianSingleTaskGP):
+        return _fit_fully_bayesian(model)
+    if isinstance(model, ModelListGP):
+        _check_exact(model.models, "a ModelListGP member")
+        _warm_start(model, warm_start)
+        fit_gpytorch_mll(SumMarginalLogLikelihood(model.likelihood, model))
+        return model
+    _check_exact([model], "the model")
+    _warm_start(model, warm_start)
     mll = ExactMarginalLogLikelihood(model.likelihood, model)
     mll.train()
     # The same objective and optimiser with a closed-form gradient where the model allows
@@ -121,6 +135,45 @@ def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: b
         return model
     fit_gpytorch_mll(mll, closure=lean_mll_closure(mll) if lean else None)
     return model
+
+
+def _check_exact(models, what: str) -> None:
+    for m in models:
+        if not isinstance(m, ExactGP) or not isinstance(getattr(m, "likelihood", None), _GaussianLikelihoodBase):
+            likelihood = type(getattr(m, "likelihood", None)).__name__
+            raise InvalidArgumentError(
+                f"cannot fit {what}, a {type(m).__name__} with a {likelihood}: the loops fit exact GPs "
+                "with a Gaussian likelihood, ModelListGPs of them and fully Bayesian GPs"
+            )
+
+
+def _fit_fully_bayesian(model: AbstractFullyBayesianSingleTaskGP) -> AbstractFullyBayesianSingleTaskGP:
+    try:
+        model._check_if_fitted()
+        return model.eval()  # the factory ran NUTS: refitting by the marginal likelihood would drop its samples
+    except RuntimeError:
+        pass
+    try:
+        from botorch.fit import fit_fully_bayesian_model_nuts
+
+        fit_fully_bayesian_model_nuts(model, disable_progbar=True)
+    except ImportError as exc:
+        raise InvalidArgumentError(
+            f"a fully Bayesian {type(model).__name__} needs NumPyro for its NUTS fit ({one_line(exc)}); "
+            "install numpyro or fit it in the model factory"
+        ) from exc
+    return model.eval()
+
+
+def _warm_start(model: Model, warm_start: Mapping[str, Any] | None) -> None:
+    if warm_start is not None:
+        own = dict(model.named_parameters())
+        hyper = {
+            key: value
+            for key, value in warm_start.items()
+            if key in own and own[key].shape == value.shape
+        }
+        model.load_state_dict(hyper, strict=False)
 
 
 def multi_output_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor) -> SingleTaskGP:

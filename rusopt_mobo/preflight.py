@@ -20,7 +20,7 @@ from torch import Tensor
 
 from rusopt_mobo.acquisition import build_acquisition, checked_acquisition
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, RusoptError, one_line
-from rusopt_mobo.models import ModelFactory
+from rusopt_mobo.models import ModelFactory, fit_model
 from rusopt_mobo.prior_guided import PriorGuidance
 
 
@@ -53,15 +53,18 @@ def preflight(
         options: every option the loop passes to its factory (a multi-objective loop's
             ``ref_point``, ``objective`` and ``constraints`` included; the placeholder values
             lie in ``[-1, 1]``, so a reference point still to be inferred can be ``-2``).
-        model_factory: ``(train_X, train_Y, bounds) -> Model``, unfitted.
+        model_factory: ``(train_X, train_Y, bounds) -> Model``, unfitted (or fitted, for a
+            fully Bayesian model: :func:`~rusopt_mobo.models.fit_model`); fitted here as the loops
+            fit it.
         bounds: ``2 x d`` search bounds, degrees.
         n_outcomes: the number of modelled outcomes (1 for :func:`rusopt_mobo.run_bo`).
         prior: the run's piBO guidance, if any.
 
     Raises:
-        InvalidArgumentError: if ``model_factory`` raises or returns something that is not a
-            BoTorch ``Model``.
-        AcquisitionError: a bad option value, or a prior with a signed acquisition.
+        InvalidArgumentError: if ``model_factory`` raises, returns something that is not a
+            BoTorch ``Model``, or a model that cannot be fitted.
+        AcquisitionError: a bad option value, a built-in acquisition that cannot be built on the
+            model, or a prior with a signed acquisition.
         PluginError: a plug-in factory or its acquisition breaks the contract.
     """
     X, Y = placeholder_data(bounds, n_outcomes)
@@ -79,7 +82,24 @@ def preflight(
             raise InvalidArgumentError(
                 f"model_factory must return a botorch Model; got {type(model).__name__}"
             )
-        acqf = build_acquisition(acquisition, model, X, Y, bounds, **options)
+        try:
+            # The loops refit every model they are given: a model they cannot fit (a ModelListGP
+            # member with another likelihood, a float model on double data) shows here.
+            model = fit_model(model)
+        except RusoptError:
+            raise
+        except Exception as exc:
+            raise InvalidArgumentError(
+                f"the model_factory's {type(model).__name__} cannot be fitted on 3 placeholder points: {one_line(exc)}"
+            ) from exc
+        try:
+            acqf = build_acquisition(acquisition, model, X, Y, bounds, **options)
+        except RusoptError:
+            raise
+        except Exception as exc:  # a built-in on a model it does not take (the plug-ins' are PluginErrors)
+            raise AcquisitionError(
+                f"acquisition {acquisition!r} cannot be built on the model_factory's {type(model).__name__}: {one_line(exc)}"
+            ) from exc
         if prior is not None:
             acqf = prior.guide(acqf, X.shape[0])
         try:

@@ -21,6 +21,18 @@ from rusopt_mobo.priors import fit_gaussian_prior
 SPACE = SearchSpace("in-plane", (-15.0, 15.0))
 
 
+def _variational(X, Y, b):
+    from botorch.models import SingleTaskVariationalGP
+
+    return SingleTaskVariationalGP(X, Y)
+
+
+def _float_gp(X, Y, b):
+    from botorch.models import SingleTaskGP
+
+    return SingleTaskGP(X.float(), Y.float())
+
+
 class _Counting:
     """A parabola that counts its calls: a reading taken is a reading that cost something."""
 
@@ -40,6 +52,8 @@ class _Counting:
         (dict(acquisition="paper_ei", acquisition_options={"xi": float("nan")}), AcquisitionError, "xi of acquisition 'paper_ei'"),
         (dict(model_factory=lambda X, Y, b: None), InvalidArgumentError, "model_factory must return a botorch Model; got NoneType"),
         (dict(model_factory=lambda X, Y, b: 1 / 0), InvalidArgumentError, "model_factory failed on 3 placeholder points: ZeroDivisionError"),
+        # Fitted by the exact marginal likelihood in the loop, which an approximate GP does not have.
+        (dict(model_factory=_variational), InvalidArgumentError, "cannot fit the model, a SingleTaskVariationalGP"),
     ],
 )
 def test_run_bo_fails_before_the_first_reading(kwargs, error, fragment):
@@ -55,6 +69,7 @@ def test_run_bo_fails_before_the_first_reading(kwargs, error, fragment):
         (dict(acquisition_options={"mc_samples": 0}), AcquisitionError, "mc_samples of acquisition 'qlognehvi' must be an integer >= 1"),
         (dict(acquisition="qlognparego", acquisition_options={"weights": [1.0, -1.0]}), AcquisitionError, "weights of acquisition 'qlognparego'"),
         (dict(grid_points=1), InvalidArgumentError, "grid_points must be an integer >= 2"),
+        (dict(model_factory=_float_gp), AcquisitionError, "acquisition 'qlognehvi' cannot be built on the model_factory's SingleTaskGP"),
     ],
 )
 def test_run_mobo_fails_before_the_first_reading(kwargs, error, fragment):
@@ -122,3 +137,21 @@ def test_the_trial_build_does_not_change_a_run(monkeypatch):
     monkeypatch.setattr(loop, "preflight", lambda *a, **k: None)
     without = run_bo(objective, space, budget=7, acquisition="logei", seed=3)
     assert with_trial.history == without.history
+
+
+def test_run_mobo_takes_a_model_list_and_fits_each_member():
+    from botorch.models import ModelListGP, SingleTaskGP
+    from botorch.models.transforms import Normalize, Standardize
+
+    def model_list(X, Y, b):
+        return ModelListGP(*[
+            SingleTaskGP(X, Y[:, i : i + 1], input_transform=Normalize(1, bounds=b), outcome_transform=Standardize(1))
+            for i in range(Y.shape[-1])
+        ])
+
+    result = run_mobo(_Counting(outcomes=2), SPACE, outcomes=("a", "b"), budget=7, model_factory=model_list, seed=0)
+    assert isinstance(result.model, ModelListGP) and len(result.history) == 7
+    # Fitted: the members' length-scales moved off their common initial value, each its own way.
+    scales = [m.covar_module.lengthscale.detach().item() for m in result.model.models]
+    init = SingleTaskGP(result.train_X, result.train_Y[:, :1]).covar_module.lengthscale.detach().item()
+    assert all(abs(v - init) > 1e-3 for v in scales) and abs(scales[0] - scales[1]) > 1e-6
