@@ -105,7 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     out = prepare_out(args.out, "benchmark")
     configs = study_plan(settings, args.quick, sections, tuple(args.peers))
     with ResultStore(os.path.join(out, STORE_FILE), study="benchmark", protocol_version=PROTOCOL_VERSION) as store:
-        stats = run_study(run_benchmark_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="benchmark runs")
+        stats = run_study(run_benchmark_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="benchmark runs", retry_failed=args.retry_failed)
         # Timed after the runs, in this process alone, so that the two loops share the machine's state.
         repeats = args.overhead_repeats if args.overhead_repeats is not None else (2 if args.quick else 3)
         overhead = measure_overhead((10, 50) if args.quick else (10, 20, 30, 50), (1,) if args.quick else (1, 2), repeats) if repeats else None

@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = settings_from_args(args)
     out = prepare_out(args.out, "pareto")
     plugins = list(args.plugin)
-    common = {"executor": args.executor, "workers": args.workers, "address": args.address, "quiet": args.json}
+    common = {"executor": args.executor, "workers": args.workers, "address": args.address, "quiet": args.json, "retry_failed": args.retry_failed}
     with ResultStore(os.path.join(out, STORE_FILE), study="pareto", protocol_version=PROTOCOL_VERSION) as store:
         # Phase 1: the reference sweep, which fixes the reference point for every run.
         sweep_cfg = sweep_config(settings)
@@ -163,8 +163,15 @@ def main(argv: list[str] | None = None) -> int:
         flat = [c for cs in configs.values() for c in cs]
         s2 = run_study(run_pareto_config, flat, store, desc="pareto runs", **common)
         runs = {m: [r for r in (_stored(store, c, required=False) for c in cs) if r is not None] for m, cs in configs.items()}
+        failures = [
+            {"method": m, "seed": c["seed"], "error": row.error}
+            for m, cs in configs.items()
+            for c in cs
+            if (row := store.get(run_key(c))) is not None and row.status == "failed"
+        ]
     extra = {
         "runs": {"total": s1.total + s2.total, "reused_from_store": s1.reused + s2.reused, "ran": s1.ran + s2.ran, "failed": s1.failed + s2.failed},
+        "failed_runs": failures,
         "executor": args.executor,
         "command": _command(argv),
     }
@@ -184,6 +191,15 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps(summary))
     else:
         _print_table(summary, out)
+    broken = [f for f in failures if f["method"] in settings.plugin_methods and str(f["error"]).startswith("PluginError")]
+    if broken:
+        # A broken plug-in is bad input, as in studies.normalize, but only once every other run
+        # is computed and written: the results are kept, and --retry-failed reruns these.
+        first = broken[0]
+        raise StudyError(
+            f"{len(broken)} run(s) of plug-in method(s) {', '.join(sorted({f['method'] for f in broken}))} failed "
+            f"(seed {first['seed']}: {first['error']}); the other results are in {out}; fix the plug-in and rerun with --retry-failed"
+        )
     return 0
 
 
@@ -247,6 +263,8 @@ def _print_table(summary: dict, out: str) -> None:
         print(f"  {name:12s} final hypervolume {f['mean']:.4g} +/- {f['sd']:.2g} ({f['n']} seeds)   log10 HV difference {m['log_hypervolume_difference'][-1]:.2f}")
     for key, c in summary["comparisons"].items():
         print(f"  {key}: {c['difference_mean']:+.4g}, higher on {c['seeds_won']}/{c['seeds']} seeds")
+    for f in summary.get("failed_runs", []):
+        print(f"  failed: {f['method']} seed {f['seed']}: {f['error']}")
     r = summary["runs"]
     print(f"{r['total']} entries ({r['reused_from_store']} from the store, {r['ran']} run now, {r['failed']} failed) in {summary['wall_s']} s; outputs in {out}")
 

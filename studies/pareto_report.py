@@ -164,6 +164,10 @@ def render_report(summary: dict[str, Any], protocol_doc: str, command: str, figu
             f"| {name} | {f['mean']:.4g} ± {f['sd']:.2g} | {f['n']} | {m['log_hypervolume_difference'][-1]:.2f} | "
             f"{m['failed_evaluations']} / {m['infeasible_evaluations']} |"
         )
+    failed = summary.get("failed_runs", [])
+    if failed:
+        lines += ["", f"**{len(failed)} run(s) failed** and are left out of the table and the figures:", ""]
+        lines += [f"- {f['method']}, seed {f['seed']}: {f['error']}" for f in failed]
     lines.append("")
     for key, c in summary["comparisons"].items():
         lines.append(f"- {key}: mean difference {c['difference_mean']:+.4g}, higher on {c['seeds_won']} of {c['seeds']} seeds.")

@@ -173,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     prepare_out(args.out, "priors")
     with ResultStore(os.path.join(args.out, STORE_FILE), study="priors", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(
-            run_prior_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="priors"
+            run_prior_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="priors", retry_failed=args.retry_failed
         )
         rows = [store.get(run_key(c)) for c in configs]
     runs = [(c, r.result) for c, r in zip(configs, rows) if r is not None and r.status == "ok"]

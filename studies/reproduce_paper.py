@@ -84,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             address=args.address,
             quiet=args.json,
             desc="reproduce_paper runs",
+            retry_failed=args.retry_failed,
         )
         extra = {
             "runs": {"total": stats.total, "reused_from_store": stats.reused, "ran": stats.ran, "failed": stats.failed},

@@ -53,6 +53,7 @@ def run_study(
     quiet: bool = False,
     desc: str = "runs",
     on_outcome: Callable[[Outcome], None] | None = None,
+    retry_failed: bool = False,
 ) -> StudyStats:
     """Compute every configuration not yet in ``store`` and store each as it finishes.
 
@@ -64,6 +65,8 @@ def run_study(
         quiet: no progress bar (``--json``).
         desc: the progress bar's label.
         on_outcome: called with each new outcome after it is stored.
+        retry_failed: compute the runs stored as failed again (``--retry-failed``: after a
+            fixed plug-in, say); otherwise they are reused as stored.
 
     Returns:
         The counts of :class:`StudyStats`.
@@ -72,7 +75,7 @@ def run_study(
     for config in configs:
         key = run_key(config)
         tasks.setdefault(key, Task(key, config))
-    done = store.keys()
+    done = store.keys(status="ok") if retry_failed else store.keys()
     todo = [t for k, t in tasks.items() if k not in done]
     reused = len(tasks) - len(todo)
     failed = 0

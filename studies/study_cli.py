@@ -17,10 +17,13 @@ from studies.executors import DEFAULT_EXECUTOR, EXECUTORS
 
 
 def add_executor_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """Add ``--executor``, ``--workers`` and ``--address`` (see :mod:`studies.executors`)."""
+    """Add ``--executor``, ``--workers``, ``--address`` (see :mod:`studies.executors`) and ``--retry-failed``."""
     parser.add_argument("--executor", choices=EXECUTORS, default=DEFAULT_EXECUTOR, help=f"how runs are executed (default: {DEFAULT_EXECUTOR})")
     parser.add_argument("--workers", type=positive_int, default=None, help="parallel workers (default: the usable CPUs)")
     parser.add_argument("--address", default=None, help="an existing Ray cluster's address (with --executor ray)")
+    parser.add_argument(
+        "--retry-failed", action="store_true", help="run again the runs the store holds as failed (default: reuse them as stored)"
+    )
 
 
 def check_executor_arguments(args: argparse.Namespace) -> None:

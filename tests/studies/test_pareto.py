@@ -111,6 +111,45 @@ def test_small_study_with_a_plugin_writes_every_output_and_resumes(tmp_path):
     assert resumed["methods"] == summary["methods"]
 
 
+FLAKY_PLUGIN = '''
+"""A plug-in that breaks once the run has 6 points, unless FIXED is set (a lab fixing its code)."""
+import os
+from rusopt_mobo import register_acquisition
+from rusopt_mobo.acquisition import qlognehvi
+
+
+def flaky(model, train_X, train_Y, bounds, *, ref_point, objective, constraints):
+    if train_X.shape[0] >= 6 and not os.environ.get("FIXED"):
+        raise RuntimeError("simulated Cholesky failure")
+    return qlognehvi(model, train_X, train_Y, bounds, ref_point=ref_point, objective=objective, constraints=constraints)
+
+
+register_acquisition("flaky", flaky, multi_objective=True)
+'''
+
+
+def test_a_plugin_that_breaks_mid_run_is_exit_2_after_the_other_results_are_written(tmp_path, monkeypatch):
+    (tmp_path / "lab_flaky.py").write_text(FLAKY_PLUGIN)
+    out = tmp_path / "out"
+    args = ["--out", out, "--budget", "7", "--seeds", "1", "--sweep-points", "5", "--methods", "sobol",
+            "--plugin", "lab_flaky", "--acquisition", "flaky", "--executor", "serial", "--json"]
+    proc = run_pareto(tmp_path, *args)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    line = proc.stderr.splitlines()[-1]  # after BoTorch's and linear_operator's warnings
+    assert line.startswith(PREFIX) and "1 run(s) of plug-in method(s) flaky failed" in line and "--retry-failed" in line
+    summary = json.loads((out / "summary.json").read_text())  # written before the error
+    assert set(summary["methods"]) == {"sobol"} and summary["failed_runs"][0]["method"] == "flaky"
+    assert "simulated Cholesky failure" in (out / "report.md").read_text()
+    # Fixed: a plain rerun reuses the stored failure; --retry-failed computes it.
+    monkeypatch.setenv("FIXED", "1")
+    assert run_pareto(tmp_path, *args).returncode == 2
+    retried = run_pareto(tmp_path, *args, "--retry-failed")
+    assert retried.returncode == 0, retried.stderr[-3000:]
+    summary = json.loads(retried.stdout)
+    assert set(summary["methods"]) == {"sobol", "flaky"} and summary["failed_runs"] == []
+    assert summary["runs"]["ran"] == 1
+
+
 @pytest.mark.slow
 def test_quick_study_end_to_end(tmp_path):
     proc = run_pareto(tmp_path, "--quick", "--out", tmp_path / "q", "--json", "--workers", "2")
