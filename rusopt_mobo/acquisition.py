@@ -389,6 +389,11 @@ def _is_builtin(factory: AcquisitionFactory) -> bool:
     return any(factory is f for f in _BUILTIN_FACTORIES)
 
 
+def is_builtin_acquisition(name: str) -> bool:
+    r"""Whether ``name`` is registered to one of the package's own factories (not a plug-in)."""
+    return name in _REGISTRY and _is_builtin(_REGISTRY[name])
+
+
 def check_acquisition_options(
     name: str, options: Mapping[str, Any], *, multi_objective: bool | None = False
 ) -> AcquisitionFactory:
@@ -446,6 +451,24 @@ def check_acquisition_options(
             f"bounds) and option(s) {', '.join(sorted(options)) or 'none'}: {exc}"
         ) from None
     return factory
+
+
+def set_pending(acqf: AcquisitionFunction, X_pending: Tensor, name: str) -> None:
+    r"""``acqf.set_X_pending(X_pending)``, or a one-line error naming the acquisition.
+
+    A loop with ``q >= 2`` selects its batch greedily and tells each new acquisition the points
+    already chosen; BoTorch's analytic acquisitions refuse them.
+
+    Raises:
+        AcquisitionError: the acquisition does not take pending points.
+    """
+    try:
+        acqf.set_X_pending(X_pending)
+    except Exception as exc:
+        raise AcquisitionError(
+            f"acquisition {name!r} does not take pending points, which q >= 2 needs "
+            f"(use a Monte Carlo acquisition or q = 1): {one_line(exc)}"
+        ) from exc
 
 
 def build_acquisition(

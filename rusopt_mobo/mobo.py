@@ -38,9 +38,11 @@ from rusopt_mobo.acquisition import (
     build_acquisition,
     check_acquisition_options,
     checked_acquisition,
+    is_builtin_acquisition,
     maximize_acquisition,
+    set_pending,
 )
-from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
+from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, PluginError
 from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp
 from rusopt_mobo.preflight import preflight
 from rusopt_mobo.pareto import as_ref_point, hypervolume_trace, infer_ref_point, pareto_front
@@ -438,6 +440,7 @@ def run_mobo(
         space.bounds_deg,
         n_outcomes=len(modelled),
         prior=prior,
+        pending=q > 1,
     )
 
     bounds = space.bounds_deg
@@ -511,17 +514,23 @@ def run_mobo(
                         acquisition, model, train_X, train_Y, bounds, **loop_options, **options
                     )
                     if batch:
-                        acqf.set_X_pending(torch.stack(batch))
+                        set_pending(acqf, torch.stack(batch), acquisition)
                     if prior is not None:
                         acqf = prior.guide(acqf, len(history))
-                    batch.append(
-                        maximize_acquisition(
-                            checked_acquisition(acqf, acquisition),
-                            bounds,
-                            grid_points=grid_points,
-                            seed=_seed_for(seed, f"max{j}", iteration),
-                        )
+                    x = maximize_acquisition(
+                        checked_acquisition(acqf, acquisition),
+                        bounds,
+                        grid_points=grid_points,
+                        seed=_seed_for(seed, f"max{j}", iteration),
                     )
+                    if any(float((x - b).norm()) < _REPEAT_TOL_DEG for b in batch) and not is_builtin_acquisition(acquisition):
+                        # An acquisition that takes pending points must not propose one again.
+                        raise PluginError(
+                            f"acquisition plug-in {acquisition!r} proposed a pending point again "
+                            f"({[round(v, 3) for v in x.tolist()]} deg): it ignores X_pending, so q = {q} would "
+                            "repeat readings; use q = 1 or make its forward use self.X_pending"
+                        )
+                    batch.append(x)
             timings["acq_s"].append(time.perf_counter() - start)
             failed_X = [e.x_deg for e in history if e.values is None]
             batch = [

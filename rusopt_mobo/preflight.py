@@ -18,7 +18,7 @@ import torch
 from botorch.models.model import Model
 from torch import Tensor
 
-from rusopt_mobo.acquisition import build_acquisition, checked_acquisition
+from rusopt_mobo.acquisition import build_acquisition, checked_acquisition, set_pending
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, RusoptError, one_line
 from rusopt_mobo.models import ModelFactory, fit_model
 from rusopt_mobo.prior_guided import PriorGuidance
@@ -45,6 +45,7 @@ def preflight(
     *,
     n_outcomes: int = 1,
     prior: PriorGuidance | None = None,
+    pending: bool = False,
 ) -> None:
     r"""Build the model and the (prior-guided) acquisition once on placeholder data.
 
@@ -59,6 +60,7 @@ def preflight(
         bounds: ``2 x d`` search bounds, degrees.
         n_outcomes: the number of modelled outcomes (1 for :func:`rusopt_mobo.run_bo`).
         prior: the run's piBO guidance, if any.
+        pending: the loop will give the acquisition pending points (``q >= 2``): try that too.
 
     Raises:
         InvalidArgumentError: if ``model_factory`` raises, returns something that is not a
@@ -100,6 +102,8 @@ def preflight(
             raise AcquisitionError(
                 f"acquisition {acquisition!r} cannot be built on the model_factory's {type(model).__name__}: {one_line(exc)}"
             ) from exc
+        if pending:
+            set_pending(acqf, X[:1], acquisition)
         if prior is not None:
             acqf = prior.guide(acqf, X.shape[0])
         try:

@@ -19,8 +19,9 @@ them ``_log = True``: ``LogExpectedImprovement``, ``qLogNoisyExpectedImprovement
 underflow where LogEI is tiny. Other acquisitions must be non-negative (EI, PI): the product
 with a density only makes sense for them (a negative value times a large density ranks the
 prior's mode worst), so BoTorch's signed ones (UCB, qUCB, the posterior mean, qSimpleRegret,
-qNIPV) are refused, and any other acquisition outside the EI/PI family (a plug-in) is checked
-at every call: a negative value is an ``AcquisitionError``.
+qNIPV) are refused, the entropy searches (qMES, its lower bound, qJES, qPES), non-negative in
+theory but estimated with noise, are clamped at 0, and any other acquisition outside the EI/PI
+family (a plug-in) is checked at every call: a negative value is an ``AcquisitionError``.
 
 ``beta`` is the prior's confidence, in "evaluations' worth": ``pi`` enters with exponent 1 after
 ``beta`` evaluations, with exponent 1/2 after ``2 beta``. ``n`` counts every evaluation so far,
@@ -52,7 +53,10 @@ from botorch.acquisition import (
     qUpperConfidenceBound,
     UpperConfidenceBound,
 )
+from botorch.acquisition.joint_entropy_search import qJointEntropySearch
+from botorch.acquisition.max_value_entropy_search import qLowerBoundMaxValueEntropy, qMaxValueEntropy
 from botorch.acquisition.monte_carlo import SampleReducingMCAcquisitionFunction
+from botorch.acquisition.predictive_entropy_search import qPredictiveEntropySearch
 from torch import Tensor
 from torch.nn import Module
 
@@ -70,6 +74,8 @@ _SIGNED_ACQUISITIONS: tuple[type, ...] = (
     qSimpleRegret,
     qNegIntegratedPosteriorVariance,
 )
+# Non-negative in theory, estimated with noise: clamped at 0 (see _ClampedPriorGuided).
+_ENTROPY_ACQUISITIONS: tuple[type, ...] = (qMaxValueEntropy, qLowerBoundMaxValueEntropy, qJointEntropySearch, qPredictiveEntropySearch)
 # Non-negative by construction: no check at each call.
 _NON_NEGATIVE_ACQUISITIONS: tuple[type, ...] = (
     ExpectedImprovement,
@@ -82,19 +88,36 @@ _NON_NEGATIVE_ACQUISITIONS: tuple[type, ...] = (
 
 
 class _CheckedPriorGuided(PriorGuidedAcquisitionFunction):
-    # For an acquisition of unknown sign: refuse negative values instead of weighting them.
-    def forward(self, X: Tensor) -> Tensor:
-        if self._is_sample_reducing_af:
-            raw = self.acq_func._non_reduced_forward(X)
-        else:
-            raw = self.acq_func(X)
+    # For an acquisition of unknown sign: refuse negative values instead of weighting them. The
+    # acquisition is evaluated once and weighted here with BoTorch's reductions (the parent's
+    # forward would evaluate it a second time).
+    def _raw(self, X: Tensor) -> Tensor:
+        return self.acq_func._non_reduced_forward(X) if self._is_sample_reducing_af else self.acq_func(X).unsqueeze(-1)
+
+    def _check(self, raw: Tensor) -> Tensor:
         if bool((raw < 0).any()):
             raise AcquisitionError(
                 f"piBO weights a non-negative or log-space acquisition by a density; "
                 f"{type(self.acq_func).__name__} returned {float(raw.min()):.3g} (mark a log-space "
                 "acquisition with _log = True)"
             )
-        return super().forward(X)
+        return raw
+
+    def forward(self, X: Tensor) -> Tensor:
+        prior = self.prior_module(X)  # batch x q
+        if not self._is_sample_reducing_af and prior.shape[-1] > 1:
+            raise AcquisitionError(f"piBO on {type(self.acq_func).__name__} takes q = 1 batches; got q = {prior.shape[-1]}")
+        weighted = self._check(self._raw(X)) * prior.pow(self._prior_exponent)
+        if self._is_sample_reducing_af:
+            return self.acq_func._sample_reduction(self.acq_func._q_reduction(weighted))
+        return weighted.squeeze(-1)
+
+
+class _ClampedPriorGuided(_CheckedPriorGuided):
+    # The entropy searches are >= 0 in theory, but their Monte Carlo and lower-bound estimates dip
+    # a little below (qMES -1e-4, qLowerBoundMES -0.03 seen): read those as 0, not as a sign error.
+    def _check(self, raw: Tensor) -> Tensor:
+        return raw.clamp_min(0.0)
 
 
 class _Density(Module):
@@ -207,11 +230,12 @@ class PriorGuidance:
             )
         log = is_log_acquisition(acqf)
         module = self.prior if log else _Density(self.prior)
-        guided_cls = (
-            PriorGuidedAcquisitionFunction
-            if log or isinstance(acqf, _NON_NEGATIVE_ACQUISITIONS)
-            else _CheckedPriorGuided
-        )
+        if log or isinstance(acqf, _NON_NEGATIVE_ACQUISITIONS):
+            guided_cls = PriorGuidedAcquisitionFunction
+        elif isinstance(acqf, _ENTROPY_ACQUISITIONS):
+            guided_cls = _ClampedPriorGuided
+        else:
+            guided_cls = _CheckedPriorGuided
         exponent = self.exponent(n)
         pending = getattr(acqf, "X_pending", None)
         if pending is None:

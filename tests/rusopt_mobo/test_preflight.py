@@ -155,3 +155,38 @@ def test_run_mobo_takes_a_model_list_and_fits_each_member():
     scales = [m.covar_module.lengthscale.detach().item() for m in result.model.models]
     init = SingleTaskGP(result.train_X, result.train_Y[:, :1]).covar_module.lengthscale.detach().item()
     assert all(abs(v - init) > 1e-3 for v in scales) and abs(scales[0] - scales[1]) > 1e-6
+
+
+def test_q2_with_an_acquisition_that_takes_no_pending_points_fails_before_the_first_reading(plugin_names):
+    from botorch.acquisition.multi_objective import ExpectedHypervolumeImprovement
+    from botorch.utils.multi_objective.box_decompositions import FastNondominatedPartitioning
+
+    def ehvi(model, train_X, train_Y, bounds, *, ref_point, objective, constraints):
+        ref = torch.as_tensor(ref_point, dtype=torch.double)
+        return ExpectedHypervolumeImprovement(model, ref_point=ref, partitioning=FastNondominatedPartitioning(ref, train_Y))
+
+    register_acquisition("test_analytic_ehvi", ehvi, multi_objective=True)
+    plugin_names.append("test_analytic_ehvi")
+    objective = _Counting(outcomes=2)
+    with pytest.raises(AcquisitionError, match="'test_analytic_ehvi' does not take pending points, which q >= 2 needs"):
+        run_mobo(objective, SPACE, outcomes=("a", "b"), budget=8, q=2, acquisition="test_analytic_ehvi")
+    assert objective.calls == 0
+    # q = 1 never sets pending points: the same plug-in runs.
+    assert len(run_mobo(_Counting(outcomes=2), SPACE, outcomes=("a", "b"), budget=6, acquisition="test_analytic_ehvi").history) == 6
+
+
+def test_q2_with_a_plugin_that_ignores_its_pending_points_is_a_plugin_error(plugin_names):
+    from botorch.acquisition import AcquisitionFunction
+    from botorch.utils.transforms import t_batch_mode_transform
+
+    class SumOfMeans(AcquisitionFunction):
+        """Keeps X_pending (the base class's set_X_pending) but never looks at it."""
+
+        @t_batch_mode_transform()
+        def forward(self, X):
+            return self.model.posterior(X).mean.sum(dim=(-1, -2))
+
+    register_acquisition("test_sum_of_means", lambda m, X, Y, b, *, ref_point, objective, constraints: SumOfMeans(m), multi_objective=True)
+    plugin_names.append("test_sum_of_means")
+    with pytest.raises(PluginError, match="'test_sum_of_means' proposed a pending point again .* ignores X_pending"):
+        run_mobo(_Counting(outcomes=2), SPACE, outcomes=("a", "b"), budget=8, q=2, acquisition="test_sum_of_means")

@@ -69,6 +69,47 @@ def test_ei_is_weighted_by_the_density_to_the_power_beta_over_n():
     assert torch.allclose(guided(X), base(X) * prior.prob(X).squeeze(-1) ** 1.5)
 
 
+def test_an_unknown_acquisition_is_evaluated_once_per_call_and_weighted_like_ei():
+    from botorch.acquisition import AcquisitionFunction
+    from botorch.utils.transforms import t_batch_mode_transform
+
+    _, (model,) = fitted_gp()
+    ei = ExpectedImprovement(model, best_f=model.train_targets.max())
+
+    class CountingEI(AcquisitionFunction):
+        calls = 0
+
+        @t_batch_mode_transform(expected_q=1)
+        def forward(self, X):
+            CountingEI.calls += 1
+            return ei(X)
+
+    prior = prior_at([5.0, -7.0])
+    guided = PriorGuidance(prior, beta=3.0).guide(CountingEI(model), n=2)
+    X = points()
+    values = guided(X)
+    assert CountingEI.calls == 1
+    assert torch.allclose(values, ei(X) * prior.prob(X).squeeze(-1) ** 1.5)
+
+
+def test_entropy_searches_dipping_below_zero_are_read_as_zero():
+    from botorch.acquisition.max_value_entropy_search import qLowerBoundMaxValueEntropy
+
+    X_train, (model,) = fitted_gp()
+
+    class Dipping(qLowerBoundMaxValueEntropy):  # a noisy estimate a little below 0 at some points
+        def forward(self, X):
+            return super().forward(X) * 0.0 + torch.linspace(-0.03, 0.05, X.shape[0], dtype=X.dtype)
+
+    prior = prior_at([5.0, -7.0])
+    X = points()
+    acqf = Dipping(model, candidate_set=X_train)
+    values = PriorGuidance(prior, beta=3.0).guide(acqf, n=2)(X)
+    raw = torch.linspace(-0.03, 0.05, X.shape[0], dtype=X.dtype)
+    assert torch.allclose(values, raw.clamp_min(0.0) * prior.prob(X).squeeze(-1) ** 1.5)
+    assert bool((values[raw < 0] == 0).all())
+
+
 def test_signed_acquisitions_are_refused():
     _, (model,) = fitted_gp()
     with pytest.raises(AcquisitionError, match="UpperConfidenceBound is signed"):
