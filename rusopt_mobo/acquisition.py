@@ -42,6 +42,7 @@ from botorch.acquisition import (
     LogExpectedImprovement,
     UpperConfidenceBound,
 )
+from botorch.acquisition.acquisition import OneShotAcquisitionFunction
 from botorch.acquisition.multi_objective.logei import (
     qLogNoisyExpectedHypervolumeImprovement,
 )
@@ -515,6 +516,12 @@ def build_acquisition(
 
     if builtin:  # the contract below is for plug-ins; the built-ins meet it by construction
         return acqf
+    if isinstance(acqf, OneShotAcquisitionFunction):
+        raise PluginError(
+            f"acquisition plug-in {name!r} is a one-shot acquisition ({type(acqf).__name__}): it "
+            "needs its fantasy points optimised with the candidate, and the loops maximise one "
+            "candidate at a time; use its evaluate() in a q = 1 wrapper, or another acquisition"
+        )
     # Probe the contract at two interior points: q = 1 batch in, one finite value per batch out.
     lo, hi = bounds[0], bounds[1]
     probe = lo + (hi - lo) * torch.tensor([[0.25], [0.75]], dtype=bounds.dtype)

@@ -165,6 +165,12 @@ class _WrongShape(AcquisitionFunction):
         return X.sum(-1)  # b x 1, not b
 
 
+def _one_shot_kg(model):
+    from botorch.acquisition import qKnowledgeGradient
+
+    return qKnowledgeGradient(model, num_fantasies=4)
+
+
 class _NonFinite(AcquisitionFunction):
     def forward(self, X):
         return torch.full(X.shape[:-2], float("nan"), dtype=X.dtype)
@@ -177,6 +183,7 @@ class _NonFinite(AcquisitionFunction):
         (lambda model, X, Y, bounds: _WrongShape(model), r"'bad' returned shape \(2, 1\).*\(2,\)"),
         (lambda model, X, Y, bounds: _NonFinite(model), r"'bad' returned non-finite"),
         (lambda model, X, Y, bounds: 1 / 0, r"'bad' failed: ZeroDivisionError: division by zero"),
+        (lambda model, X, Y, bounds: _one_shot_kg(model), r"'bad' is a one-shot acquisition \(qKnowledgeGradient\)"),
     ],
 )
 def test_broken_plugins_raise_plugin_error_naming_them(fitted, plugin_names, factory, fragment):
