@@ -48,6 +48,7 @@ from botorch.acquisition.multi_objective.logei import (
 )
 from botorch.acquisition.multi_objective.parego import qLogNParEGO
 from botorch.acquisition.multi_objective.objective import MCMultiOutputObjective
+from botorch.exceptions.errors import UnsupportedError
 from botorch.exceptions.warnings import NumericsWarning, OptimizationWarning
 from botorch.models.model import Model
 from botorch.optim import optimize_acqf
@@ -462,14 +463,17 @@ def set_pending(acqf: AcquisitionFunction, X_pending: Tensor, name: str) -> None
 
     Raises:
         AcquisitionError: the acquisition does not take pending points.
+        PluginError: its ``set_X_pending`` raised something else.
     """
     try:
         acqf.set_X_pending(X_pending)
-    except Exception as exc:
+    except (UnsupportedError, NotImplementedError) as exc:
         raise AcquisitionError(
             f"acquisition {name!r} does not take pending points, which q >= 2 needs "
             f"(use a Monte Carlo acquisition or q = 1): {one_line(exc)}"
         ) from exc
+    except Exception as exc:  # a plug-in's own set_X_pending broke
+        raise PluginError(f"acquisition {name!r} failed to take pending points: {one_line(exc)}") from exc
 
 
 def build_acquisition(

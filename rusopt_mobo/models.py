@@ -10,11 +10,10 @@ L-BFGS-B (BoTorch's default fitting routine).
 from __future__ import annotations
 
 import math
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 from botorch.fit import fit_gpytorch_mll
 from botorch.models import ModelListGP, SingleTaskGP
-from botorch.models.fully_bayesian import AbstractFullyBayesianSingleTaskGP
 from botorch.models.model import Model
 from botorch.models.transforms.input import Normalize
 from botorch.models.transforms.outcome import Standardize
@@ -94,8 +93,7 @@ def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: b
     The model a factory returns decides how: an exact GP with a Gaussian likelihood (the
     default models) by the exact marginal likelihood; a ``ModelListGP`` by the sum of its
     members' (``SumMarginalLogLikelihood``); a fully Bayesian GP (SAAS) is taken as its factory
-    fitted it (``fit_fully_bayesian_model_nuts`` there), or fitted by NUTS here with BoTorch's
-    defaults if it was not (which needs NumPyro).
+    fitted it (``fit_fully_bayesian_model_nuts``, which needs BoTorch's ``fully_bayesian`` extra).
 
     Args:
         model: an exact GP (e.g. from :func:`paper_gp`), a ``ModelListGP`` of exact GPs, or a
@@ -115,9 +113,9 @@ def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: b
     Raises:
         botorch.exceptions.ModelFittingError: if every fitting attempt fails.
         InvalidArgumentError: a model none of the above covers (not an exact GP, a likelihood
-            that is not Gaussian), or an unfitted fully Bayesian GP without NumPyro.
+            that is not Gaussian), or a fully Bayesian GP its factory did not fit.
     """
-    if isinstance(model, AbstractFullyBayesianSingleTaskGP):
+    if getattr(model, "_is_fully_bayesian", False):  # BoTorch's own mark (SAAS, multi-task SAAS)
         return _fit_fully_bayesian(model)
     if isinstance(model, ModelListGP):
         _check_exact(model.models, "a ModelListGP member")
@@ -137,7 +135,7 @@ def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: b
     return model
 
 
-def _check_exact(models, what: str) -> None:
+def _check_exact(models: Sequence[Model], what: str) -> None:
     for m in models:
         if not isinstance(m, ExactGP) or not isinstance(getattr(m, "likelihood", None), _GaussianLikelihoodBase):
             likelihood = type(getattr(m, "likelihood", None)).__name__
@@ -147,22 +145,15 @@ def _check_exact(models, what: str) -> None:
             )
 
 
-def _fit_fully_bayesian(model: AbstractFullyBayesianSingleTaskGP) -> AbstractFullyBayesianSingleTaskGP:
+def _fit_fully_bayesian(model: Model) -> Model:
     try:
         model._check_if_fitted()
-        return model.eval()  # the factory ran NUTS: refitting by the marginal likelihood would drop its samples
-    except RuntimeError:
-        pass
-    try:
-        from botorch.fit import fit_fully_bayesian_model_nuts
-
-        fit_fully_bayesian_model_nuts(model, disable_progbar=True)
-    except ImportError as exc:
+    except RuntimeError as exc:
         raise InvalidArgumentError(
-            f"a fully Bayesian {type(model).__name__} needs NumPyro for its NUTS fit ({one_line(exc)}); "
-            "install numpyro or fit it in the model factory"
+            f"a fully Bayesian {type(model).__name__} must be fitted by its model factory "
+            f"(botorch.fit.fit_fully_bayesian_model_nuts): {one_line(exc)}"
         ) from exc
-    return model.eval()
+    return model.eval()  # refitting by the marginal likelihood would drop its NUTS samples
 
 
 def _warm_start(model: Model, warm_start: Mapping[str, Any] | None) -> None:

@@ -57,6 +57,7 @@ from botorch.acquisition.joint_entropy_search import qJointEntropySearch
 from botorch.acquisition.max_value_entropy_search import qLowerBoundMaxValueEntropy, qMaxValueEntropy
 from botorch.acquisition.monte_carlo import SampleReducingMCAcquisitionFunction
 from botorch.acquisition.predictive_entropy_search import qPredictiveEntropySearch
+from botorch.utils.transforms import average_over_ensemble_models, concatenate_pending_points, t_batch_mode_transform
 from torch import Tensor
 from torch.nn import Module
 
@@ -88,9 +89,12 @@ _NON_NEGATIVE_ACQUISITIONS: tuple[type, ...] = (
 
 
 class _CheckedPriorGuided(PriorGuidedAcquisitionFunction):
-    # For an acquisition of unknown sign: refuse negative values instead of weighting them. The
-    # acquisition is evaluated once and weighted here with BoTorch's reductions (the parent's
-    # forward would evaluate it a second time).
+    r"""piBO on an acquisition of unknown sign: a negative value is refused, not weighted.
+
+    The acquisition is evaluated once per call and weighted with BoTorch's own pending points,
+    batch transform and reductions (the parent's ``forward`` would evaluate it a second time).
+    """
+
     def _raw(self, X: Tensor) -> Tensor:
         return self.acq_func._non_reduced_forward(X) if self._is_sample_reducing_af else self.acq_func(X).unsqueeze(-1)
 
@@ -103,6 +107,9 @@ class _CheckedPriorGuided(PriorGuidedAcquisitionFunction):
             )
         return raw
 
+    @concatenate_pending_points
+    @t_batch_mode_transform()
+    @average_over_ensemble_models
     def forward(self, X: Tensor) -> Tensor:
         prior = self.prior_module(X)  # batch x q
         if not self._is_sample_reducing_af and prior.shape[-1] > 1:
@@ -114,8 +121,9 @@ class _CheckedPriorGuided(PriorGuidedAcquisitionFunction):
 
 
 class _ClampedPriorGuided(_CheckedPriorGuided):
-    # The entropy searches are >= 0 in theory, but their Monte Carlo and lower-bound estimates dip
-    # a little below (qMES -1e-4, qLowerBoundMES -0.03 seen): read those as 0, not as a sign error.
+    r"""piBO on an entropy search: >= 0 in theory, but its Monte Carlo and lower-bound estimates
+    dip a little below (qMES -1e-4, qLowerBoundMES -0.03 seen), which are read as 0."""
+
     def _check(self, raw: Tensor) -> Tensor:
         return raw.clamp_min(0.0)
 

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import trimesh
 
+from sim.clearance import BodyObstacle
 from sim.errors import BodyError, SceneError
 from sim.frames import R_NOMINAL, rot_x, rot_y
 from sim.ground_truth import footprint_normal, ray_cast_surface
@@ -202,10 +203,9 @@ class BodyScene(_MeshSurface):
             return self.ray_cast_normal()
         raise SceneError(f"collision_normal is not available for collision={self.collision!r}; allowed: patch, trimesh")
 
-    def arm_obstacle(self):
+    def arm_obstacle(self) -> BodyObstacle:
         """The whole skin and, with :attr:`with_table`, the table, which an arm must keep clear of."""
         from sim.bodies import table_mesh
-        from sim.clearance import BodyObstacle
 
         boxes = (tuple(np.asarray(b, dtype=float) for b in table_mesh(self.body).bounds),) if self.with_table else ()
         return BodyObstacle(skin=self.body.mesh, boxes=boxes)

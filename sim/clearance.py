@@ -8,8 +8,9 @@ points sampled on every link's collision shapes, placed by the arm's forward kin
 the skin's signed distance (nearest skin vertex, signed by its normal; the skin's vertices are
 2-3 mm apart, so the distance is good to about that) and against the table, a box.
 
-A point more than :data:`HORIZON_M` from the skin counts as clear at that distance; the
-checks only ask whether a link is inside, or within a margin.
+A point more than :data:`HORIZON_M` from every skin vertex counts as that far out, unless asked
+(``deep``, the base's placement) whether it lies deeper inside; the checks only ask whether a
+link is inside, or within a margin.
 """
 
 from __future__ import annotations
@@ -51,14 +52,33 @@ class BodyObstacle:
     skin: trimesh.Trimesh
     boxes: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
 
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        """Signed distance of ``n x 3`` points to the nearest obstacle, capped at :data:`HORIZON_M`."""
+    def signed_distance(self, points: np.ndarray, deep: bool = False) -> np.ndarray:
+        """Signed distance of ``n x 3`` points to the nearest obstacle, metres.
+
+        Args:
+            points: ``n x 3`` world points.
+            deep: also find points more than :data:`HORIZON_M` inside the skin (slower: an
+                unbounded tree query for them); otherwise such points read as :data:`HORIZON_M`.
+
+        Returns:
+            ``(n,)`` distances, positive outside, at most :data:`HORIZON_M`.
+        """
         tree, vertices, normals = _skin_tree(self.skin)
         d, i = tree.query(points, distance_upper_bound=HORIZON_M)
         near = np.isfinite(d)
         out = np.full(len(points), HORIZON_M)
         side = np.einsum("ij,ij->i", points[near] - vertices[i[near]], normals[i[near]])
         out[near] = np.where(side < 0.0, -d[near], d[near])
+        if deep:
+            # Far from every vertex is well clear or deep inside (a base in the torso); the
+            # unbounded nearest-vertex query tells which, for the far points within the skin's
+            # bounds. A link that crosses the skin has points near it, so the readings skip this.
+            lo, hi = self.skin.bounds
+            far = np.flatnonzero(~near & np.all((points >= lo) & (points <= hi), axis=1))
+            if len(far):
+                d, i = tree.query(points[far])
+                side = np.einsum("ij,ij->i", points[far] - vertices[i], normals[i])
+                out[far[side < 0.0]] = -np.maximum(d[side < 0.0], HORIZON_M)
         for lo, hi in self.boxes:
             # Inside the box: minus the distance to its nearest face; outside: the distance to it.
             below, above = lo - points, points - hi
@@ -86,7 +106,7 @@ def _shape_points(geom: int, dims, mesh_file: bytes, n: int) -> np.ndarray | Non
 
 
 class LinkSamples:
-    """Points on the collision shapes of a multibody's links, in each link's frame.
+    """Points on the collision shapes of a multibody's links, in each link's inertial frame.
 
     Args:
         client: the PyBullet client the body is in.
@@ -115,18 +135,21 @@ class LinkSamples:
         """The points in the world frame, at the body's current joint state."""
         c, out = self._client, {}
         for link, p in self.points.items():
+            # Collision shapes are placed in the link's inertial (centre-of-mass) frame, which
+            # getLinkState gives first and getBasePositionAndOrientation gives for the base.
             if link == -1:
                 pos, orn = c.getBasePositionAndOrientation(self._body)
             else:
-                pos, orn = c.getLinkState(self._body, link, computeForwardKinematics=True)[4:6]
+                pos, orn = c.getLinkState(self._body, link, computeForwardKinematics=True)[0:2]
             out[link] = p @ np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3).T + np.asarray(pos)
         return out
 
-    def clearance(self, obstacle: BodyObstacle) -> tuple[float, str]:
-        """The smallest signed distance of any link to the obstacle, metres, and that link's name."""
+    def clearance(self, obstacle: BodyObstacle, deep: bool = False) -> tuple[float, str]:
+        """The smallest signed distance of any link to the obstacle, metres, and that link's name
+        (``deep``: see :meth:`BodyObstacle.signed_distance`)."""
         best, name = HORIZON_M, ""
         for link, p in self.world().items():
-            d = float(obstacle.signed_distance(p).min())
+            d = float(obstacle.signed_distance(p, deep=deep).min())
             if d < best:
                 best, name = d, self.names.get(link, f"link {link}")
         return best, name

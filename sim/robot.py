@@ -71,9 +71,9 @@ IK_RESTARTS: tuple[tuple[int, float], ...] = ((0, 0.6), (0, -0.6), (2, 0.6), (2,
 #: the base is placed where every link clears them by this margin with the probe at the normal.
 COLLISION_TOL_M = 0.005
 BASE_CLEARANCE_M = 0.01
-#: Base positions tried on a body, in order: the arm's offset moved this much further out, then
-#: this much higher, on its own side of the contact point and then on the opposite side (turned
-#: 180 deg about the vertical). The iiwa on H1's suprapubic point needs 0.10 m out and 0.10 m up.
+#: Base positions tried on a body, in order: for each extra reach (the offset moved this much
+#: further out), each extra height, the offset's own side of the contact point and then the
+#: opposite side (turned 180 deg about the vertical).
 BASE_EXTRA_REACH_M: tuple[float, ...] = (0.0, 0.05, 0.10, 0.15)
 BASE_EXTRA_HEIGHT_M: tuple[float, ...] = (0.0, 0.10)
 #: Admittance gain of the axial force loop, (m/s)/N, and the set point's speed limit, m/s.
@@ -430,8 +430,8 @@ class ArmSimulator(ClientOwner):
     def _place_base(self, offset: np.ndarray) -> None:
         """Stand the base where the arm clears the body with the probe at the normal pose.
 
-        The arm's own offset put the Panda's base in the patient's hand at the suprapubic point
-        of H1 (13 mm deep); the candidates (:data:`BASE_EXTRA_REACH_M`, :data:`BASE_EXTRA_HEIGHT_M`,
+        The arm's own offset put the Panda's shoulder in the patient's hand at H1's suprapubic
+        point (7.6 mm deep) and right lower quadrant (14.2 mm); the candidates (:data:`BASE_EXTRA_REACH_M`, :data:`BASE_EXTRA_HEIGHT_M`,
         each side) are tried in order.
 
         Raises:
@@ -462,10 +462,11 @@ class ArmSimulator(ClientOwner):
         )
 
     def _check_clearance(self, where: str, margin_m: float = -COLLISION_TOL_M) -> None:
-        """Raise :class:`ArmCollisionError` if a link is closer than ``margin_m`` to the body."""
+        """Raise :class:`ArmCollisionError` if a link is closer than ``margin_m`` to the body
+        (a positive margin, the base's placement, also looks for links deep inside it)."""
         if self._links is None:
             return
-        d, link = self._links.clearance(self._obstacle)
+        d, link = self._links.clearance(self._obstacle, deep=margin_m > 0)
         if d < margin_m:
             state = f"{-d * 1e3:.1f} mm inside the body" if d < 0 else f"{d * 1e3:.1f} mm from the body"
             allowed = f"at least {margin_m * 1e3:.0f} mm clear" if margin_m > 0 else f"at most {-margin_m * 1e3:.0f} mm inside"

@@ -12,6 +12,7 @@ import os
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 import trimesh
@@ -20,6 +21,9 @@ from sim.errors import SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
 from sim.ground_truth import ray_cast_surface, ray_intersector, topmost_hit
 from sim.tissue import TissueContact
+
+if TYPE_CHECKING:
+    from sim.clearance import BodyObstacle
 
 SURFACES = ("planar", "tilted", "rough", "mesh")
 
@@ -82,7 +86,7 @@ class Scene(ABC):
         """
         return self.true_normal()
 
-    def arm_obstacle(self):
+    def arm_obstacle(self) -> BodyObstacle | None:
         """What an arm must keep clear of besides its collision geometry in PyBullet, or ``None``.
 
         ``None`` here: a phantom is whole in PyBullet, so the arm's links collide with it there. A

@@ -136,3 +136,30 @@ def test_multi_output_gp_is_a_batch_of_independent_gps():
         mean = model.posterior(X).mean
     assert mean.shape == (12, 2)
     assert torch.allclose(mean, Y, atol=0.05 * Y.abs().max(0).values.max())
+
+
+class _FullyBayesianStandIn(SingleTaskGP):
+    """BoTorch's fully Bayesian GPs need JAX; this carries their mark and fitted-check only."""
+
+    _is_fully_bayesian = True
+
+    def __init__(self, *args, fitted: bool, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.fitted = fitted
+
+    def _check_if_fitted(self):
+        if not self.fitted:
+            raise RuntimeError("Model has not been fitted. You need to call `fit_fully_bayesian_model_nuts` to fit the model.")
+
+
+def test_a_fully_bayesian_model_is_kept_as_its_factory_fitted_it():
+    from rusopt_mobo.errors import InvalidArgumentError
+
+    X = torch.linspace(-10, 10, 6, dtype=torch.double).unsqueeze(-1)
+    Y = -(X / 10) ** 2
+    fitted = _FullyBayesianStandIn(X, Y, fitted=True)
+    before = {k: v.clone() for k, v in fitted.state_dict().items()}
+    assert fit_model(fitted) is fitted and not fitted.training
+    assert all(torch.equal(before[k], v) for k, v in fitted.state_dict().items())  # not refitted
+    with pytest.raises(InvalidArgumentError, match="must be fitted by its model factory"):
+        fit_model(_FullyBayesianStandIn(X, Y, fitted=False))

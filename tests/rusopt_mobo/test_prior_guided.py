@@ -231,3 +231,27 @@ def test_run_mobo_takes_the_same_prior_hook():
     assert len(result.history) == 8
     # The prior (near a's optimum) pulls the first proposal there: beta / n = 2.5 at n = 4.
     assert float((result.history[4].x_deg - OPT).norm()) < 4.0
+
+
+def test_a_checked_plugin_keeps_its_pending_points_under_the_prior():
+    from botorch.acquisition.monte_carlo import SampleReducingMCAcquisitionFunction
+    from botorch.acquisition.prior_guided import PriorGuidedAcquisitionFunction
+
+    _, (model,) = fitted_gp()
+
+    class PluginQEI(SampleReducingMCAcquisitionFunction):  # qEI written as a plug-in would be
+        def __init__(self, model, best_f):
+            super().__init__(model, sampler=SobolQMCNormalSampler(torch.Size([64]), seed=0))
+            self.best_f = best_f
+
+        def _sample_forward(self, obj):
+            return (obj - self.best_f).clamp_min(0.0)
+
+    prior = prior_at([5.0, -7.0])
+    acqf = PluginQEI(model, model.train_targets.min())
+    acqf.set_X_pending(torch.tensor([[5.0, -7.0]], dtype=torch.double))
+    guided = PriorGuidance(prior, beta=3.0).guide(acqf, n=2)
+    X = torch.tensor([[[5.0, -7.0]], [[-10.0, 10.0]]], dtype=torch.double)
+    expected = PriorGuidedAcquisitionFunction.forward(guided, X)  # BoTorch's own weighting
+    assert torch.allclose(guided(X), expected) and float(expected[1]) > 0.01
+    assert guided(X[0]).shape == expected[:1].shape  # a q x d point, t-batched as BoTorch does

@@ -66,17 +66,56 @@ def test_the_arm_stands_clear_of_the_body_where_its_own_offset_would_not(h1):
         placed.close()
 
 
-def test_a_pose_that_puts_a_link_into_the_body_is_refused(h1):
+def test_a_reading_with_a_link_inside_the_body_is_refused(h1):
     from sim.body_scene import BodyScene
     from sim.errors import ArmCollisionError, ReachabilityError
     from sim.probes import get_probe
     from sim.robot import ArmSimulator, get_arm
 
-    sim = ArmSimulator(BodyScene(body=h1, region="suprapubic"), get_probe("linear"), get_arm("panda"))
+    arm = get_arm("panda")
+    scene = BodyScene(body=h1, region="right-lower-quadrant")
+    # At the arm's own offset (given, so not moved) its shoulder is in the patient's left hand.
+    sim = ArmSimulator(scene, get_probe("linear"), arm, base_offset_m=arm.base_offset_m)
     try:
-        with pytest.raises(ArmCollisionError, match=r"link panda_link\d would be [\d.]+ mm inside the body at angles \(0, 45\) deg") as info:
-            sim.measure(0, 45)  # the elbow dips into the belly
+        with pytest.raises(ArmCollisionError, match=r"link panda_link\d would be [\d.]+ mm inside the body at angles \(0, 0\) deg") as info:
+            sim.measure(0, 0)
         assert isinstance(info.value, ReachabilityError)  # a failed reading the loops skip
-        assert sim.measure(0, 15).contact  # and the simulator goes on
     finally:
         sim.close()
+    placed = ArmSimulator(scene, get_probe("linear"), arm)  # placed: the same reading is taken
+    try:
+        assert placed.measure(0, 0).contact
+    finally:
+        placed.close()
+
+
+def test_deep_inside_is_found_only_when_asked():
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.2)
+    obstacle = BodyObstacle(skin=sphere)
+    points = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.14], [0.0, 0.0, 0.16], [0.0, 0.0, 0.3]])
+    np.testing.assert_allclose(obstacle.signed_distance(points, deep=True), [-0.2, -0.06, -0.04, 0.05], atol=0.003)
+    # The readings' quick check: far from every vertex reads as the horizon, in or out.
+    np.testing.assert_allclose(obstacle.signed_distance(points), [0.05, 0.05, -0.04, 0.05], atol=0.003)
+
+
+def test_link_points_lie_in_pybullets_own_boxes_of_the_links():
+    from sim.clearance import LinkSamples
+    from sim.engine import connect
+    from sim.probes import get_probe
+    from sim.robot import get_arm, probe_urdf
+
+    c = connect()
+    try:
+        import tempfile
+
+        for name in ("panda", "iiwa"):
+            with tempfile.TemporaryDirectory() as tmp:
+                rid = c.loadURDF(probe_urdf(get_arm(name), get_probe("linear"), tmp), useFixedBase=True)
+            for j in range(7):
+                c.resetJointState(rid, j, 0.3 * (j + 1))  # off the zero pose: frames that differ
+            samples = LinkSamples(c, rid)
+            for link, p in samples.world().items():
+                lo, hi = (np.asarray(v) for v in c.getAABB(rid, link))
+                assert bool(np.all((p >= lo - 1e-3) & (p <= hi + 1e-3))), (name, link)
+    finally:
+        c.disconnect()
