@@ -50,6 +50,13 @@ def _decorate(sim) -> list[int]:
     return ids
 
 
+def _eye_distance(client, target: np.ndarray, view: dict, yaw: float, point: np.ndarray) -> float:
+    """Horizontal distance from the camera of ``view`` turned to ``yaw`` to ``point``, metres."""
+    m = np.asarray(client.computeViewMatrixFromYawPitchRoll(target.tolist(), view["distance"], yaw, view["pitch"], 0.0, 2)).reshape(4, 4).T
+    eye = -m[:3, :3].T @ m[:3, 3]  # the view matrix is world-to-camera: its inverse's translation
+    return float(np.linalg.norm((eye - np.asarray(point))[:2]))
+
+
 def render_frames(sim, directory: str, tag: str = "frame") -> list[str]:
     """Write the scene's close and wide pictures as PNGs in ``directory``; returns their paths.
 
@@ -76,6 +83,12 @@ def render_frames(sim, directory: str, tag: str = "frame") -> list[str]:
         "close": dict(distance=0.6, yaw=35.0, pitch=-20.0),
         "wide": dict(distance=2.2 if body else 1.3, yaw=25.0, pitch=-35.0),
     }
+    base = getattr(sim, "base_position", None)
+    if base is not None:
+        # An arm's base may stand on either side of the point: look at the probe from the side
+        # away from it, so that the arm's links are not between the camera and the probe.
+        v = views["close"]
+        views["close"] = dict(v, yaw=max((v["yaw"] + k * 90.0 for k in range(4)), key=lambda yaw: _eye_distance(c, p, v, yaw, base)))
     paths = []
     try:
         for name, v in views.items():

@@ -38,6 +38,7 @@ The arm stands beside the scene: its base ``0.55 m`` to the side of the contact 
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -72,10 +73,12 @@ IK_RESTARTS: tuple[tuple[int, float], ...] = ((0, 0.6), (0, -0.6), (2, 0.6), (2,
 COLLISION_TOL_M = 0.005
 BASE_CLEARANCE_M = 0.01
 #: Base positions tried on a body, in order: for each extra reach (the offset moved this much
-#: further out), each extra height, the offset's own side of the contact point and then the
-#: opposite side (turned 180 deg about the vertical).
+#: further out), each extra height, each turn of the offset about the vertical through the
+#: contact point (towards the head or the feet: a tall slim body's spread arms reach |y| = 0.7 m
+#: beside its hips), the offset's own side and then the opposite side (turned 180 deg).
 BASE_EXTRA_REACH_M: tuple[float, ...] = (0.0, 0.05, 0.10, 0.15)
 BASE_EXTRA_HEIGHT_M: tuple[float, ...] = (0.0, 0.10)
+BASE_TURNS_DEG: tuple[float, ...] = (0.0, 35.0, -35.0)
 #: Admittance gain of the axial force loop, (m/s)/N, and the set point's speed limit, m/s.
 ADMITTANCE_M_PER_S_N = 0.004
 MAX_AXIAL_SPEED_M_S = 0.05
@@ -431,8 +434,9 @@ class ArmSimulator(ClientOwner):
         """Stand the base where the arm clears the body with the probe at the normal pose.
 
         The arm's own offset put the Panda's shoulder in the patient's hand at H1's suprapubic
-        point (7.6 mm deep) and right lower quadrant (14.2 mm); the candidates (:data:`BASE_EXTRA_REACH_M`, :data:`BASE_EXTRA_HEIGHT_M`,
-        each side) are tried in order.
+        point (7.6 mm deep) and right lower quadrant (14.2 mm). The candidates
+        (:data:`BASE_EXTRA_REACH_M`, :data:`BASE_EXTRA_HEIGHT_M`, :data:`BASE_TURNS_DEG`, each
+        side) are tried in order.
 
         Raises:
             RobotError: no candidate reaches the normal pose with every link clear.
@@ -444,17 +448,17 @@ class ArmSimulator(ClientOwner):
         line0 = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + self.control.standoff_m)
         target = line0 + axis * self._approach(r, line0)
         tried = []
-        for extra in BASE_EXTRA_REACH_M:
-            for rise in BASE_EXTRA_HEIGHT_M:
-                for side in (1.0, -1.0):
-                    candidate = np.array([*(side * (offset[:2] + extra * radial)), offset[2] + rise])
-                    self._set_base(candidate)
-                    try:
-                        self._solve_ik(target, quaternion_xyzw(r), r, where, teleport=True, margin_m=BASE_CLEARANCE_M)
-                    except ReachabilityError as exc:
-                        tried.append(f"{np.round(candidate, 3).tolist()} ({exc})")
-                        continue
-                    return
+        for extra, rise, turn, side in itertools.product(BASE_EXTRA_REACH_M, BASE_EXTRA_HEIGHT_M, BASE_TURNS_DEG, (1.0, -1.0)):
+            t = math.radians(turn)
+            planar = np.array([[math.cos(t), -math.sin(t)], [math.sin(t), math.cos(t)]]) @ (offset[:2] + extra * radial)
+            candidate = np.array([*(side * planar), offset[2] + rise])
+            self._set_base(candidate)
+            try:
+                self._solve_ik(target, quaternion_xyzw(r), r, where, teleport=True, margin_m=BASE_CLEARANCE_M)
+            except ReachabilityError as exc:
+                tried.append(f"{np.round(candidate, 3).tolist()} ({exc})")
+                continue
+            return
         raise RobotError(
             f"no base position beside the body lets the {self.arm.name} arm reach the normal pose clear of the body; tried {len(tried)}: "
             + "; ".join(tried[:2])
