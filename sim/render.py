@@ -95,7 +95,10 @@ def render_frames(sim, directory: str, tag: str = "frame") -> list[str]:
             target = p if name == "close" else (p + np.array([0.0, -0.25, 0.0]) if not body else np.array([0.0, -0.2, 0.2]))
             view = c.computeViewMatrixFromYawPitchRoll(target.tolist(), v["distance"], v["yaw"], v["pitch"], 0.0, 2)
             proj = c.computeProjectionMatrixFOV(45.0, WIDTH / HEIGHT, 0.02, 10.0)
-            _, _, rgba, _, _ = c.getCameraImage(WIDTH, HEIGHT, view, proj, renderer=c.ER_TINY_RENDERER, lightDirection=[0.4, -0.6, 1.0], shadow=0)
+            # The light turns with the camera, so that a view from the far side is not in shade.
+            turn = math.radians(v["yaw"] - (35.0 if name == "close" else 25.0))
+            light = [0.4 * math.cos(turn) + 0.6 * math.sin(turn), 0.4 * math.sin(turn) - 0.6 * math.cos(turn), 1.0]
+            _, _, rgba, _, _ = c.getCameraImage(WIDTH, HEIGHT, view, proj, renderer=c.ER_TINY_RENDERER, lightDirection=light, shadow=0)
             img = np.asarray(rgba, dtype=np.uint8).reshape(HEIGHT, WIDTH, 4)[:, :, :3]
             path = os.path.join(directory, f"{tag}_{name}.png")
             if not cv2.imwrite(path, cv2.cvtColor(img, cv2.COLOR_RGB2BGR)):
