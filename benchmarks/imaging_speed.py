@@ -33,7 +33,6 @@ import json  # noqa: E402
 import statistics  # noqa: E402
 import time  # noqa: E402
 
-import numpy as np  # noqa: E402
 
 from imaging.confidence import ConfidenceMap  # noqa: E402
 from imaging.quality import DEFAULT_DOWNSAMPLE, ImageQuality  # noqa: E402

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from imaging.body_anatomy import BLADDER_ABOVE_PUBIS_M, PUBIS_ABOVE_HIPS_M, fat_thickness_m

@@ -8,7 +8,7 @@ import torch
 from botorch.acquisition import ExpectedImprovement, LogExpectedImprovement, UpperConfidenceBound
 from botorch.acquisition.multi_objective.logei import qLogNoisyExpectedHypervolumeImprovement
 from botorch.acquisition.multi_objective.parego import qLogNParEGO
-from botorch.models import ModelListGP, SingleTaskGP
+from botorch.models import ModelListGP
 from botorch.sampling import SobolQMCNormalSampler
 
 from rusopt_mobo import InvalidArgumentError, SearchSpace, run_bo
