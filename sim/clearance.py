@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import weakref
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import trimesh
@@ -88,7 +89,9 @@ class BodyObstacle:
         return out
 
 
-def _shape_points(geom: int, dims, mesh_file: bytes, n: int) -> np.ndarray | None:
+@lru_cache(maxsize=256)
+def _shape_points(geom: int, dims: tuple[float, ...], mesh_file: bytes, n: int) -> np.ndarray | None:
+    # Cached: every simulator of an arm samples the same link meshes (read from disk each time).
     if geom == pybullet.GEOM_MESH:
         shape = trimesh.load(mesh_file.decode(), force="mesh")
         shape.apply_scale(np.asarray(dims, dtype=float))
@@ -124,7 +127,7 @@ class LinkSamples:
                 continue
             pts = []
             for shape in client.getCollisionShapeData(body_id, link):
-                p = _shape_points(shape[2], shape[3], shape[4], SAMPLES_PER_SHAPE)
+                p = _shape_points(shape[2], tuple(shape[3]), shape[4], SAMPLES_PER_SHAPE)
                 if p is not None:
                     r = np.asarray(client.getMatrixFromQuaternion(shape[6])).reshape(3, 3)
                     pts.append(p @ r.T + np.asarray(shape[5]))
@@ -133,23 +136,25 @@ class LinkSamples:
 
     def world(self) -> dict[int, np.ndarray]:
         """The points in the world frame, at the body's current joint state."""
-        c, out = self._client, {}
-        for link, p in self.points.items():
-            # Collision shapes are placed in the link's inertial (centre-of-mass) frame, which
-            # getLinkState gives first and getBasePositionAndOrientation gives for the base.
-            if link == -1:
-                pos, orn = c.getBasePositionAndOrientation(self._body)
-            else:
-                pos, orn = c.getLinkState(self._body, link, computeForwardKinematics=True)[0:2]
-            out[link] = p @ np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3).T + np.asarray(pos)
-        return out
+        c = self._client
+        links = [link for link in self.points if link != -1]
+        # Collision shapes are placed in the link's inertial (centre-of-mass) frame, which
+        # getLinkStates gives first and getBasePositionAndOrientation gives for the base.
+        frames = {link: state[0:2] for link, state in zip(links, c.getLinkStates(self._body, links, computeForwardKinematics=True))}
+        if -1 in self.points:
+            frames[-1] = c.getBasePositionAndOrientation(self._body)
+        return {
+            link: p @ np.asarray(c.getMatrixFromQuaternion(frames[link][1])).reshape(3, 3).T + np.asarray(frames[link][0])
+            for link, p in self.points.items()
+        }
 
     def clearance(self, obstacle: BodyObstacle, deep: bool = False) -> tuple[float, str]:
         """The smallest signed distance of any link to the obstacle, metres, and that link's name
         (``deep``: see :meth:`BodyObstacle.signed_distance`)."""
-        best, name = HORIZON_M, ""
-        for link, p in self.world().items():
-            d = float(obstacle.signed_distance(p, deep=deep).min())
-            if d < best:
-                best, name = d, self.names.get(link, f"link {link}")
-        return best, name
+        world = self.world()
+        if not world:
+            return HORIZON_M, ""
+        d = obstacle.signed_distance(np.vstack(list(world.values())), deep=deep)  # one tree query
+        owner = np.repeat(list(world), [len(p) for p in world.values()])
+        k = int(np.argmin(d))
+        return float(d[k]), self.names.get(int(owner[k]), f"link {owner[k]}")

@@ -307,7 +307,7 @@ def write_runs_csv(path: str, plan: list[CellRuns], store: ResultStore, settings
 
 
 def _trend_value(value: Any) -> str:
-    """A trend's measured value as report text: ``rho 1.00; samples 0: 56.7, 0.3: 105.3``."""
+    """A trend's measured value as report text: ``rho: 1.00; samples 0: 56.67, 0.3: 105.33``."""
     if value is None:
         return "—"
     if isinstance(value, bool) or not isinstance(value, (int, float, dict)):
