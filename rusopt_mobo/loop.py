@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 import numbers
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 import numpy as np
 import torch
@@ -146,6 +147,19 @@ class BOResult:
     def n_failed(self) -> int:
         r"""The number of failed evaluations."""
         return sum(e.failed is not None for e in self.history)
+
+
+@contextmanager
+def _keeping_history(history: list[Evaluation]) -> Iterator[None]:
+    # What was measured is not lost with a failed run: the caller can report or keep it.
+    try:
+        yield
+    except Exception as exc:
+        try:
+            exc.partial_history = tuple(history)
+        except AttributeError:  # pragma: no cover - an exception type without a __dict__
+            pass
+        raise
 
 
 def _seed_for(seed: int, stream: str, index: int) -> int:
@@ -325,6 +339,10 @@ def run_bo(
         PluginError: if a plug-in acquisition breaks the factory contract.
         botorch.exceptions.ModelFittingError: if every attempt to fit the model fails (e.g.
             objective values so large that their variance overflows).
+
+        An exception raised once the run has started (a plug-in that breaks mid-run, a fit
+        that fails, an objective's own error) carries the evaluations taken until then, in
+        order, as its ``partial_history`` attribute (a tuple of :class:`Evaluation`).
     """
     _validate(
         objective, space, budget, n_init, recommend, acquisition, acquisition_options, stopping, seed
@@ -372,109 +390,110 @@ def run_bo(
         Y = torch.tensor([[e.value] for e in ok], dtype=torch.double)
         return X, Y
 
-    if prior is not None:
-        initial = prior.initial_design(space, n_init, seed)
-    elif initial_design == "sobol":
-        initial = space.sample_sobol(n_init, seed)
-    else:
-        initial = space.sample_uniform(n_init, seed)
-    for x_deg in initial:
-        evaluate(x_deg)
-
-    timings: dict[str, list[float]] = {"fit_s": [], "acq_s": []}
-    recommendations: list[Tensor] = []
-    hyper: dict[str, Tensor] | None = None
-    residual_state: list[dict[str, Tensor]] | None = None
-
-    def recommendation(model: Model, train_X: Tensor, iteration: int) -> Tensor:
-        nonlocal residual_state
-        rec_seed = _seed_for(seed, "rec", iteration)
-        if recommend.startswith("friction-circle"):
-            return friction_circle_recommendation(history, space, bracket=recommend == "friction-circle", **recommend_options)
-        if recommend != "residuals":
-            return maximize_acquisition(PosteriorMean(model), bounds, seed=rec_seed)
-        with torch.random.fork_rng():
-            torch.manual_seed(_seed_for(seed, "fit-residuals", iteration))
-            x, residual_state = residual_recommendation(
-                train_X,
-                residuals_of(history),
-                bounds,
-                warm_start=residual_state if warm_start else None,
-                seed=rec_seed,
-            )
-        return x
-
-    model: Model | None = None
-    iteration = 0
-    while True:
-        train_X, train_Y = training_data()
-        model = None
-        if train_X.shape[0] >= 2:
-            start = time.perf_counter()
-            # fit_gpytorch_mll resamples from the priors on a failed attempt: seed that too.
-            with torch.random.fork_rng():
-                torch.manual_seed(_seed_for(seed, "fit", iteration))
-                model = fit_model(
-                    model_factory(train_X, train_Y, bounds), hyper if warm_start else None
-                )
-            timings["fit_s"].append(time.perf_counter() - start)
-            hyper = {k: v.detach().clone() for k, v in model.state_dict().items()}
-            if stopping is not None:
-                recommendations.append(recommendation(model, train_X, iteration))
-
-        if len(history) >= budget:
-            stopped = "budget"
-            break
-        if stopping is not None:
-            state = BOState(
-                iteration, tuple(history), train_X, train_Y, model, list(recommendations)
-            )
-            reason = stopping(state)
-            if reason:
-                stopped = str(reason)
-                break
-
-        if model is None:
-            x_next = random_pose()
+    with _keeping_history(history):
+        if prior is not None:
+            initial = prior.initial_design(space, n_init, seed)
+        elif initial_design == "sobol":
+            initial = space.sample_sobol(n_init, seed)
         else:
-            start = time.perf_counter()
-            # A plug-in's build may draw (qMES's max values, an unseeded sampler, qLogNEI's
-            # baseline pruning): seeded here, and the caller's generator left as it was.
-            with torch.random.fork_rng():
-                torch.manual_seed(_seed_for(seed, "acq", iteration))
-                acqf = build_acquisition(acquisition, model, train_X, train_Y, bounds, **options)
-                if prior is not None:
-                    acqf = prior.guide(acqf, len(history))
-                x_next = maximize_acquisition(
-                    checked_acquisition(acqf, acquisition), bounds, seed=_seed_for(seed, "acq", iteration)
-                )
-            timings["acq_s"].append(time.perf_counter() - start)
-            failed_X = [e.x_deg for e in history if e.failed is not None]
-            if any(float((x_next - x).norm()) < _REPEAT_TOL_DEG for x in failed_X):
-                x_next = random_pose()
-        iteration += 1
-        evaluate(x_next)
+            initial = space.sample_uniform(n_init, seed)
+        for x_deg in initial:
+            evaluate(x_deg)
 
-    ok = [e for e in history if e.failed is None]
-    best = max(ok, key=lambda e: e.value) if ok else None  # first of equal values wins
-    best_x_deg = None if best is None else best.x_deg.clone()
-    if model is None:
-        recommended = best_x_deg
-    elif stopping is not None:
-        recommended = recommendations[-1]  # already computed for this very model
-    else:
-        recommended = recommendation(model, train_X, iteration)
-    return BOResult(
-        space=space,
-        best_x_deg=best_x_deg,
-        best_value=None if best is None else best.value,
-        recommended_x_deg=recommended,
-        recommendation=recommend,
-        x_deg=best_x_deg if recommend == "observed" else recommended,
-        history=history,
-        model=model,
-        stopped=stopped,
-        train_X=train_X,
-        train_Y=train_Y,
-        timings=timings,
-    )
+        timings: dict[str, list[float]] = {"fit_s": [], "acq_s": []}
+        recommendations: list[Tensor] = []
+        hyper: dict[str, Tensor] | None = None
+        residual_state: list[dict[str, Tensor]] | None = None
+
+        def recommendation(model: Model, train_X: Tensor, iteration: int) -> Tensor:
+            nonlocal residual_state
+            rec_seed = _seed_for(seed, "rec", iteration)
+            if recommend.startswith("friction-circle"):
+                return friction_circle_recommendation(history, space, bracket=recommend == "friction-circle", **recommend_options)
+            if recommend != "residuals":
+                return maximize_acquisition(PosteriorMean(model), bounds, seed=rec_seed)
+            with torch.random.fork_rng():
+                torch.manual_seed(_seed_for(seed, "fit-residuals", iteration))
+                x, residual_state = residual_recommendation(
+                    train_X,
+                    residuals_of(history),
+                    bounds,
+                    warm_start=residual_state if warm_start else None,
+                    seed=rec_seed,
+                )
+            return x
+
+        model: Model | None = None
+        iteration = 0
+        while True:
+            train_X, train_Y = training_data()
+            model = None
+            if train_X.shape[0] >= 2:
+                start = time.perf_counter()
+                # fit_gpytorch_mll resamples from the priors on a failed attempt: seed that too.
+                with torch.random.fork_rng():
+                    torch.manual_seed(_seed_for(seed, "fit", iteration))
+                    model = fit_model(
+                        model_factory(train_X, train_Y, bounds), hyper if warm_start else None
+                    )
+                timings["fit_s"].append(time.perf_counter() - start)
+                hyper = {k: v.detach().clone() for k, v in model.state_dict().items()}
+                if stopping is not None:
+                    recommendations.append(recommendation(model, train_X, iteration))
+
+            if len(history) >= budget:
+                stopped = "budget"
+                break
+            if stopping is not None:
+                state = BOState(
+                    iteration, tuple(history), train_X, train_Y, model, list(recommendations)
+                )
+                reason = stopping(state)
+                if reason:
+                    stopped = str(reason)
+                    break
+
+            if model is None:
+                x_next = random_pose()
+            else:
+                start = time.perf_counter()
+                # A plug-in's build may draw (qMES's max values, an unseeded sampler, qLogNEI's
+                # baseline pruning): seeded here, and the caller's generator left as it was.
+                with torch.random.fork_rng():
+                    torch.manual_seed(_seed_for(seed, "acq", iteration))
+                    acqf = build_acquisition(acquisition, model, train_X, train_Y, bounds, **options)
+                    if prior is not None:
+                        acqf = prior.guide(acqf, len(history))
+                    x_next = maximize_acquisition(
+                        checked_acquisition(acqf, acquisition), bounds, seed=_seed_for(seed, "acq", iteration)
+                    )
+                timings["acq_s"].append(time.perf_counter() - start)
+                failed_X = [e.x_deg for e in history if e.failed is not None]
+                if any(float((x_next - x).norm()) < _REPEAT_TOL_DEG for x in failed_X):
+                    x_next = random_pose()
+            iteration += 1
+            evaluate(x_next)
+
+        ok = [e for e in history if e.failed is None]
+        best = max(ok, key=lambda e: e.value) if ok else None  # first of equal values wins
+        best_x_deg = None if best is None else best.x_deg.clone()
+        if model is None:
+            recommended = best_x_deg
+        elif stopping is not None:
+            recommended = recommendations[-1]  # already computed for this very model
+        else:
+            recommended = recommendation(model, train_X, iteration)
+        return BOResult(
+            space=space,
+            best_x_deg=best_x_deg,
+            best_value=None if best is None else best.value,
+            recommended_x_deg=recommended,
+            recommendation=recommend,
+            x_deg=best_x_deg if recommend == "observed" else recommended,
+            history=history,
+            model=model,
+            stopped=stopped,
+            train_X=train_X,
+            train_Y=train_Y,
+            timings=timings,
+        )

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from rusopt_mobo import BOState, ConvergenceStop, Evaluation, PriorGuidance, SearchSpace, run_bo
+from rusopt_mobo.errors import one_line
 from sim.control import ControlConfig
 from sim.errors import MeasurementError
 from sim.frames import angle_between_deg, angles_for_axis, probe_axis
@@ -133,21 +134,36 @@ def run_normalization(
         rule = ConvergenceStop(tol_deg=stop_tol_deg, patience=patience) if stop_tol_deg else None
         recorder = _RecommendationRecorder(rule) if track_recommendations else None
         stopping = recorder if recorder is not None else rule
-        result = run_bo(
-            objective,
-            space,
-            budget=budget,
-            n_init=method.n_init,
-            initial_design=method.initial_design,
-            acquisition=method.acquisition,
-            acquisition_options=method.acquisition_options,
-            recommend=method.recommend,
-            recommend_options=method.recommend_options,
-            stopping=stopping,
-            seed=seed,
-            callback=callback,
-            prior=prior,
-        )
+        try:
+            result = run_bo(
+                objective,
+                space,
+                budget=budget,
+                n_init=method.n_init,
+                initial_design=method.initial_design,
+                acquisition=method.acquisition,
+                acquisition_options=method.acquisition_options,
+                recommend=method.recommend,
+                recommend_options=method.recommend_options,
+                stopping=stopping,
+                seed=seed,
+                callback=callback,
+                prior=prior,
+            )
+        except Exception as exc:
+            partial = getattr(exc, "partial_history", None)
+            if partial:
+                # The readings taken before a mid-run failure (a plug-in that breaks): the CLI
+                # prints them with the error instead of dropping them.
+                exc.partial_record = {
+                    "error": one_line(exc),
+                    "evaluations": len(partial),
+                    "failed_evaluations": sum(e.failed is not None for e in partial),
+                    **_run_config(scene, probe, space, method, seed),
+                    "history": history_entries(scene, space, partial),
+                    "wall_s": round(time.perf_counter() - t0, 3),
+                }
+            raise
         if result.x_deg is None:
             raise MeasurementError(f"every one of the {len(result.history)} force readings failed; last: {result.history[-1].failed}")
         angles = result.angles_deg
@@ -180,17 +196,7 @@ def run_normalization(
             )
         else:
             plot_bo_run_2d(result, (float(true_angles[0]), float(true_angles[1])), title, plot_path)
-    history = [
-        {
-            "index": e.index,
-            "angles_deg": {k: round(v, 6) for k, v in space.angles_deg(e.x_deg).items()},
-            "value": None if e.value is None else float(e.value),
-            "angular_error_deg": round(angular_error_deg(scene, **_ip_op(space.angles_deg(e.x_deg))), 6),
-            "force_n": e.info.get("force_n"),
-            "failed": e.failed,
-        }
-        for e in result.history
-    ]
+    history = history_entries(scene, space, result.history)
     floor, _ = error_floor_deg(scene, space)
     record = {
         "angular_error_deg": round(angular_error_deg(scene, angles["in_plane"], angles["out_plane"]), 6),
@@ -203,13 +209,7 @@ def run_normalization(
         "estimated_normal": np.round(est_n, 8).tolist(),
         "forces_at_best_n": None if forces is None else [round(float(v), 6) for v in forces],
         "torques_at_best_nm": None if torques is None else [round(float(v), 6) for v in torques],
-        "method": method.name,
-        "method_config": method.describe(),
-        "rotation": space.rotation,
-        "limits_deg": list(space.limits_deg),
-        "scene": scene.describe(),
-        "probe": probe.name,
-        "seed": seed,
+        **_run_config(scene, probe, space, method, seed),
         "stopped": result.stopped,
         "history": history,
     }
@@ -241,6 +241,33 @@ class _RecommendationRecorder:
         if state.model is not None and state.recommendations:
             self.trace.append((len(state.history), state.recommendations[-1]))
         return None if self.rule is None else self.rule(state)
+
+
+def history_entries(scene: Scene, space: SearchSpace, history: Sequence[Evaluation]) -> list[dict[str, Any]]:
+    """The JSON-ready history of a run: each reading's pose, value, error and force, in order."""
+    return [
+        {
+            "index": e.index,
+            "angles_deg": {k: round(v, 6) for k, v in space.angles_deg(e.x_deg).items()},
+            "value": None if e.value is None else float(e.value),
+            "angular_error_deg": round(angular_error_deg(scene, **_ip_op(space.angles_deg(e.x_deg))), 6),
+            "force_n": e.info.get("force_n"),
+            "failed": e.failed,
+        }
+        for e in history
+    ]
+
+
+def _run_config(scene: Scene, probe: ProbeGeometry, space: SearchSpace, method: Method, seed: int) -> dict[str, Any]:
+    return {
+        "method": method.name,
+        "method_config": method.describe(),
+        "rotation": space.rotation,
+        "limits_deg": list(space.limits_deg),
+        "scene": scene.describe(),
+        "probe": probe.name,
+        "seed": seed,
+    }
 
 
 def _ip_op(angles: dict[str, float]) -> dict[str, float]:

@@ -10,7 +10,10 @@ Examples::
 any pose in the searched space can have), ``evaluations``,
 ``best_angles_deg`` {``in_plane``, ``out_plane``}, ``true_normal``, ``estimated_normal`` (outward
 unit normals, world frame), ``forces_at_best_n`` (probe frame, N), ``method``, ``wall_s`` and the
-run's configuration and history. Same seed, same JSON (``wall_s`` aside).
+run's configuration and history. Same seed, same JSON (``wall_s`` aside). A run that fails after
+its first reading (a plug-in that breaks mid-run) prints the readings it took on stdout (with
+``--json``: one object with ``error``, ``evaluations`` and ``history``), then its one-line error on
+stderr, and exits with code 2.
 
 On a tilted phantom the default tilt is 10 deg on each searched axis and 0 on the other, so that
 in a 1-D search the true normal lies inside the limits (the paper's protocol).
@@ -104,23 +107,29 @@ def main(argv: list[str] | None = None) -> int:
     scene = scene_from_args(args, default_tilt_deg=default_tilt)
     probe = probe_from_args(args)
     method = get_method(args.method, dim=space.dim, rotation=space.rotation, lam=args.lam, epsilon=args.epsilon, xi=args.xi, probe=probe, recommend=args.recommend, acquisition=args.acquisition)
-    with progress_bar(total=args.budget, desc=f"{method.name} on {scene.name}", disable=args.json) as bar:
-        record = run_normalization(
-            scene,
-            probe,
-            space,
-            method,
-            budget=args.budget,
-            seed=args.seed,
-            control=control_from_args(args),
-            noise=noise_from_args(args),
-            stop_tol_deg=args.stop_tol_deg,
-            callback=lambda e: bar.update(1),
-            plot_path=args.plot,
-            robot=args.robot,
-            gui=args.gui,
-            render_dir=args.render,
-        )
+    try:
+        with progress_bar(total=args.budget, desc=f"{method.name} on {scene.name}", disable=args.json) as bar:
+            record = run_normalization(
+                scene,
+                probe,
+                space,
+                method,
+                budget=args.budget,
+                seed=args.seed,
+                control=control_from_args(args),
+                noise=noise_from_args(args),
+                stop_tol_deg=args.stop_tol_deg,
+                callback=lambda e: bar.update(1),
+                plot_path=args.plot,
+                robot=args.robot,
+                gui=args.gui,
+                render_dir=args.render,
+            )
+    except Exception as exc:
+        partial = getattr(exc, "partial_record", None)
+        if partial is not None:
+            _print_partial(partial, as_json=args.json)
+        raise
     if args.json:
         print(json.dumps(record))
     else:
@@ -135,6 +144,18 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")
         print(f"  wall time: {record['wall_s']:.1f} s")
     return 0
+
+
+def _print_partial(record: dict, as_json: bool) -> None:
+    """The readings a run took before it failed, on stdout; the error itself goes to stderr."""
+    if as_json:
+        print(json.dumps(record))
+        return
+    print(f"{record['method']} stopped after {record['evaluations']} readings ({record['failed_evaluations']} failed); the readings taken:")
+    for h in record["history"]:
+        a = h["angles_deg"]
+        what = f"failed: {h['failed']}" if h["failed"] else f"value {h['value']:+.4g}, error {h['angular_error_deg']:.2f} deg"
+        print(f"  {h['index']:3d}  in-plane {a['in_plane']:+7.2f}  out-plane {a['out_plane']:+7.2f} deg  {what}")
 
 
 def run(argv: list[str] | None = None) -> int:

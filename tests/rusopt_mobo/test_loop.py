@@ -284,6 +284,23 @@ def test_other_objective_exceptions_propagate():
         run_bo(objective, SPACE_1D, budget=3)
 
 
+def test_an_error_mid_run_carries_the_evaluations_taken_until_then():
+    calls = []
+
+    def objective(x_deg):
+        calls.append(x_deg.clone())
+        if len(calls) == 5:
+            raise KeyError("a bug in the fifth reading")
+        return -float(x_deg.square().sum())
+
+    with pytest.raises(KeyError) as info:
+        run_bo(objective, SPACE_1D, budget=8, seed=3)
+    kept = info.value.partial_history
+    assert [e.index for e in kept] == [0, 1, 2, 3]
+    assert all(torch.equal(e.x_deg, x) for e, x in zip(kept, calls[:4]))
+    assert [e.value for e in kept] == [-float(x.square().sum()) for x in calls[:4]]
+
+
 def test_evaluation_equality():
     a = Evaluation(0, torch.tensor([1.0, 2.0]), 0.5, {"f": torch.ones(3)}, None)
     assert a == Evaluation(0, torch.tensor([1.0, 2.0]), 0.5, {"f": torch.ones(3)}, None)

@@ -387,6 +387,44 @@ def test_broken_plugin_is_one_line(tmp_path):
     assert message == "acquisition plug-in 'half' returned str, not a botorch AcquisitionFunction"
 
 
+MID_RUN_PLUGIN = '''
+"""UCB that breaks once the run has 5 readings (a lab's bug that shows only mid-run)."""
+from botorch.acquisition import UpperConfidenceBound
+from rusopt_mobo import register_acquisition
+
+def late_ucb(model, train_X, train_Y, bounds):
+    if train_X.shape[0] >= 5:
+        raise RuntimeError("simulated Cholesky failure")
+    return UpperConfidenceBound(model, beta=4.0)
+
+register_acquisition("late_ucb", late_ucb)
+'''
+
+
+@pytest.mark.parametrize("as_json", [True, False])
+def test_a_plugin_that_breaks_mid_run_keeps_the_readings_taken(tmp_path, as_json):
+    # Nothing already computed is lost: the 5 readings come out on stdout, the error on stderr.
+    (tmp_path / "late_lab.py").write_text(MID_RUN_PLUGIN)
+    args = ["--plugin", "late_lab", "--acquisition", "late_ucb", "--budget", "8", "--seed", "2"]
+    proc = run_with_plugins(tmp_path, *args, *(["--json"] if as_json else []))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr + proc.stdout, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert "simulated Cholesky failure" in lines[-1] and lines[-1].startswith(ERROR_PREFIX), proc.stderr
+    if as_json:
+        assert len(proc.stdout.splitlines()) == 1
+        record = json.loads(proc.stdout)
+        assert record["evaluations"] == 5 and [h["index"] for h in record["history"]] == list(range(5))
+        # The same readings as a run that stops at its budget before the plug-in breaks.
+        whole = json_record(run_with_plugins(tmp_path, *args[:4], "--budget", "5", "--seed", "2", "--json"))
+        assert record["history"] == whole["history"]
+        assert record["method_config"]["acquisition"] == "late_ucb" and record["seed"] == 2
+        assert "PluginError" in record["error"] and "simulated Cholesky failure" in record["error"]
+        assert all(h["failed"] is None and len(h["force_n"]) == 3 for h in record["history"])
+    else:
+        assert "stopped after 5 readings (0 failed)" in proc.stdout
+        assert len([line for line in proc.stdout.splitlines() if "in-plane" in line]) == 5
+
+
 @pytest.mark.parametrize(
     "source, args, expected",
     [
