@@ -17,6 +17,9 @@ value and what is allowed.
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+from typing import Iterator, Sequence
+
 
 class RusoptError(Exception):
     r"""Base class of every error raised by ``rusopt_mobo``."""
@@ -61,3 +64,22 @@ def one_line(exc: BaseException) -> str:
     r"""``"TypeName: message"`` of an exception on one line, for wrapping it in a one-line error."""
     text = " ".join(str(exc).split())
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+@contextmanager
+def keeping_partial_history(history: Sequence) -> Iterator[None]:
+    r"""Attach the evaluations taken so far to any exception raised in the block.
+
+    The loops run their iterations in this block, so an error mid-run (a plug-in that breaks, a
+    fit that fails, a bug in an objective) does not lose what was measured: the exception's
+    ``partial_history`` attribute is a tuple of the evaluations in ``history`` when it was
+    raised, in order. The exception itself propagates unchanged.
+    """
+    try:
+        yield
+    except Exception as exc:
+        try:
+            exc.partial_history = tuple(history)
+        except AttributeError:  # pragma: no cover - an exception type without a __dict__
+            pass
+        raise

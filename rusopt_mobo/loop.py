@@ -11,9 +11,8 @@ from __future__ import annotations
 import math
 import numbers
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping
+from typing import Any, Callable, Mapping
 
 import numpy as np
 import torch
@@ -27,7 +26,7 @@ from rusopt_mobo.acquisition import (
     checked_acquisition,
     maximize_acquisition,
 )
-from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
+from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, keeping_partial_history
 from rusopt_mobo.friction_circle import force_normals_of, friction_circle_recommendation
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
 from rusopt_mobo.preflight import preflight
@@ -147,19 +146,6 @@ class BOResult:
     def n_failed(self) -> int:
         r"""The number of failed evaluations."""
         return sum(e.failed is not None for e in self.history)
-
-
-@contextmanager
-def _keeping_history(history: list[Evaluation]) -> Iterator[None]:
-    # What was measured is not lost with a failed run: the caller can report or keep it.
-    try:
-        yield
-    except Exception as exc:
-        try:
-            exc.partial_history = tuple(history)
-        except AttributeError:  # pragma: no cover - an exception type without a __dict__
-            pass
-        raise
 
 
 def _seed_for(seed: int, stream: str, index: int) -> int:
@@ -390,7 +376,7 @@ def run_bo(
         Y = torch.tensor([[e.value] for e in ok], dtype=torch.double)
         return X, Y
 
-    with _keeping_history(history):
+    with keeping_partial_history(history):
         if prior is not None:
             initial = prior.initial_design(space, n_init, seed)
         elif initial_design == "sobol":

@@ -42,7 +42,7 @@ from rusopt_mobo.acquisition import (
     maximize_acquisition,
     set_pending,
 )
-from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, PluginError
+from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, PluginError, keeping_partial_history
 from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp
 from rusopt_mobo.preflight import preflight
 from rusopt_mobo.pareto import as_ref_point, hypervolume_trace, infer_ref_point, pareto_front
@@ -371,6 +371,9 @@ def run_mobo(
             objective that returns the wrong outcomes.
         AcquisitionError: on an unknown or single-objective acquisition, or bad options.
         PluginError: if a plug-in acquisition breaks the factory contract.
+
+        An exception raised once the run has started carries the evaluations taken until then,
+        in order, as its ``partial_history`` attribute (a tuple of :class:`MOEvaluation`).
     """
     if not callable(objective):
         raise InvalidArgumentError(f"objective must be callable; got {type(objective).__name__}")
@@ -472,111 +475,112 @@ def run_mobo(
             [[e.values[n] for n in objectives_] for e in rows], dtype=torch.double
         ).reshape(-1, len(objectives_))
 
-    if prior is not None:
-        initial = prior.initial_design(space, n_init, seed)
-    else:
-        initial = draw_sobol_samples(bounds=bounds, n=n_init, q=1, seed=seed).squeeze(-2)
-    for x_deg in initial:
-        evaluate(x_deg)
-
-    def inferred_ref() -> Tensor | None:
-        ok = [e for e in history if e.values is not None]
-        pool = [e for e in ok if e.feasible] or ok
-        return infer_ref_point(objective_values(pool)) if pool else None
-
-    inferred = ref is None
-    timings: dict[str, list[float]] = {"fit_s": [], "acq_s": []}
-    model: Model | None = None
-    hyper: dict[str, Tensor] | None = None  # warm start: the previous fit's hyper-parameters
-    iteration = 0
-    while len(history) < budget:
-        train_X, train_Y = data()
-        if ref is None:
-            ref = loop_options["ref_point"] = inferred_ref()
-        n_next = min(q, budget - len(history))
-        if train_X.shape[0] < 2:
-            batch = [random_pose() for _ in range(n_next)]
-            model = None
+    with keeping_partial_history(history):
+        if prior is not None:
+            initial = prior.initial_design(space, n_init, seed)
         else:
-            start = time.perf_counter()
-            with torch.random.fork_rng():
-                torch.manual_seed(_seed_for(seed, "fit", iteration))
-                model = fit_model(model_factory(train_X, train_Y, bounds), hyper)
-            timings["fit_s"].append(time.perf_counter() - start)
-            hyper = {k: v.detach().clone() for k, v in model.state_dict().items()}
-            start = time.perf_counter()
-            batch = []
-            with torch.random.fork_rng():
-                # Seeds the QMC samplers and ParEGO's weights: same seed, same proposals.
-                torch.manual_seed(_seed_for(seed, "acq", iteration))
-                for j in range(n_next):
-                    acqf = build_acquisition(
-                        acquisition, model, train_X, train_Y, bounds, **loop_options, **options
-                    )
-                    if batch:
-                        set_pending(acqf, torch.stack(batch), acquisition)
-                    if prior is not None:
-                        acqf = prior.guide(acqf, len(history))
-                    x = maximize_acquisition(
-                        checked_acquisition(acqf, acquisition),
-                        bounds,
-                        grid_points=grid_points,
-                        seed=_seed_for(seed, f"max{j}", iteration),
-                    )
-                    if any(float((x - b).norm()) < _REPEAT_TOL_DEG for b in batch) and not is_builtin_acquisition(acquisition):
-                        # An acquisition that takes pending points must not propose one again.
-                        raise PluginError(
-                            f"acquisition plug-in {acquisition!r} proposed a pending point again "
-                            f"({[round(v, 3) for v in x.tolist()]} deg): it ignores X_pending, so q = {q} would "
-                            "repeat readings; use q = 1 or make its forward use self.X_pending"
-                        )
-                    batch.append(x)
-            timings["acq_s"].append(time.perf_counter() - start)
-            failed_X = [e.x_deg for e in history if e.values is None]
-            batch = [
-                random_pose()
-                if any(float((x - f).norm()) < _REPEAT_TOL_DEG for f in failed_X)
-                else x
-                for x in batch
-            ]
-        iteration += 1
-        for x_deg in batch:
+            initial = draw_sobol_samples(bounds=bounds, n=n_init, q=1, seed=seed).squeeze(-2)
+        for x_deg in initial:
             evaluate(x_deg)
 
-    ok = [e for e in history if e.values is not None]
-    if ref is None:  # a design-only run (n_init = budget), or nothing succeeded before the end
-        ref = inferred_ref()
-    if ref is None:
-        # Every evaluation failed: no data to infer from, nothing dominates anything.
-        ref = torch.zeros(len(objectives_), dtype=torch.double)
-    train_X, train_Y = data()
-    feas = [e for e in ok if e.feasible]
-    X_f = torch.stack([e.x_deg for e in feas]) if feas else torch.empty(0, space.dim).double()
-    pareto_X, pareto_Y = pareto_front(X_f, objective_values(feas))
-    all_Y = torch.tensor(
-        [
-            [math.nan] * len(objectives_)
-            if e.values is None
-            else [e.values[n] for n in objectives_]
-            for e in history
-        ],
-        dtype=torch.double,
-    )
-    trace = hypervolume_trace(all_Y, torch.tensor([e.feasible for e in history]), ref)
-    return MOBOResult(
-        space=space,
-        outcomes=outcomes,
-        objectives=objectives_,
-        modelled=modelled,
-        constraints=constraints_,
-        ref_point=ref,
-        ref_point_inferred=inferred,
-        history=history,
-        train_X=train_X,
-        train_Y=train_Y,
-        pareto_X=pareto_X,
-        pareto_Y=pareto_Y,
-        hypervolume=trace,
-        model=model,
-        timings=timings,
-    )
+        def inferred_ref() -> Tensor | None:
+            ok = [e for e in history if e.values is not None]
+            pool = [e for e in ok if e.feasible] or ok
+            return infer_ref_point(objective_values(pool)) if pool else None
+
+        inferred = ref is None
+        timings: dict[str, list[float]] = {"fit_s": [], "acq_s": []}
+        model: Model | None = None
+        hyper: dict[str, Tensor] | None = None  # warm start: the previous fit's hyper-parameters
+        iteration = 0
+        while len(history) < budget:
+            train_X, train_Y = data()
+            if ref is None:
+                ref = loop_options["ref_point"] = inferred_ref()
+            n_next = min(q, budget - len(history))
+            if train_X.shape[0] < 2:
+                batch = [random_pose() for _ in range(n_next)]
+                model = None
+            else:
+                start = time.perf_counter()
+                with torch.random.fork_rng():
+                    torch.manual_seed(_seed_for(seed, "fit", iteration))
+                    model = fit_model(model_factory(train_X, train_Y, bounds), hyper)
+                timings["fit_s"].append(time.perf_counter() - start)
+                hyper = {k: v.detach().clone() for k, v in model.state_dict().items()}
+                start = time.perf_counter()
+                batch = []
+                with torch.random.fork_rng():
+                    # Seeds the QMC samplers and ParEGO's weights: same seed, same proposals.
+                    torch.manual_seed(_seed_for(seed, "acq", iteration))
+                    for j in range(n_next):
+                        acqf = build_acquisition(
+                            acquisition, model, train_X, train_Y, bounds, **loop_options, **options
+                        )
+                        if batch:
+                            set_pending(acqf, torch.stack(batch), acquisition)
+                        if prior is not None:
+                            acqf = prior.guide(acqf, len(history))
+                        x = maximize_acquisition(
+                            checked_acquisition(acqf, acquisition),
+                            bounds,
+                            grid_points=grid_points,
+                            seed=_seed_for(seed, f"max{j}", iteration),
+                        )
+                        if any(float((x - b).norm()) < _REPEAT_TOL_DEG for b in batch) and not is_builtin_acquisition(acquisition):
+                            # An acquisition that takes pending points must not propose one again.
+                            raise PluginError(
+                                f"acquisition plug-in {acquisition!r} proposed a pending point again "
+                                f"({[round(v, 3) for v in x.tolist()]} deg): it ignores X_pending, so q = {q} would "
+                                "repeat readings; use q = 1 or make its forward use self.X_pending"
+                            )
+                        batch.append(x)
+                timings["acq_s"].append(time.perf_counter() - start)
+                failed_X = [e.x_deg for e in history if e.values is None]
+                batch = [
+                    random_pose()
+                    if any(float((x - f).norm()) < _REPEAT_TOL_DEG for f in failed_X)
+                    else x
+                    for x in batch
+                ]
+            iteration += 1
+            for x_deg in batch:
+                evaluate(x_deg)
+
+        ok = [e for e in history if e.values is not None]
+        if ref is None:  # a design-only run (n_init = budget), or nothing succeeded before the end
+            ref = inferred_ref()
+        if ref is None:
+            # Every evaluation failed: no data to infer from, nothing dominates anything.
+            ref = torch.zeros(len(objectives_), dtype=torch.double)
+        train_X, train_Y = data()
+        feas = [e for e in ok if e.feasible]
+        X_f = torch.stack([e.x_deg for e in feas]) if feas else torch.empty(0, space.dim).double()
+        pareto_X, pareto_Y = pareto_front(X_f, objective_values(feas))
+        all_Y = torch.tensor(
+            [
+                [math.nan] * len(objectives_)
+                if e.values is None
+                else [e.values[n] for n in objectives_]
+                for e in history
+            ],
+            dtype=torch.double,
+        )
+        trace = hypervolume_trace(all_Y, torch.tensor([e.feasible for e in history]), ref)
+        return MOBOResult(
+            space=space,
+            outcomes=outcomes,
+            objectives=objectives_,
+            modelled=modelled,
+            constraints=constraints_,
+            ref_point=ref,
+            ref_point_inferred=inferred,
+            history=history,
+            train_X=train_X,
+            train_Y=train_Y,
+            pareto_X=pareto_X,
+            pareto_Y=pareto_Y,
+            hypervolume=trace,
+            model=model,
+            timings=timings,
+        )

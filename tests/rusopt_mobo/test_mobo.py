@@ -128,6 +128,22 @@ def test_failed_evaluations_count_and_are_not_trained_on():
     assert len(r.hypervolume) == 7
 
 
+def test_an_error_mid_run_carries_the_evaluations_taken_until_then():
+    calls = []
+
+    def breaks_at_the_sixth(x_deg):
+        calls.append(x_deg.clone())
+        if len(calls) == 6:
+            raise KeyError("a bug in the sixth reading")
+        return two_parabolas(x_deg)
+
+    with pytest.raises(KeyError) as info:
+        mobo(breaks_at_the_sixth, outcomes=("a", "b", "x"), objectives=("a", "b"), budget=8, seed=1)
+    kept = info.value.partial_history
+    assert [e.index for e in kept] == list(range(5))
+    assert all(torch.equal(e.x_deg, x) and e.values == two_parabolas(x) for e, x in zip(kept, calls))
+
+
 def test_objective_may_return_a_sequence_with_info():
     r = mobo(lambda x: (torch.tensor([-(x[0] - 5) ** 2, -(x[0] + 5) ** 2]), {"k": 1}),
                  outcomes=("a", "b"), budget=5, seed=0)
