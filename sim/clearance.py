@@ -34,10 +34,14 @@ SAMPLES_PER_SHAPE = 120
 _TREES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
-def _skin_tree(skin: trimesh.Trimesh) -> tuple[cKDTree, np.ndarray, np.ndarray]:
+def _skin_tree(skin: trimesh.Trimesh) -> tuple[cKDTree, np.ndarray, np.ndarray, np.ndarray]:
     if skin not in _TREES:
         vertices = np.asarray(skin.vertices, dtype=float)
-        _TREES[skin] = (cKDTree(vertices), vertices, np.asarray(skin.vertex_normals, dtype=float))
+        # A vertex on an open sheet's border has no inside beyond it: a point past the border
+        # (beside or under a skin-only scan) is measured unsigned there, as outside.
+        border = np.zeros(len(vertices), dtype=bool)
+        border[skin.edges_sorted[trimesh.grouping.group_rows(skin.edges_sorted, require_count=1)].ravel()] = True
+        _TREES[skin] = (cKDTree(vertices), vertices, np.asarray(skin.vertex_normals, dtype=float), border)
     return _TREES[skin]
 
 
@@ -46,7 +50,9 @@ class BodyObstacle:
     """The skin and the table as a signed distance: positive outside, negative inside.
 
     Attributes:
-        skin: the body's closed skin mesh, world frame, metres (outward normals).
+        skin: the body's skin mesh, world frame, metres, with outward normals and vertices a few
+            millimetres apart (:func:`surface_obstacle` makes one of any mesh). Closed, or an
+            open sheet whose inside is behind its normals: past an open border nothing is inside.
         boxes: axis-aligned boxes ``(lo, hi)`` (the table), world frame, metres.
     """
 
@@ -64,12 +70,12 @@ class BodyObstacle:
         Returns:
             ``(n,)`` distances, positive outside, at most :data:`HORIZON_M`.
         """
-        tree, vertices, normals = _skin_tree(self.skin)
+        tree, vertices, normals, border = _skin_tree(self.skin)
         d, i = tree.query(points, distance_upper_bound=HORIZON_M)
         near = np.isfinite(d)
         out = np.full(len(points), HORIZON_M)
         side = np.einsum("ij,ij->i", points[near] - vertices[i[near]], normals[i[near]])
-        out[near] = np.where(side < 0.0, -d[near], d[near])
+        out[near] = np.where((side < 0.0) & ~border[i[near]], -d[near], d[near])
         if deep:
             # Far from every vertex is well clear or deep inside (a base in the torso); the
             # unbounded nearest-vertex query tells which, for the far points within the skin's
@@ -78,8 +84,8 @@ class BodyObstacle:
             far = np.flatnonzero(~near & np.all((points >= lo) & (points <= hi), axis=1))
             if len(far):
                 d, i = tree.query(points[far])
-                side = np.einsum("ij,ij->i", points[far] - vertices[i], normals[i])
-                out[far[side < 0.0]] = -np.maximum(d[side < 0.0], HORIZON_M)
+                inside = (np.einsum("ij,ij->i", points[far] - vertices[i], normals[i]) < 0.0) & ~border[i]
+                out[far[inside]] = -np.maximum(d[inside], HORIZON_M)
         for lo, hi in self.boxes:
             # Inside the box: minus the distance to its nearest face; outside: the distance to it.
             below, above = lo - points, points - hi
@@ -87,6 +93,59 @@ class BodyObstacle:
             inside = np.min(np.minimum(points - lo, hi - points), axis=1)
             out = np.minimum(out, np.where(outside > 0.0, outside, -inside))
         return out
+
+
+#: Longest edge of a mesh scene's obstacle: a coarser mesh's triangles are cut to this, metres (a point
+#: on a triangle is then within 4.6 mm of a vertex, inside the readings' 5 mm tolerance).
+OBSTACLE_MAX_EDGE_M = 0.008
+#: Only the part of a mesh within this of the contact point is an obstacle (an arm's base stands
+#: under a metre from it and its links reach no further out), metres.
+OBSTACLE_RADIUS_M = 1.5
+#: At most about this many obstacle triangles: a larger area is cut to longer edges.
+OBSTACLE_MAX_TRIANGLES = 2_000_000
+
+
+def surface_obstacle(mesh: trimesh.Trimesh, centre: np.ndarray, radius_m: float = OBSTACLE_RADIUS_M) -> BodyObstacle:
+    """Any scanned mesh as an arm's obstacle: oriented outward, cropped near the contact, refined.
+
+    A user's mesh may be wound either way and have triangles metres long (a box of 12), while
+    :class:`BodyObstacle` signs by vertex normals and measures to the nearest vertex. So the copy
+    is wound consistently (trimesh's ``fix_winding``), each connected piece is turned outward (a
+    closed piece by the sign of its volume, an open sheet to face ``+z``, where the probe comes
+    from), the triangles farther than ``radius_m`` from ``centre`` are dropped, and the rest are
+    cut until no edge is longer than :data:`OBSTACLE_MAX_EDGE_M` (longer edges when that would
+    pass :data:`OBSTACLE_MAX_TRIANGLES`).
+
+    Args:
+        mesh: the scene's mesh, world frame, metres.
+        centre: the contact point.
+        radius_m: crop radius.
+
+    Returns:
+        A :class:`BodyObstacle` (no boxes).
+    """
+    m = trimesh.Trimesh(np.asarray(mesh.vertices, dtype=float), np.asarray(mesh.faces), process=False)
+    if not m.is_winding_consistent:
+        trimesh.repair.fix_winding(m)
+    labels = trimesh.graph.connected_component_labels(m.face_adjacency, node_count=len(m.faces))
+    tri = m.triangles
+    volume = np.bincount(labels, np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])) / 6.0)
+    up = np.bincount(labels, m.area_faces * m.face_normals[:, 2])
+    open_edges = trimesh.grouping.group_rows(m.edges_sorted, require_count=1)
+    is_open = np.bincount(labels[m.edges_face[open_edges]], minlength=len(volume)) > 0
+    flip = np.where(is_open, up < 0.0, volume < 0.0)[labels]
+    faces = np.where(flip[:, None], m.faces[:, ::-1], m.faces)
+    closest = trimesh.triangles.closest_point(tri, np.tile(np.asarray(centre, dtype=float), (len(tri), 1)))
+    faces = faces[np.linalg.norm(closest - centre, axis=1) < radius_m]
+    longest = np.max(np.linalg.norm(m.vertices[faces] - np.roll(m.vertices[faces], 1, axis=1), axis=2), axis=1)
+    estimate = float(np.sum(np.maximum(longest / OBSTACLE_MAX_EDGE_M, 1.0) ** 2))
+    edge = OBSTACLE_MAX_EDGE_M * max(1.0, (estimate / OBSTACLE_MAX_TRIANGLES) ** 0.5)
+    vertices = m.vertices
+    if np.any(longest > edge):  # a fine mesh (a body's) is kept as it is
+        vertices, faces = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=edge, max_iter=20)
+    skin = trimesh.Trimesh(vertices, faces, process=True)  # merged duplicate vertices
+    skin.remove_unreferenced_vertices()  # the cropped-off part's
+    return BodyObstacle(skin=skin)
 
 
 @lru_cache(maxsize=256)

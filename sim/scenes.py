@@ -89,9 +89,10 @@ class Scene(ABC):
     def arm_obstacle(self) -> BodyObstacle | None:
         """What an arm must keep clear of besides its collision geometry in PyBullet, or ``None``.
 
-        ``None`` here: a phantom is whole in PyBullet, so the arm's links collide with it there. A
-        body is not (only the patch under the probe is): :class:`sim.body_scene.BodyScene`
-        returns its skin and table as a :class:`sim.clearance.BodyObstacle`.
+        ``None`` here: a box phantom is whole in PyBullet, so the arm's links collide with it
+        there. A mesh scene is not (only the patch under the probe is): it returns its mesh as a
+        :class:`sim.clearance.BodyObstacle` (:func:`sim.clearance.surface_obstacle`), and a body
+        (:class:`sim.body_scene.BodyScene`) its skin and table.
         """
         return None
 
@@ -247,6 +248,17 @@ class _MeshSurface(Scene):
         top = verts[near]
         pts = np.vstack([top, top + PRISM_THICKNESS_M * n])
         return trimesh.convex.convex_hull(pts)
+
+    def arm_obstacle(self) -> BodyObstacle:
+        """The whole mesh, oriented outward and refined (:func:`sim.clearance.surface_obstacle`):
+        PyBullet holds only the patch, so an arm's links could otherwise pass through the rest."""
+        return self._surface_obstacle
+
+    @cached_property
+    def _surface_obstacle(self) -> BodyObstacle:
+        from sim.clearance import surface_obstacle
+
+        return surface_obstacle(self.surface_mesh, self.contact_point_m)
 
     def _collision_shapes(self, client):
         hull = self.patch_hull

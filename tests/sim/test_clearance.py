@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from sim.clearance import HORIZON_M, BodyObstacle
+from sim.clearance import HORIZON_M, OBSTACLE_MAX_EDGE_M, BodyObstacle, surface_obstacle
 
 
 def test_the_skin_distance_is_signed_by_the_outward_normal():
@@ -26,7 +26,7 @@ def test_a_box_counts_inside_and_outside():
     np.testing.assert_allclose(obstacle.signed_distance(points), [-0.01, -0.01, 0.02, 0.05], atol=1e-12)
 
 
-def test_a_phantom_has_no_obstacle_beyond_its_physics():
+def test_a_box_phantom_has_no_obstacle_beyond_its_physics():
     from sim.scenes import PlanarPhantom
 
     assert PlanarPhantom().arm_obstacle() is None
@@ -119,3 +119,50 @@ def test_link_points_lie_in_pybullets_own_boxes_of_the_links():
                 assert bool(np.all((p >= lo - 1e-3) & (p <= hi + 1e-3))), (name, link)
     finally:
         c.disconnect()
+
+
+# -- any mesh as an obstacle (sim.clearance.surface_obstacle) ------------------------------------
+
+
+def test_a_coarse_inside_out_box_is_refined_and_turned_outward():
+    box = trimesh.creation.box(extents=(0.6, 0.4, 0.2))
+    box.invert()  # wound inward, as some exporters write
+    obstacle = surface_obstacle(box, centre=np.array([0.0, 0.0, 0.1]))
+    assert np.max(obstacle.skin.edges_unique_length) <= OBSTACLE_MAX_EDGE_M + 1e-12
+    # Over the middle of a 0.6 m face (its 12 triangles' nearest vertex is 0.3 m off) and in it.
+    points = np.array([[0.013, -0.021, 0.103], [0.013, -0.021, 0.09], [0.29, 0.0, 0.05], [0.31, 0.0, 0.05]])
+    np.testing.assert_allclose(obstacle.signed_distance(points), [0.003, -0.01, -0.01, 0.01], atol=0.0025)
+
+
+def test_an_open_sheet_faces_the_probe_and_has_no_inside_past_its_border():
+    sheet = trimesh.creation.box(extents=(0.3, 0.3, 0.01))
+    sheet = trimesh.Trimesh(sheet.vertices, sheet.faces[sheet.face_normals[:, 2] > 0.5])  # the top only
+    sheet = trimesh.Trimesh(*trimesh.remesh.subdivide_to_size(sheet.vertices, sheet.faces, max_edge=0.01))
+    flipped = sheet.faces.copy()
+    flipped[::3] = flipped[::3, ::-1]  # mixed winding
+    obstacle = surface_obstacle(trimesh.Trimesh(sheet.vertices, flipped, process=False), centre=np.array([0.0, 0.0, 0.005]))
+    points = np.array([[0.0, 0.0, 0.02], [0.0, 0.0, -0.005], [0.02, 0.03, -0.02], [0.17, 0.0, -0.01]])
+    d = obstacle.signed_distance(points)
+    np.testing.assert_allclose(d[:3], [0.015, -0.01, -0.025], atol=0.004)
+    assert d[3] > 0.0  # beside and below the sheet's edge: outside, not under the skin
+
+
+def test_a_body_given_as_a_mesh_file_gets_the_arm_placed_clear_of_it(h1):
+    from sim.body_scene import BodyScene
+    from sim.probes import get_probe
+    from sim.robot import BASE_CLEARANCE_M, ArmSimulator, get_arm
+    from sim.scenes import MeshScene
+
+    arm = get_arm("panda")
+    point = BodyScene(body=h1, region="suprapubic").contact_point_m
+    scene = MeshScene(mesh=h1.mesh.copy(), point_m=tuple(point))  # the skin alone, as a user's file
+    body = BodyObstacle(skin=h1.mesh)  # measured against the body itself, not the scene's copy
+    sim = ArmSimulator(scene, get_probe("linear"), arm)
+    try:
+        assert not np.allclose(sim.base_position - scene.contact_point_m, arm.base_offset_m)
+        assert sim.measure(0.0, 0.0).contact
+        clear, link = sim._links.clearance(body)
+        # At its own offset the shoulder is 7.6 mm inside the hand (the body-scene test above).
+        assert clear >= BASE_CLEARANCE_M - 0.004, (clear, link)
+    finally:
+        sim.close()
