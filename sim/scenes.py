@@ -380,11 +380,11 @@ class MeshScene(_MeshSurface):
     def __post_init__(self) -> None:
         self.name = "mesh"
         if self.mesh is None or len(self.mesh.faces) == 0:
-            raise SceneError(f"mesh {self.source} has no triangles")
+            raise SceneError(f"mesh {self.source!r} has no triangles")
         extent = float(np.max(self.mesh.extents))
         if not extent <= MAX_MESH_EXTENT_M:
             raise SceneError(
-                f"mesh {self.source} spans {extent:.3g} m; a body or phantom in metres spans at most "
+                f"mesh {self.source!r} spans {extent:.3g} m; a body or phantom in metres spans at most "
                 f"{MAX_MESH_EXTENT_M:g} m (a mesh in millimetres? scale it by 0.001)"
             )
         p = np.asarray(self.point_m, dtype=float)
@@ -393,7 +393,7 @@ class MeshScene(_MeshSurface):
         _, dist, _ = trimesh.proximity.closest_point(self.mesh, p[None, :])
         if float(dist[0]) > MAX_POINT_OFFSET_M:
             raise SceneError(
-                f"contact point {p.round(4).tolist()} m is {dist[0] * 1e3:.1f} mm from the mesh {self.source}; "
+                f"contact point {p.round(4).tolist()} m is {dist[0] * 1e3:.1f} mm from the mesh {self.source!r}; "
                 f"allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm of its surface"
             )
         down = np.array([0.0, 0.0, -1.0])
@@ -401,14 +401,14 @@ class MeshScene(_MeshSurface):
             # The first use of the cached intersector (Scene.ray_engine): built once per scene.
             hit, normal, _ = ray_cast_surface(self.mesh, p, down, intersector=self.ray_engine)
         except SceneError:
-            raise SceneError(f"contact point {p.round(4).tolist()} m: no surface of {self.source} above or below it") from None
+            raise SceneError(f"contact point {p.round(4).tolist()} m: no surface of {self.source!r} above or below it") from None
         # Close to the mesh is not enough: a point near a steep side (a box's wall) would be
         # snapped along the vertical onto whatever lies above or below it.
         snap = float(abs(hit[2] - p[2]))
         if snap > MAX_POINT_OFFSET_M:
             raise SceneError(
                 f"contact point {p.round(4).tolist()} m is {snap * 1e3:.1f} mm {'below' if hit[2] > p[2] else 'above'} the surface "
-                f"of {self.source} along the vertical (the probe's axis); allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm "
+                f"of {self.source!r} along the vertical (the probe's axis); allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm "
                 "(a point on a steep side? give one on the upper, skin side)"
             )
         # The normal is oriented against the ray whatever the winding, so a point on a closed mesh's
@@ -416,7 +416,7 @@ class MeshScene(_MeshSurface):
         above = float(topmost_hit(self.mesh, hit[:2], self.ray_engine)[0][2] - hit[2])
         if above > OCCLUSION_TOL_M:
             raise SceneError(
-                f"contact point {p.round(4).tolist()} m lies {above * 1e3:.1f} mm under another surface of {self.source}; "
+                f"contact point {p.round(4).tolist()} m lies {above * 1e3:.1f} mm under another surface of {self.source!r}; "
                 "the probe comes down from +z: give a point on the mesh's upper (skin) side"
             )
         self._contact = hit
@@ -425,8 +425,12 @@ class MeshScene(_MeshSurface):
     @classmethod
     def from_file(cls, path: str, point_m, tissue: TissueContact | None = None) -> MeshScene:
         """Load a mesh file (any format trimesh reads) and place the contact point on it."""
+        if os.path.isdir(path):
+            raise SceneError(f"--mesh {path!r} is a directory; give a mesh file (any format trimesh reads)")
         if not os.path.isfile(path):
             raise SceneError(f"mesh file {path!r} does not exist")
+        if not os.path.splitext(path)[1]:
+            raise SceneError(f"cannot read mesh file {path!r}: it has no extension (.obj, .stl, .ply, .off, .glb ...) to tell its format")
         try:
             loaded = trimesh.load(path, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many types for unreadable files
@@ -436,8 +440,22 @@ class MeshScene(_MeshSurface):
         bad = int(np.count_nonzero(~np.isfinite(loaded.vertices).all(axis=1)))
         if bad:
             raise SceneError(f"mesh file {path!r} has {bad} vertices with non-finite coordinates")
+        faces = np.asarray(loaded.faces)
+        out_of_range = faces[(faces < 0) | (faces >= len(loaded.vertices))]
+        if out_of_range.size:
+            raise SceneError(
+                f"mesh file {path!r} has faces that name vertex {int(out_of_range[0])}; "
+                f"it has vertices 0-{len(loaded.vertices) - 1}"
+            )
         loaded.process()  # what trimesh.load does by default: merge duplicate vertices
-        return cls(tissue=tissue or TissueContact(), mesh=loaded, point_m=tuple(point_m), source=repr(path))
+        n_faces = len(loaded.faces)
+        # Zero-area triangles touch nothing and make trimesh's point queries divide by zero.
+        loaded.update_faces(loaded.nondegenerate_faces())
+        loaded.remove_unreferenced_vertices()
+        if len(loaded.faces) == 0:
+            what = "its one triangle is" if n_faces == 1 else f"all its {n_faces} triangles are"
+            raise SceneError(f"mesh file {path!r} holds no triangles with an area: {what} degenerate (narrower than 10 nm)")
+        return cls(tissue=tissue or TissueContact(), mesh=loaded, point_m=tuple(point_m), source=path)
 
     @property
     def contact_point_m(self) -> np.ndarray:

@@ -111,3 +111,26 @@ def test_rotation_off_a_body_exits_2_with_one_line():
     # --rotation only sets up a body's nominal frame; on a phantom it would be silently ignored.
     message = one_line_error(run_measure("--json", "--surface", "planar", "--rotation", "in-plane"))
     assert "--rotation applies to --surface body" in message and "planar" in message
+
+
+def _write_ply(path: Path, faces: str) -> Path:
+    path.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                    f"element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n0.1 0 0\n0 0.1 0\n{faces}\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    "make, expected",
+    [
+        (lambda d: _write_ply(d / "badidx.ply", "3 0 1 99"), "has faces that name vertex 99; it has vertices 0-2"),
+        (lambda d: (d / "needle.obj").write_text("v 0 0 0\nv 0.1 0 0\nv 0.05 1e-10 0\nf 1 2 3\n") and d / "needle.obj",
+         "its one triangle is degenerate"),
+        (lambda d: d, "is a directory; give a mesh file"),
+        (lambda d: (d / "noext").write_text("v 0 0 0\n") and d / "noext", "it has no extension"),
+    ],
+    ids=["face-index-out-of-range", "only-degenerate", "directory", "no-extension"],
+)
+def test_unusable_mesh_files_are_one_line(tmp_path, make, expected):
+    # Before: a traceback (ply), numpy warnings ahead of the error line (degenerate), "does not exist".
+    message = one_line_error(run_measure("--surface", "mesh", "--mesh", make(tmp_path), "--point", 0.01, 0.01, 0, "--json"))
+    assert expected in message, message

@@ -457,3 +457,10 @@ def test_the_summary_says_when_the_normal_is_outside_the_searched_space():
     assert "outside the searched space: no pose in it is closer than 5.00 deg" in out.stdout, out.stdout
     inside = run_normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", "3")
     assert inside.returncode == 0 and "outside the searched space" not in inside.stdout, inside.stdout
+
+
+def test_the_mesh_file_is_recorded_as_the_path_given(tmp_path):
+    path = tmp_path / "tri angle.obj"  # a space, as lab folders have
+    path.write_text("v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 0\nf 1 2 3\n")
+    record = json_record(run_normalize("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--budget", 2, "--json"))
+    assert record["scene"]["mesh"] == str(path)  # not its repr, quotes and all
