@@ -59,10 +59,7 @@ def plot_bo_run(
     ys = np.array([e.value for e in ok])
     if result.model is not None:
         grid = torch.linspace(lo, hi, 400, dtype=torch.double).unsqueeze(-1)
-        with torch.no_grad():
-            post = result.model.posterior(grid)
-            mean = post.mean.squeeze(-1).numpy()
-            sd = post.variance.clamp_min(0).sqrt().squeeze(-1).numpy()
+        mean, sd = _marginal_posterior(result.model, grid)
         g = grid.squeeze(-1).numpy()
         ax.plot(g, mean, color="C0", label="GP posterior mean")
         ax.fill_between(g, mean - 2 * sd, mean + 2 * sd, color="C0", alpha=0.2, label="±2 sd")
@@ -102,6 +99,25 @@ def plot_bo_run(
     plt.close(fig)
 
 
+#: Grid points whose posterior is evaluated at once (each as its own batch of one point).
+_POSTERIOR_CHUNK = 4096
+
+
+def _marginal_posterior(model: Any, grid: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
+    """Posterior mean and sd at each point of ``grid`` (``n x d``), one point per batch.
+
+    A plot needs only the marginals; a joint posterior over a 121 x 121 grid holds a
+    14641 x 14641 covariance (1.7 GB) and peaked at 3.8 GB in ``--plot``.
+    """
+    means, sds = [], []
+    with torch.no_grad():
+        for chunk in grid.split(_POSTERIOR_CHUNK):
+            post = model.posterior(chunk.unsqueeze(-2))  # chunk x 1 x d: independent batches
+            means.append(post.mean.reshape(-1))
+            sds.append(post.variance.clamp_min(0).sqrt().reshape(-1))
+    return torch.cat(means).numpy(), torch.cat(sds).numpy()
+
+
 def plot_bo_run_2d(result: BOResult, true_deg: tuple[float, float] | None, title: str, path: str) -> None:
     """GP posterior mean and sd over a 2-D search, with the readings and the returned pose.
 
@@ -120,10 +136,8 @@ def plot_bo_run_2d(result: BOResult, true_deg: tuple[float, float] | None, title
         gi = torch.linspace(lo_i, hi_i, 121, dtype=torch.double)
         go = torch.linspace(lo_o, hi_o, 121, dtype=torch.double)
         grid = torch.cartesian_prod(gi, go)
-        with torch.no_grad():
-            post = result.model.posterior(grid)
-            mean = post.mean.reshape(121, 121).numpy()
-            sd = post.variance.clamp_min(0).sqrt().reshape(121, 121).numpy()
+        mean, sd = _marginal_posterior(result.model, grid)
+        mean, sd = mean.reshape(121, 121), sd.reshape(121, 121)
         maps = [(mean, "GP posterior mean of the objective", "viridis"), (sd, "GP posterior sd", "magma")]
     for k, ax in enumerate(axes[0]):
         if maps:

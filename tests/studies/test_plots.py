@@ -1,4 +1,4 @@
-"""studies.plots: a 1-D run's figure, with the friction-circle panel when the run returns its centre."""
+"""studies.plots: a 1-D run's figure, with the friction-circle panel when the run returns its centre; the maps' numbers."""
 
 from __future__ import annotations
 
@@ -24,3 +24,21 @@ def test_friction_circle_run_gets_the_circle_panel(tmp_path) -> None:
         plot_bo_run(result, 2.0, rule, str(path), acquisition=("logei", {}))
         widths[rule] = mpimg.imread(path).shape[1]
     assert widths["friction-circle"] > 1.5 * widths["posterior"]
+
+
+def test_the_maps_take_the_marginals_of_the_joint_posterior(monkeypatch) -> None:
+    # The plots evaluate one point per batch (a 121 x 121 joint covariance took 3.8 GB); the
+    # numbers must be the joint posterior's mean and diagonal, chunk boundaries included.
+    from studies import plots
+
+    space = SearchSpace("both", (-10.0, 10.0))
+    result = run_bo(lambda x: -float(x.pow(2).sum()), space, budget=6, n_init=4, seed=0)
+    grid = torch.cartesian_prod(torch.linspace(-10, 10, 9, dtype=torch.double), torch.linspace(-10, 10, 9, dtype=torch.double))
+    monkeypatch.setattr(plots, "_POSTERIOR_CHUNK", 10)  # 81 points: 9 chunks, the last partial
+    mean, sd = plots._marginal_posterior(result.model, grid)
+    with torch.no_grad():
+        joint = result.model.posterior(grid)
+    assert mean.shape == sd.shape == (81,)
+    torch.testing.assert_close(torch.from_numpy(mean), joint.mean.reshape(-1))
+    torch.testing.assert_close(torch.from_numpy(sd), joint.variance.clamp_min(0).sqrt().reshape(-1))
+    assert float(sd.max() - sd.min()) > 0.1  # the map is not flat: the comparison has teeth
