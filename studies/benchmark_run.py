@@ -13,15 +13,13 @@ from typing import Any
 
 from rusopt_mobo import SearchSpace
 from sim.control import ControlConfig
-from sim.errors import SceneError
-from sim.frames import angle_between_deg
 from sim.probes import get_probe
 from sim.sensing import NoiseModel
 from sim.simulator import ProbeSimulator
 from studies.errors import StudyConfigError
 from studies.force_objective import SimulatedForceObjective
 from studies.methods import Method
-from studies.normalization import angular_error_deg
+from studies.normalization import angular_error_deg, collision_normal_error_deg
 from studies.paper_run import run_paper_config, scene_for
 from studies.peers import PeerContext, run_peer
 from studies.runtime import configure_torch
@@ -76,10 +74,4 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
             "compute_ms": round(1e3 * a.compute_s, 3),
             "evaluation_ms": round(1e3 * a.evaluation_s, 3),
         }
-    # What the probe can feel against the ground truth: the collision geometry's normal where the
-    # nominal axis meets it (0 on the box phantoms; a convex patch's facet on meshes and bodies).
-    try:
-        felt = round(float(angle_between_deg(scene.collision_normal(), scene.true_normal())), 6)
-    except SceneError:  # a collision geometry whose normal is not kept (V-HACD pieces)
-        felt = None
-    return {"by_budget": by_budget, "collision_normal_error_deg": felt}
+    return {"by_budget": by_budget, "collision_normal_error_deg": collision_normal_error_deg(scene)}

@@ -19,6 +19,7 @@ from sim.control import ControlConfig
 from sim.errors import MeasurementError
 from sim.frames import angle_between_deg, angles_for_axis, probe_axis
 from sim.probes import ProbeGeometry
+from sim.errors import SceneError
 from sim.scenes import Scene
 from sim.sensing import NoiseModel
 from sim.robot import make_simulator
@@ -28,12 +29,28 @@ from studies.methods import Method
 
 # A floor at or below this is rounding (the ray cast, the frames), not a tilt the search leaves.
 FLOOR_TOLERANCE_DEG = 0.005
+#: Above this lean of the collision geometry off the true normal the summary says so.
+COLLISION_LEAN_WARN_DEG = 1.0
 
 
 def angular_error_deg(scene: Scene, in_plane_deg: float, out_plane_deg: float) -> float:
     """Angle between the probe axis at the angles and the scene's true inward normal, degrees."""
     axis = probe_axis(in_plane_deg, out_plane_deg, scene.nominal)
     return angle_between_deg(axis, -scene.true_normal())
+
+
+def collision_normal_error_deg(scene: Scene) -> float | None:
+    """Angle between what a flat face pressed at the contact can feel and the true normal, degrees.
+
+    The collision geometry's normal where the nominal axis meets it
+    (:meth:`sim.scenes.Scene.collision_normal`) against :meth:`~sim.scenes.Scene.true_normal`:
+    0 on the box phantoms; a mesh scene's convex patch leans off where it bridges the surface (a
+    body's ribs, a step). ``None`` where the collision geometry's normal is not kept (V-HACD).
+    """
+    try:
+        return round(float(angle_between_deg(scene.collision_normal(), scene.true_normal())), 6)
+    except SceneError:
+        return None
 
 
 def error_floor_deg(scene: Scene, space: SearchSpace) -> tuple[float, dict[str, float]]:
@@ -202,6 +219,7 @@ def run_normalization(
         "angular_error_deg": round(angular_error_deg(scene, angles["in_plane"], angles["out_plane"]), 6),
         # The best any pose in the searched space could do (0 when the normal is inside it).
         "error_floor_deg": round(floor, 6),
+        "collision_normal_error_deg": collision_normal_error_deg(scene),
         "evaluations": len(result.history),
         "failed_evaluations": result.n_failed,
         "best_angles_deg": {"in_plane": round(angles["in_plane"], 6), "out_plane": round(angles["out_plane"], 6)},

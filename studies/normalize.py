@@ -7,7 +7,8 @@ Examples::
     python -m studies.normalize --surface mesh --mesh body.obj --point 0.1 0.0 0.12 --rotation both
 
 ``--json`` prints one JSON object with ``angular_error_deg``, ``error_floor_deg`` (the smallest error
-any pose in the searched space can have), ``evaluations``,
+any pose in the searched space can have), ``collision_normal_error_deg`` (how far the collision
+geometry at the contact, what the forces sense, leans off the true normal), ``evaluations``,
 ``best_angles_deg`` {``in_plane``, ``out_plane``}, ``true_normal``, ``estimated_normal`` (outward
 unit normals, world frame), ``forces_at_best_n`` (probe frame, N), ``method``, ``wall_s`` and the
 run's configuration and history. Same seed, same JSON (``wall_s`` aside). A run that fails after
@@ -51,7 +52,7 @@ from sim.cli import (
 )
 from sim.errors import SimError
 from studies.methods import METHODS, get_method
-from studies.normalization import FLOOR_TOLERANCE_DEG, run_normalization
+from studies.normalization import COLLISION_LEAN_WARN_DEG, FLOOR_TOLERANCE_DEG, run_normalization
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
 
@@ -140,6 +141,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  angular error: {record['angular_error_deg']:.2f} deg after {record['evaluations']} readings ({record['failed_evaluations']} failed, stopped: {record['stopped']})")
         if record["error_floor_deg"] > FLOOR_TOLERANCE_DEG:
             print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
+        lean = record["collision_normal_error_deg"]
+        if lean is not None and lean > COLLISION_LEAN_WARN_DEG:
+            print(f"  the surface the probe rests on here leans {lean:.2f} deg off the true normal (the convex collision patch bridges the mesh); the forces sense that surface")
         if f is not None:
             print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")
         print(f"  wall time: {record['wall_s']:.1f} s")

@@ -464,3 +464,22 @@ def test_the_mesh_file_is_recorded_as_the_path_given(tmp_path):
     path.write_text("v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 0\nf 1 2 3\n")
     record = json_record(run_normalize("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--budget", 2, "--json"))
     assert record["scene"]["mesh"] == str(path)  # not its repr, quotes and all
+
+
+def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path):
+    # A 10 mm step 35 mm from the contact: out of a 40 mm face's reach, yet inside the convex
+    # collision patch, whose top facet then slopes from the floor to the step's edge.
+    floor = trimesh.creation.box((0.2, 0.2, 0.05))
+    floor.apply_translation((0.0, 0.0, -0.025))
+    step = trimesh.creation.box((0.065, 0.2, 0.01))
+    step.apply_translation((0.0675, 0.0, 0.005))
+    path = tmp_path / "step.stl"
+    trimesh.util.concatenate([floor, step]).export(path)
+    args = ("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--rotation", "in-plane", "--budget", 2)
+    lean = json_record(run_normalize(*args, "--json"))["collision_normal_error_deg"]
+    assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
+    out = run_normalize(*args)
+    assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
+    flat = run_normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", 2)
+    assert flat.returncode == 0 and "leans" not in flat.stdout, flat.stdout
+    assert json_record(run_normalize("--surface", "tilted", "--rotation", "in-plane", "--budget", 2, "--json"))["collision_normal_error_deg"] == 0.0
