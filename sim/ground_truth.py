@@ -2,7 +2,10 @@
 
 The paper validates against the normal of the mesh triangle hit by a ray through the contact point
 (its §IV-B). We do the same: cast a ray along the nominal probe axis through the contact point and
-take the outward normal of the triangle it hits first near that point.
+take the outward normal of the triangle it hits first near that point. A ray that meets an edge
+or a vertex (a contact point given as a mesh vertex, a grid line) has no one triangle: there the
+normal is the mean of the triangles that share it (equal weights on an edge, angle weights at a
+vertex, the usual vertex normal), not whichever triangle the ray engine reported.
 """
 
 from __future__ import annotations
@@ -60,10 +63,50 @@ def ray_cast_surface(
     if len(locations) == 0:
         raise SceneError(f"a ray through the contact point {np.round(p, 4).tolist()} m misses the mesh")
     k = int(np.argmin(np.linalg.norm(locations - p, axis=1)))
-    normal = np.asarray(mesh.face_normals[faces[k]], dtype=float)
-    if float(normal @ d) > 0:  # winding points inward: outward is against the ray
-        normal = -normal
-    return np.asarray(locations[k], dtype=float), normal / np.linalg.norm(normal), int(faces[k])
+    hit = np.asarray(locations[k], dtype=float)
+    sharing, weights = _faces_at(mesh, int(faces[k]), hit)
+    normals = np.asarray(mesh.face_normals[sharing], dtype=float)
+    # Each oriented against the ray on its own: a mesh's winding may be mixed.
+    normals *= np.where(normals @ d > 0, -1.0, 1.0)[:, None]
+    normal = weights @ normals
+    if np.linalg.norm(normal) < 1e-9:  # a knife edge (a sheet folded flat): its faces cancel
+        normal = normals[int(np.argmax(sharing == faces[k]))]
+    return hit, normal / np.linalg.norm(normal), int(faces[k])
+
+
+#: A hit closer than this to a triangle's vertex or edge is on that vertex or edge, metres.
+#: Embree's float32 hits land within about 1e-8 m of a vertex at body coordinates (under 1 m).
+FEATURE_TOL_M = 1e-6
+
+
+def _faces_at(mesh: trimesh.Trimesh, face: int, hit: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The triangles meeting at ``hit`` on ``face`` and their weights in the normal (sum 1).
+
+    Inside the triangle: itself. On an edge: the triangles sharing it, equally. At a vertex: the
+    triangles around it, weighted by their angle there. Vertices are matched by position, so a
+    mesh whose duplicate vertices were never merged is read the same.
+    """
+    tri = mesh.vertices[mesh.faces[face]]
+
+    def at(point: np.ndarray) -> np.ndarray:
+        """``(n_faces, 3)``: which corners of every triangle sit on ``point``."""
+        ids = np.nonzero(np.linalg.norm(mesh.vertices - point, axis=1) < FEATURE_TOL_M)[0]
+        return np.isin(mesh.faces, ids)
+
+    near = np.linalg.norm(tri - hit, axis=1) < FEATURE_TOL_M
+    if near.any():
+        corner = at(tri[int(np.argmax(near))])
+        ring = np.nonzero(corner.any(axis=1))[0]
+        angles = np.where(corner[ring], mesh.face_angles[ring], 0.0).sum(axis=1)
+        if angles.sum() > 0:
+            return ring, angles / angles.sum()
+    for i in range(3):
+        a, b = tri[i], tri[(i + 1) % 3]
+        t = float(np.clip((hit - a) @ (b - a) / ((b - a) @ (b - a)), 0.0, 1.0))
+        if np.linalg.norm(a + t * (b - a) - hit) < FEATURE_TOL_M:
+            shared = np.nonzero(at(a).any(axis=1) & at(b).any(axis=1))[0]
+            return shared, np.full(len(shared), 1.0 / len(shared))
+    return np.array([face]), np.ones(1)
 
 
 def topmost_hit(mesh: trimesh.Trimesh, xy_m, intersector=None) -> tuple[np.ndarray, np.ndarray, int]:

@@ -93,13 +93,15 @@ def test_bad_options_are_body_errors(bodies, kw, message):
 @pytest.mark.parametrize("name", ["H0", "H1"])
 def test_collision_normal_is_what_a_frictionless_reading_feels_on_the_skin(bodies, name):
     # At the suprapubic point of H0 and H1 the probe, pressed upright without friction or noise,
-    # is pushed back along the collision patch's facet, which leans off the ray-cast ground truth.
+    # is pushed back along the collision patch's facet, which leans off the ray-cast ground truth
+    # (0.62 deg on H0; 0.35 deg on H1, whose point is on the midline seam, where the truth is the
+    # bisector of the seam's two triangles): far more than the 0.05 deg the push is held to.
     scene = BodyScene(tissue=FRICTIONLESS, body=bodies[name], region="suprapubic")
     with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
         reading = sim.measure(0.0, 0.0)
     push = -probe_rotation(0.0, 0.0, scene.nominal) @ reading.true_force_n
     assert angle_between_deg(push, scene.collision_normal()) < 0.05
-    assert angle_between_deg(scene.collision_normal(), scene.true_normal()) > 0.5
+    assert angle_between_deg(scene.collision_normal(), scene.true_normal()) > 0.3
     # V-HACD's pieces are PyBullet's own: no normal is claimed for them.
     with pytest.raises(SceneError, match="not available for collision='vhacd'"):
         BodyScene(body=bodies[name], region="suprapubic", collision="vhacd").collision_normal()
