@@ -60,6 +60,7 @@ def test_measure_takes_the_search_its_body_frame_is_aligned_for(capsys, bodies):
     assert abs(aligned["force_n"][0]) < 0.5 * abs(vertical["force_n"][0])
 
 
+@pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_measure_on_a_body_with_an_arm_and_render(tmp_path, bodies):
     proc = subprocess.run(
         [sys.executable, "-m", "sim.measure", "--surface", "body", "--body", "H1", "--region", "llq", "--robot", "panda", "--render", str(tmp_path), "--json"],

@@ -37,6 +37,7 @@ def test_a_far_base_is_a_reachability_error_not_a_reading():
             arm.measure(0.0, 0.0)
 
 
+@pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
 @pytest.mark.parametrize("robot", ["panda", "iiwa"])
 def test_the_arm_reaches_every_pose_of_the_widest_search_space(robot):
     """Limits may go to +-45 deg on both axes. Until session 11 the iiwa's elbow hit its limit from

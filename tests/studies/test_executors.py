@@ -37,6 +37,7 @@ def test_process_pool_gives_the_serial_numbers(serial_errors) -> None:
     assert len(serial_errors) == 3
 
 
+@pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray extra not installed (CI installs it)")
 def test_ray_gives_the_serial_numbers(serial_errors) -> None:
     outcomes = list(execute(run_paper_config, _tasks(), executor="ray", workers=2))

@@ -457,6 +457,7 @@ def test_the_summary_says_when_the_normal_is_outside_the_searched_space():
     assert "outside the searched space: no pose in it is closer than 5.00 deg" in out.stdout, out.stdout
     inside = run_normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", "3")
     assert inside.returncode == 0 and "outside the searched space" not in inside.stdout, inside.stdout
+    assert "leans" not in inside.stdout  # a box phantom: no collision-patch lean to report
 
 
 def test_the_mesh_file_is_recorded_as_the_path_given(tmp_path):
@@ -480,6 +481,8 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path):
     assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
     out = run_normalize(*args)
     assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
-    flat = run_normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", 2)
-    assert flat.returncode == 0 and "leans" not in flat.stdout, flat.stdout
-    assert json_record(run_normalize("--surface", "tilted", "--rotation", "in-plane", "--budget", 2, "--json"))["collision_normal_error_deg"] == 0.0
+    # A box phantom is its own collision geometry (the summary's silence there: the test above).
+    from sim.scenes import TiltedPhantom
+    from studies.normalization import collision_normal_error_deg
+
+    assert collision_normal_error_deg(TiltedPhantom(tilt_deg=(8.0, 3.0))) == 0.0

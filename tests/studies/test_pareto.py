@@ -77,6 +77,7 @@ def run_pareto(tmp_path: Path, *args) -> subprocess.CompletedProcess:
                           env=env, capture_output=True, text=True, timeout=600)
 
 
+@pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_small_study_with_a_plugin_writes_every_output_and_resumes(tmp_path):
     (tmp_path / "lab_mo.py").write_text(LAB_MO_PLUGIN)
     out = tmp_path / "out"
@@ -128,6 +129,7 @@ register_acquisition("flaky", flaky, multi_objective=True)
 '''
 
 
+@pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_a_plugin_that_breaks_mid_run_is_exit_2_after_the_other_results_are_written(tmp_path, monkeypatch):
     (tmp_path / "lab_flaky.py").write_text(FLAKY_PLUGIN)
     out = tmp_path / "out"

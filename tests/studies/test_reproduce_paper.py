@@ -60,6 +60,7 @@ def test_store_of_another_protocol_version(tmp_path) -> None:
     _one_line_exit_2(_run(["--out", str(out), "--quick"]), "protocol version")
 
 
+@pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_kill_and_resume_runs_every_run_exactly_once(tmp_path) -> None:
     out = tmp_path / "o"
     args = ["--out", str(out), "--quick", "--tables", "table2", "--budget", "6", "--executor", "serial", "--json"]
