@@ -67,6 +67,7 @@ def test_an_aligned_nominal_frame_puts_the_normal_on_the_searched_line(bodies, r
     assert np.allclose(scene.contact_point_m, vertical.contact_point_m)
 
 
+@pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_ground_truth_options(bodies):
     ray = BodyScene(body=bodies["H1"], ground_truth="ray")
     foot = BodyScene(body=bodies["H1"], ground_truth="footprint")

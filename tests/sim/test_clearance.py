@@ -147,6 +147,7 @@ def test_an_open_sheet_faces_the_probe_and_has_no_inside_past_its_border():
     assert d[3] > 0.0  # beside and below the sheet's edge: outside, not under the skin
 
 
+@pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_a_body_given_as_a_mesh_file_gets_the_arm_placed_clear_of_it(h1):
     from sim.body_scene import BodyScene
     from sim.probes import get_probe

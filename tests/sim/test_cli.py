@@ -47,6 +47,7 @@ def test_bad_body_input_is_one_line_and_exit_2(argv, message, capsys, bodies):
     assert message in err
 
 
+@pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_measure_takes_the_search_its_body_frame_is_aligned_for(capsys, bodies):
     # --nominal aligned needs a 1-D search; sim.measure takes it as --rotation.
     common = ["--surface", "body", "--body", "H0", "--noise-n", "0", "--json"]

@@ -31,6 +31,7 @@ def serial_errors() -> dict[str, float]:
     return _errors(outcomes)
 
 
+@pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
 def test_process_pool_gives_the_serial_numbers(serial_errors) -> None:
     outcomes = list(execute(run_paper_config, _tasks(), executor="process", workers=2))
     assert _errors(outcomes) == serial_errors
@@ -44,6 +45,7 @@ def test_ray_gives_the_serial_numbers(serial_errors) -> None:
     assert _errors(outcomes) == serial_errors
 
 
+@pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
 @pytest.mark.parametrize("executor", ["serial", "process"])
 def test_a_raising_run_is_retried_then_failed(executor) -> None:
     good = _tasks(1)[0]

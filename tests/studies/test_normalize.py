@@ -315,6 +315,7 @@ def test_unwritable_plot_path_fails_before_the_run():
     assert proc.stdout == ""  # failed before any reading: nothing was printed or lost
 
 
+@pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
 @pytest.mark.parametrize("rotation", ["in-plane", "both"])
 def test_plot_writes_a_png(tmp_path, rotation):
     # A 2-D run gets maps of the posterior mean and sd (it wrote nothing until session 11).
@@ -401,6 +402,7 @@ register_acquisition("late_ucb", late_ucb)
 '''
 
 
+@pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
 @pytest.mark.parametrize("as_json", [True, False])
 def test_a_plugin_that_breaks_mid_run_keeps_the_readings_taken(tmp_path, as_json):
     # Nothing already computed is lost: the 5 readings come out on stdout, the error on stderr.
