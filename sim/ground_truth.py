@@ -74,8 +74,9 @@ def ray_cast_surface(
     return hit, normal / np.linalg.norm(normal), int(faces[k])
 
 
-#: A hit closer than this to a triangle's vertex or edge is on that vertex or edge, metres.
-#: Embree's float32 hits land within about 1e-8 m of a vertex at body coordinates (under 1 m).
+#: A hit closer than this to a triangle's vertex or edge is on that vertex or edge, metres. The
+#: numpy engine's hits on the bodies' midline seam lie within 1e-16 m of it; Embree works in
+#: float32, whose resolution at body coordinates (under 1 m) is below 1e-7 m.
 FEATURE_TOL_M = 1e-6
 
 

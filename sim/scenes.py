@@ -426,7 +426,7 @@ class MeshScene(_MeshSurface):
     def from_file(cls, path: str, point_m, tissue: TissueContact | None = None) -> MeshScene:
         """Load a mesh file (any format trimesh reads) and place the contact point on it."""
         if os.path.isdir(path):
-            raise SceneError(f"--mesh {path!r} is a directory; give a mesh file (any format trimesh reads)")
+            raise SceneError(f"mesh file {path!r} is a directory; give a mesh file (any format trimesh reads)")
         if not os.path.isfile(path):
             raise SceneError(f"mesh file {path!r} does not exist")
         if not os.path.splitext(path)[1]:

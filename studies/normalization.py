@@ -16,10 +16,9 @@ import numpy as np
 from rusopt_mobo import BOState, ConvergenceStop, Evaluation, PriorGuidance, SearchSpace, run_bo
 from rusopt_mobo.errors import one_line
 from sim.control import ControlConfig
-from sim.errors import MeasurementError
+from sim.errors import MeasurementError, SceneError
 from sim.frames import angle_between_deg, angles_for_axis, probe_axis
 from sim.probes import ProbeGeometry
-from sim.errors import SceneError
 from sim.scenes import Scene
 from sim.sensing import NoiseModel
 from sim.robot import make_simulator

@@ -143,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
         lean = record["collision_normal_error_deg"]
         if lean is not None and lean > COLLISION_LEAN_WARN_DEG:
-            print(f"  the surface the probe rests on here leans {lean:.2f} deg off the true normal (the convex collision patch bridges the mesh); the forces sense that surface")
+            print(f"  the collision geometry the probe rests on here leans {lean:.2f} deg off the true normal; the forces sense that surface")
         if f is not None:
             print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")
         print(f"  wall time: {record['wall_s']:.1f} s")
