@@ -137,6 +137,23 @@ class Method:
         params = self.objective_params if self.residual_params is None else self.residual_params
         return get_residuals(self.objective, **params)
 
+    def bo_options(self) -> dict[str, Any]:
+        """The keyword arguments of :func:`rusopt_mobo.run_bo` this method sets.
+
+        Returns:
+            ``n_init``, ``initial_design``, ``acquisition``, ``acquisition_options``,
+            ``recommend`` and ``recommend_options``; the caller adds the objective, space,
+            budget, seed and any stopping rule.
+        """
+        return {
+            "n_init": self.n_init,
+            "initial_design": self.initial_design,
+            "acquisition": self.acquisition,
+            "acquisition_options": self.acquisition_options,
+            "recommend": self.recommend,
+            "recommend_options": self.recommend_options,
+        }
+
     def describe(self) -> dict[str, Any]:
         return {
             "name": self.name,

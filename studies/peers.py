@@ -154,12 +154,7 @@ def _bo_peer(name: str) -> Callable[[PeerContext, Sequence[int]], list[Answer]]:
             clock,
             ctx.space,
             budget=max(budgets),
-            n_init=method.n_init,
-            initial_design=method.initial_design,
-            acquisition=method.acquisition,
-            acquisition_options=method.acquisition_options,
-            recommend=method.recommend,
-            recommend_options=method.recommend_options,
+            **method.bo_options(),
             stopping=recorder,
             seed=ctx.seed,
         )

@@ -103,3 +103,17 @@ def test_rotation_must_match_the_dimension() -> None:
         get_method("best", dim=1, rotation="both")
     with pytest.raises(RusoptError, match="unknown rotation 'sideways'"):
         get_method("best", dim=1, rotation="sideways")
+
+
+def test_bo_options_are_run_bo_keywords_with_the_method_s_values() -> None:
+    import inspect
+
+    from rusopt_mobo import run_bo
+
+    params = inspect.signature(run_bo).parameters
+    for m in (get_method("paper"), get_method("best", dim=2, probe=get_probe("convex"))):
+        options = m.bo_options()
+        assert set(options) <= set(params), set(options) - set(params)
+        described = m.describe()
+        assert {k: described[k] for k in options} == {k: v for k, v in options.items()}
+    assert get_method("best", dim=1, probe=get_probe("linear")).bo_options()["recommend"] == "friction-circle"
