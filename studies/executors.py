@@ -15,13 +15,16 @@ runs finish*, in the study's main process, which stores each at once
   whose nodes must have this project installed. Ray is an optional extra (``pip install -e '.[ray]'``).
 
 A run that raises is retried ``retries`` times (default once) in the same worker; if it still
-fails its outcome is ``failed`` with ``"ErrorType: message"`` and the study goes on. Every run is
+fails its outcome is ``failed`` with ``"ErrorType: message"`` and what its last attempt measured
+before it failed (:func:`partial_record`), and the study goes on. Every run is
 seeded by its configuration, so the numbers do not depend on the executor, the number of workers
 or the order in which runs finish.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import multiprocessing
 import os
 import signal
@@ -60,6 +63,8 @@ class Outcome:
         error: ``"ErrorType: message"`` of the last attempt when ``failed``.
         attempts: attempts made (1 + retries used).
         wall_s: wall time of the last attempt, seconds.
+        partial: when ``failed``, the last attempt's readings before it failed
+            (:func:`partial_record`), else ``None``.
     """
 
     task: Task
@@ -68,6 +73,7 @@ class Outcome:
     error: str | None
     attempts: int
     wall_s: float
+    partial: dict[str, Any] | None = None
 
 
 def default_workers() -> int:
@@ -78,23 +84,63 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def attempt(fn: RunFn, config: dict[str, Any], retries: int = 1) -> tuple[str, Any, str | None, int, float]:
+def partial_record(exc: BaseException) -> dict[str, Any] | None:
+    """What a run measured before it raised ``exc``, JSON-ready, or ``None`` if nothing.
+
+    A normalisation's own record when the exception carries one (``partial_record``: the scene,
+    method and readings, as ``studies.normalize`` prints them); else the loop's evaluations
+    (``partial_history``, attached by :func:`rusopt_mobo.errors.keeping_partial_history`), each
+    as a mapping of its fields. Tensors and arrays become lists, non-finite floats ``None``.
+    """
+    record = getattr(exc, "partial_record", None)
+    if isinstance(record, dict):
+        return _jsonable(record)
+    history = getattr(exc, "partial_history", None)
+    if not history:
+        return None
+    entries = [_jsonable(_fields(e)) for e in history]
+    return {"evaluations": len(entries), "history": entries}
+
+
+def _fields(evaluation: Any) -> Any:
+    if dataclasses.is_dataclass(evaluation) and not isinstance(evaluation, type):
+        return {f.name: getattr(evaluation, f.name) for f in dataclasses.fields(evaluation)}
+    return evaluation
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if hasattr(value, "tolist"):  # tensors, arrays and their scalars, without importing torch here
+        return _jsonable(value.tolist())
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    return repr(value)
+
+
+def attempt(fn: RunFn, config: dict[str, Any], retries: int = 1) -> tuple[str, Any, str | None, int, float, dict[str, Any] | None]:
     """Run ``fn(config)`` with up to ``retries`` retries; never raises for ``fn``'s exceptions.
 
     Returns:
-        ``(status, result, error, attempts, wall_s)``.
+        ``(status, result, error, attempts, wall_s, partial)``: ``partial`` is the last failed
+        attempt's :func:`partial_record` (``None`` when ``ok``).
     """
-    error = None
+    error, partial = None, None
     for k in range(1 + retries):
         t0 = time.perf_counter()
         try:
             result = fn(config)
-            return "ok", result, None, k + 1, time.perf_counter() - t0
+            return "ok", result, None, k + 1, time.perf_counter() - t0, None
         except Exception as exc:  # noqa: BLE001 - a failed run is data, the study goes on
             last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
             where = f" (at {os.path.basename(last.filename)}:{last.lineno})" if last else ""
             error = f"{type(exc).__name__}: {' '.join(str(exc).split())}{where}"
-    return "failed", None, error, 1 + retries, time.perf_counter() - t0
+            partial = partial_record(exc)
+    return "failed", None, error, 1 + retries, time.perf_counter() - t0, partial
 
 
 def _init_worker() -> None:
@@ -211,7 +257,7 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
                 try:
                     outcome = ray.get(ref)
                 except Exception as exc:  # noqa: BLE001 - a dead Ray worker, not fn's exception
-                    outcome = ("failed", None, f"RayError: {' '.join(str(exc).split())[:500]}", 1, 0.0)
+                    outcome = ("failed", None, f"RayError: {' '.join(str(exc).split())[:500]}", 1, 0.0, None)
                 yield Outcome(task, *outcome)
     finally:
         if started_here:
@@ -238,6 +284,6 @@ def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
         raise ExecutorError(f"cannot reach Ray at --address {address!r}: {exc.strerror or exc}") from None
 
 
-def _ray_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[str, Any, str | None, int, float]:
+def _ray_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[str, Any, str | None, int, float, dict[str, Any] | None]:
     _init_worker()
     return attempt(fn, config, retries)

@@ -249,7 +249,7 @@ CSV_FIELDS = (
     "key", "tables", "probe", "surface", "tilt_in_plane_deg", "tilt_out_plane_deg", "rough_seed", "body", "region",
     "rotation", "limit_lo_deg", "limit_hi_deg", "lambda", "epsilon", "xi", "budget", "seed", "status",
     "angular_error_deg", "evaluations", "failed_evaluations", "samples_to_converge", "best_in_plane_deg",
-    "best_out_plane_deg", "attempts", "error", "wall_s",
+    "best_out_plane_deg", "attempts", "error", "readings_before_failure", "wall_s",
 )
 
 
@@ -300,6 +300,7 @@ def write_runs_csv(path: str, plan: list[CellRuns], store: ResultStore, settings
                 "best_out_plane_deg": (res.get("best_angles_deg") or {}).get("out_plane"),
                 "attempts": row.attempts,
                 "error": row.error,
+                "readings_before_failure": row.readings_before_failure,
                 "wall_s": row.wall_s,
             })
             n += 1

@@ -164,7 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         s2 = run_study(run_pareto_config, flat, store, desc="pareto runs", **common)
         runs = {m: [r for r in (_stored(store, c, required=False) for c in cs) if r is not None] for m, cs in configs.items()}
         failures = [
-            {"method": m, "seed": c["seed"], "error": row.error}
+            {"method": m, "seed": c["seed"], "error": row.error, "readings_kept": row.readings_before_failure or 0}
             for m, cs in configs.items()
             for c in cs
             if (row := store.get(run_key(c))) is not None and row.status == "failed"

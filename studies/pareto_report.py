@@ -167,7 +167,11 @@ def render_report(summary: dict[str, Any], protocol_doc: str, command: str, figu
     failed = summary.get("failed_runs", [])
     if failed:
         lines += ["", f"**{len(failed)} run(s) failed** and are left out of the table and the figures:", ""]
-        lines += [f"- {f['method']}, seed {f['seed']}: {f['error']}" for f in failed]
+        lines += [
+            f"- {f['method']}, seed {f['seed']}: {f['error']}"
+            + (f" ({f['readings_kept']} readings before the failure are kept in results.sqlite)" if f.get("readings_kept") else "")
+            for f in failed
+        ]
     lines.append("")
     for key, c in summary["comparisons"].items():
         lines.append(f"- {key}: mean difference {c['difference_mean']:+.4g}, higher on {c['seeds_won']} of {c['seeds']} seeds.")

@@ -3,7 +3,8 @@
 :func:`run_study` is the loop every study shares (``reproduce_paper``, ``pareto``, ``priors``,
 ``benchmark``): key each configuration (:func:`studies.store.run_key`), drop the ones already in
 the store, hand the rest to an executor (:mod:`studies.executors`), and write each outcome to the
-store the moment it arrives, with one progress bar for the whole study (runs done / total, ETA).
+store the moment it arrives (a failed run with the readings it took before it failed), with one
+progress bar for the whole study (runs done / total, ETA).
 Killing the study loses only the runs in flight; rerunning it computes only the missing runs.
 
 Example:
@@ -90,6 +91,7 @@ def run_study(
                 error=outcome.error,
                 attempts=outcome.attempts,
                 wall_s=round(outcome.wall_s, 4),
+                partial=outcome.partial,
             )
             failed += outcome.status == "failed"
             bar.update(1)

@@ -44,7 +44,8 @@ CREATE TABLE IF NOT EXISTS runs (
     error TEXT,
     attempts INTEGER NOT NULL,
     wall_s REAL,
-    finished_at REAL NOT NULL
+    finished_at REAL NOT NULL,
+    partial TEXT
 );
 """
 
@@ -71,6 +72,8 @@ class StoredRun:
         error: ``"ErrorType: message"`` of the last attempt when failed.
         attempts: how many times the run was tried.
         wall_s: wall time of the successful (or last) attempt, seconds.
+        partial: when failed, what the last attempt measured before it failed
+            (:func:`studies.executors.partial_record`), else ``None``.
     """
 
     key: str
@@ -80,6 +83,12 @@ class StoredRun:
     error: str | None
     attempts: int
     wall_s: float | None
+    partial: dict[str, Any] | None = None
+
+    @property
+    def readings_before_failure(self) -> int | None:
+        """How many readings a failed run took before it failed (kept in ``partial``), else ``None``."""
+        return None if self.partial is None else self.partial.get("evaluations")
 
 
 class ResultStore:
@@ -111,6 +120,11 @@ class ResultStore:
                     f"(tables: {', '.join(sorted(tables))}); use another --out directory"
                 )
             self._db.executescript(_SCHEMA)
+            columns = {row[1] for row in self._db.execute("PRAGMA table_info(runs)")}
+            if "partial" not in columns:
+                # A store written before failed runs kept their readings: the column is new and
+                # nullable, so its runs stay valid as they are.
+                self._db.execute("ALTER TABLE runs ADD COLUMN partial TEXT")
             meta = dict(self._db.execute("SELECT name, value FROM meta").fetchall())
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"results store {self.path!r} cannot be opened as an SQLite database: {exc}") from None
@@ -133,7 +147,7 @@ class ResultStore:
     def get(self, key: str) -> StoredRun | None:
         """The stored run with this key, or ``None``."""
         row = self._db.execute(
-            "SELECT key, config, status, result, error, attempts, wall_s FROM runs WHERE key = ?", (key,)
+            "SELECT key, config, status, result, error, attempts, wall_s, partial FROM runs WHERE key = ?", (key,)
         ).fetchone()
         return None if row is None else _row_to_run(row)
 
@@ -153,16 +167,22 @@ class ResultStore:
         error: str | None = None,
         attempts: int = 1,
         wall_s: float | None = None,
+        partial: dict[str, Any] | None = None,
     ) -> None:
-        """Store one finished run in its own transaction (replacing a failed one with that key)."""
+        """Store one finished run in its own transaction (replacing a failed one with that key).
+
+        ``partial`` (a failed run's readings before it failed) is kept only with ``status="failed"``.
+        """
         if status not in ("ok", "failed"):
             raise StoreError(f"run status {status!r} is not one of 'ok', 'failed'")
+        if partial is not None and status != "failed":
+            raise StoreError("only a failed run has partial readings")
         if key != run_key(config):
             raise StoreError("the key does not match the configuration (use studies.store.run_key)")
         with self._transaction():
             self._db.execute(
-                "INSERT OR REPLACE INTO runs (key, config, status, result, error, attempts, wall_s, finished_at) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT OR REPLACE INTO runs (key, config, status, result, error, attempts, wall_s, finished_at, partial) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (
                     key,
                     canonical_json(config),
@@ -172,13 +192,14 @@ class ResultStore:
                     int(attempts),
                     wall_s,
                     time.time(),
+                    None if partial is None else canonical_json(partial),
                 ),
             )
 
     def runs(self) -> Iterator[StoredRun]:
         """Every stored run, in the order they finished."""
         for row in self._db.execute(
-            "SELECT key, config, status, result, error, attempts, wall_s FROM runs ORDER BY finished_at, key"
+            "SELECT key, config, status, result, error, attempts, wall_s, partial FROM runs ORDER BY finished_at, key"
         ):
             yield _row_to_run(row)
 
@@ -210,7 +231,7 @@ class _Transaction:
 
 
 def _row_to_run(row: tuple) -> StoredRun:
-    key, config, status, result, error, attempts, wall_s = row
+    key, config, status, result, error, attempts, wall_s, partial = row
     return StoredRun(
         key=key,
         config=json.loads(config),
@@ -219,4 +240,5 @@ def _row_to_run(row: tuple) -> StoredRun:
         error=error,
         attempts=attempts,
         wall_s=wall_s,
+        partial=None if partial is None else json.loads(partial),
     )

@@ -86,3 +86,25 @@ def test_workers_are_capped_at_the_usable_cpus(monkeypatch) -> None:
     monkeypatch.setattr(executors, "default_workers", lambda: 2)
     list(execute(len, [Task(str(k), {"k": k}) for k in range(50)], executor="process", workers=100_000))
     assert seen == [2]
+
+
+def test_partial_record_prefers_the_normalisation_s_record_and_is_strict_json() -> None:
+    import numpy as np
+    import torch
+
+    from rusopt_mobo import Evaluation
+    from studies.executors import partial_record
+    from studies.store import canonical_json
+
+    plain = RuntimeError("nothing measured")
+    assert partial_record(plain) is None
+    exc = RuntimeError("broke")
+    exc.partial_history = (Evaluation(0, torch.tensor([1.5]), 0.25, {"force_n": np.array([0.0, float("inf"), 5.0])}),)
+    from_history = partial_record(exc)
+    assert from_history == {
+        "evaluations": 1,
+        "history": [{"index": 0, "x_deg": [1.5], "value": 0.25, "info": {"force_n": [0.0, None, 5.0]}, "failed": None}],
+    }
+    exc.partial_record = {"evaluations": 1, "history": [{"angles_deg": np.float64(2.0)}], "error": "RuntimeError: broke"}
+    assert partial_record(exc) == {"evaluations": 1, "history": [{"angles_deg": 2.0}], "error": "RuntimeError: broke"}
+    canonical_json(from_history)  # allow_nan=False: raises on a NaN or inf left in

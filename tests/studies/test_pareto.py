@@ -11,6 +11,8 @@ from pathlib import Path
 import pytest
 
 from studies.pareto import run
+from studies.pareto_protocol import PROTOCOL_VERSION
+from studies.store import ResultStore
 
 REPO = Path(__file__).resolve().parents[2]
 PREFIX = "python -m studies.pareto: error: "
@@ -142,6 +144,13 @@ def test_a_plugin_that_breaks_mid_run_is_exit_2_after_the_other_results_are_writ
     summary = json.loads((out / "summary.json").read_text())  # written before the error
     assert set(summary["methods"]) == {"sobol"} and summary["failed_runs"][0]["method"] == "flaky"
     assert "simulated Cholesky failure" in (out / "report.md").read_text()
+    # The readings the run took before the plug-in broke are in the store, not lost with the run.
+    assert summary["failed_runs"][0]["readings_kept"] == 6
+    assert "6 readings before the failure are kept" in (out / "report.md").read_text()
+    with ResultStore(out / "results.sqlite", study="pareto", protocol_version=PROTOCOL_VERSION) as store:
+        (failed,) = [r for r in store.runs() if r.status == "failed"]
+    assert [e["index"] for e in failed.partial["history"]] == list(range(6))
+    assert all(e["failed"] is None and len(e["x_deg"]) == 1 and "force_n" in e["info"] for e in failed.partial["history"])
     # Fixed: a plain rerun reuses the stored failure; --retry-failed computes it.
     monkeypatch.setenv("FIXED", "1")
     assert run_pareto(tmp_path, *args).returncode == 2

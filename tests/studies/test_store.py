@@ -98,3 +98,45 @@ def test_an_sqlite_file_of_something_else_is_refused(tmp_path) -> None:
         ResultStore(path, study="t", protocol_version="1")
     with sqlite3.connect(path) as db:  # and nothing was added to it
         assert [n for (n,) in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")] == ["patients"]
+
+
+def test_a_failed_run_keeps_its_partial_readings_and_an_ok_run_has_none(tmp_path) -> None:
+    path = tmp_path / "r.sqlite"
+    cfg = {"seed": 5}
+    partial = {"evaluations": 2, "history": [{"index": 0, "value": 1.0}, {"index": 1, "value": None}]}
+    with ResultStore(path, study="s", protocol_version="1") as store:
+        store.put(run_key(cfg), cfg, None, status="failed", error="RuntimeError: broke", partial=partial)
+        with pytest.raises(StoreError, match="only a failed run"):
+            store.put(run_key(cfg), cfg, {"angular_error_deg": 1.0}, partial=partial)
+    with ResultStore(path, study="s", protocol_version="1") as store:
+        assert store.get(run_key(cfg)).partial == partial
+        assert [r.partial for r in store.runs()] == [partial]
+        # A success replacing the failure (--retry-failed) drops the partial readings with it.
+        store.put(run_key(cfg), cfg, {"angular_error_deg": 1.0})
+        assert store.get(run_key(cfg)).partial is None
+
+
+def test_a_store_written_before_the_partial_column_opens_and_keeps_its_runs(tmp_path) -> None:
+    path = tmp_path / "old.sqlite"
+    cfg = {"seed": 1}
+    db = sqlite3.connect(path)
+    db.executescript(
+        """
+        CREATE TABLE meta (name TEXT PRIMARY KEY, value TEXT NOT NULL);
+        CREATE TABLE runs (key TEXT PRIMARY KEY, config TEXT NOT NULL,
+            status TEXT NOT NULL CHECK (status IN ('ok', 'failed')), result TEXT, error TEXT,
+            attempts INTEGER NOT NULL, wall_s REAL, finished_at REAL NOT NULL);
+        """
+    )
+    db.executemany("INSERT INTO meta VALUES (?, ?)", [("study", "s"), ("protocol_version", "1")])
+    db.execute(
+        "INSERT INTO runs VALUES (?, ?, 'ok', ?, NULL, 1, 0.5, 1.0)",
+        (run_key(cfg), canonical_json(cfg), canonical_json({"angular_error_deg": 2.0})),
+    )
+    db.commit()
+    db.close()
+    with ResultStore(path, study="s", protocol_version="1") as store:
+        row = store.get(run_key(cfg))
+        assert row.result == {"angular_error_deg": 2.0} and row.partial is None
+        store.put(run_key({"seed": 2}), {"seed": 2}, None, status="failed", error="E: x", partial={"evaluations": 0})
+        assert store.get(run_key({"seed": 2})).partial == {"evaluations": 0}
