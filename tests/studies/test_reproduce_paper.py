@@ -188,3 +188,19 @@ def test_quick_end_to_end(tmp_path) -> None:
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
     assert "Table II" in report and "2.31±0.7" in report and "Termination" in report
+
+
+def test_runs_csv_counts_the_readings_a_failed_run_kept(tmp_path) -> None:
+    from studies.paper_report import write_runs_csv
+
+    settings = Settings(budget=5)
+    plan = study_plan(settings, quick=True, tables=("table2",))
+    ok_cfg, failed_cfg = [c for cr in plan for c in cr.configs][:2]
+    with ResultStore(tmp_path / "r.sqlite", study="reproduce_paper", protocol_version=PROTOCOL_VERSION) as store:
+        store.put(run_key(ok_cfg), ok_cfg, {"angular_error_deg": 1.0, "evaluations": 5, "failed_evaluations": 0})
+        store.put(run_key(failed_cfg), failed_cfg, None, status="failed", error="RuntimeError: broke", partial={"evaluations": 3, "history": []})
+        assert write_runs_csv(str(tmp_path / "runs.csv"), plan, store, settings) == 2
+    with open(tmp_path / "runs.csv", newline="") as fh:
+        rows = {r["status"]: r for r in csv.DictReader(fh)}
+    assert rows["failed"]["readings_before_failure"] == "3" and rows["failed"]["error"] == "RuntimeError: broke"
+    assert rows["ok"]["readings_before_failure"] == "" and rows["ok"]["angular_error_deg"] == "1.0"
