@@ -15,7 +15,8 @@ Examples::
 
 Writes in ``--out`` (default ``results/benchmark``): ``results.sqlite`` (every finished run, keyed
 by its configuration: rerunning resumes and recomputes nothing), ``summary.json``, ``report.md``,
-``runs.csv``, ``error_vs_budget.png`` and ``overhead.png``. ``--json`` prints ``summary.json``
+``runs.csv``, ``error_vs_budget.png`` (a row of panels per section with runs, main and bodies)
+and ``overhead.png`` (when measured). ``--json`` prints ``summary.json``
 and turns the progress bar off. skopt and Optuna are the optional extra ``peers``.
 
 The protocol: :mod:`studies.benchmark_protocol`; the peers: :mod:`studies.peers`.
@@ -118,11 +119,12 @@ def main(argv: list[str] | None = None) -> int:
         }
         summary = build_summary(configs, store, settings, overhead, extra)
         summary["csv_rows"] = write_runs_csv(os.path.join(out, "runs.csv"), configs, store)
-    figures = ["error_vs_budget.png"]
-    plot_error_vs_budget(summary, os.path.join(out, figures[0]))
+    figures = []
+    if plot_error_vs_budget(summary, os.path.join(out, "error_vs_budget.png")):
+        figures.append("error_vs_budget.png")
     if overhead:
         figures.append("overhead.png")
-        plot_overhead(overhead, os.path.join(out, figures[1]))
+        plot_overhead(overhead, os.path.join(out, "overhead.png"))
     summary["wall_s"] = round(time.perf_counter() - t0, 2)
     with open(os.path.join(out, "summary.json"), "w", encoding="utf-8") as fh:
         json.dump(summary, fh, indent=1)

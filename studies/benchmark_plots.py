@@ -22,18 +22,48 @@ def _plain_log_axis(ax: Any) -> None:
 
 
 _STYLE = {"best": {"color": "k", "lw": 2.4, "marker": "o"}, "paper": {"color": "C3", "marker": "s"}}
+# The other methods' colours: matplotlib's cycle without the paper's red.
+_PALETTE = tuple(f"C{i}" for i in range(10) if i != 3)
 
 
-def plot_error_vs_budget(summary: dict[str, Any], path: str) -> None:
-    """Mean angular error vs readings per method, one panel per search (1-D, 2-D), log scale."""
-    searches = list(summary["by_search"])
-    fig, axes = plt.subplots(1, max(len(searches), 1), figsize=(6.2 * max(len(searches), 1), 4.6), dpi=120, squeeze=False)
-    for ax, search in zip(axes[0], searches):
-        methods = summary["by_search"][search]
-        for k, (name, m) in enumerate(sorted(methods.items(), key=lambda kv: kv[0] != "best")):
+def error_panels(summary: dict[str, Any]) -> list[tuple[str, str, dict[str, Any]]]:
+    """The ``(section, search, methods)`` panels of :func:`plot_error_vs_budget`, in drawing order.
+
+    The main section's searches, then the bodies section's (``summary["bodies"]``): only the
+    sections the run has (``--sections bodies`` alone has no main section).
+    """
+    panels = [("main section", search, methods) for search, methods in summary.get("by_search", {}).items() if methods]
+    panels += [("bodies H0-H2", search, methods) for search, methods in (summary.get("bodies") or {}).items() if methods]
+    return panels
+
+
+def plot_error_vs_budget(summary: dict[str, Any], path: str) -> bool:
+    """Mean angular error vs readings per method, one panel per section and search, log scale.
+
+    One row per section with runs (main, bodies), one column per search (1-D, 2-D).
+
+    Returns:
+        Whether a figure was written: ``False`` (no file) when the run has neither section.
+    """
+    panels = error_panels(summary)
+    if not panels:
+        return False
+    sections = list(dict.fromkeys(section for section, _, _ in panels))
+    cols = max(sum(1 for p in panels if p[0] == section) for section in sections)
+    fig, axes = plt.subplots(len(sections), cols, figsize=(6.2 * cols, 0.6 + 4.0 * len(sections)), dpi=120, squeeze=False)
+    # A method keeps its colour across panels (one legend for all).
+    names = list(dict.fromkeys(name for _, _, methods in panels for name in methods))
+    colour = {name: _PALETTE[i % len(_PALETTE)] for i, name in enumerate(n for n in names if n not in _STYLE)}
+    used = set()
+    for section, search, methods in panels:
+        row = sections.index(section)
+        col = sum(1 for r, c in used if r == row)
+        used.add((row, col))
+        ax = axes[row][col]
+        for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
             bs = sorted(int(b) for b in m["by_budget"])
             mean = np.array([m["by_budget"][str(b)]["mean_error_deg"] for b in bs])
-            style = _STYLE.get(name, {"color": f"C{k % 10}", "marker": ".", "lw": 1.2})
+            style = _STYLE.get(name, {"color": colour.get(name), "marker": ".", "lw": 1.2})
             ax.plot(bs, np.maximum(mean, 1e-2), label=name, **style)
         ax.axhline(3.0, color="grey", ls=":", lw=1)
         ax.axhline(1.0, color="grey", ls="--", lw=0.8)
@@ -41,15 +71,23 @@ def plot_error_vs_budget(summary: dict[str, Any], path: str) -> None:
         ax.set_xlabel("force readings (budget)")
         ax.set_ylabel("mean angular error (deg)")
         runs = max((m["runs"] for m in methods.values()), default=0)
-        ax.set_title(f"{search} searches, main section, limits ±15 deg ({runs} runs a method)", fontsize=10)
+        ax.set_title(f"{search} searches, {section}, limits ±15 deg ({runs} runs a method)", fontsize=10)
         ax.grid(alpha=0.3, which="both")
-    # One legend below the panels, where it covers no curve.
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=min(len(labels), 9) or 1, fontsize=8, frameon=False)
+    for row in range(len(sections)):
+        for col in range(cols):
+            if (row, col) not in used:
+                axes[row][col].set_visible(False)
+    # One legend below the panels, where it covers no curve (every method, from every panel).
+    legend: dict[str, Any] = {}
+    for ax in axes.flat:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            legend.setdefault(label, handle)
+    fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=min(len(legend), 9) or 1, fontsize=8, frameon=False)
     fig.suptitle("studies.benchmark: error of the returned pose vs budget" + (" (--quick)" if summary.get("quick") else ""), fontsize=11)
-    fig.tight_layout(rect=(0.0, 0.07, 1.0, 1.0))
+    fig.tight_layout(rect=(0.0, 0.35 / (0.6 + 4.0 * len(sections)), 1.0, 1.0))
     fig.savefig(path)
     plt.close(fig)
+    return True
 
 
 def plot_overhead(rows: list[dict[str, Any]], path: str) -> None:

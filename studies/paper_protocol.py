@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-PROTOCOL_VERSION = "2"  # 2: the simulator holds the tangential position by a stiff position loop (friction along the slip)
+PROTOCOL_VERSION = "3"  # 2: the simulator holds the tangential position by a stiff position loop (friction along the slip). 3: a body's ray-cast truth on a mesh edge or vertex is the mean of the triangles there (the bodies' midline seam)
 TABLES_FILE = os.path.join(os.path.dirname(__file__), "data", "rusopt_paper_tables.json")
 
 SURFACES = ("planar", "tilted", "rough")

@@ -235,3 +235,19 @@ def test_bodies_asked_for_without_anny_is_one_line_and_exit_2(tmp_path, capsys, 
     assert exc.value.code == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "--sections bodies needs the anny bodies" in lines[0], lines
+
+
+def test_error_figure_has_a_panel_per_section_and_search_with_runs(tmp_path) -> None:
+    from studies.benchmark_plots import error_panels, plot_error_vs_budget
+
+    def methods(*names):
+        return {n: {"runs": 3, "by_budget": {"5": {"mean_error_deg": 2.0}, "10": {"mean_error_deg": 1.0}}} for n in names}
+
+    bodies_only = {"by_search": {}, "bodies": {"1-D": methods("best", "grid"), "2-D": methods("best", "grid")}}
+    assert [(s, d) for s, d, _ in error_panels(bodies_only)] == [("bodies H0-H2", "1-D"), ("bodies H0-H2", "2-D")]
+    both = {"by_search": {"1-D": methods("best", "paper")}, "bodies": bodies_only["bodies"]}
+    assert [(s, d) for s, d, _ in error_panels(both)] == [("main section", "1-D"), ("bodies H0-H2", "1-D"), ("bodies H0-H2", "2-D")]
+    assert plot_error_vs_budget(both, str(tmp_path / "e.png")) and os.path.getsize(tmp_path / "e.png") > 0
+    # A run with neither section (robustness only) writes no empty figure.
+    assert not plot_error_vs_budget({"by_search": {}, "bodies": None}, str(tmp_path / "none.png"))
+    assert not (tmp_path / "none.png").exists()
