@@ -33,7 +33,8 @@ from __future__ import annotations
 import inspect
 import math
 import warnings
-from typing import Any, Callable, Mapping, Protocol, overload
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Mapping, Protocol, overload
 
 import torch
 from botorch.acquisition import (
@@ -53,6 +54,7 @@ from botorch.exceptions.warnings import NumericsWarning, OptimizationWarning
 from botorch.models.model import Model
 from botorch.optim import optimize_acqf
 from botorch.sampling import SobolQMCNormalSampler
+from gpytorch.utils.warnings import NumericalWarning
 from torch import Tensor
 
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, PluginError, one_line
@@ -627,6 +629,20 @@ _REFINE_KEEP = 2  # candidates kept after the first refinement level
 _REFINE_RESOLUTION: dict[int, float] = {1: 1e-5, 2: 2e-3}
 
 
+@contextmanager
+def _clamped_variance_quietly() -> Iterator[None]:
+    """Silence GPyTorch's "Negative variance values detected" on grid evaluations.
+
+    A dense grid puts points on (or within rounding of) the training inputs, where a GP with little
+    noise has a posterior variance of about zero, and round-off makes it slightly negative. GPyTorch
+    clamps it to 1e-10 and warns. The clamp is the right value there, and a full
+    ``reproduce_paper`` run printed the warning 39 times from its workers.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Negative variance values detected", category=NumericalWarning)
+        yield
+
+
 def _refine_on_grids(acqf: AcquisitionFunction, bounds: Tensor, points: Tensor, values: Tensor, spacing: Tensor) -> Tensor:
     """Refine the best grid points on ever finer local grids (each level 1/20 of the spacing
     above in 1-D, 1/5 in 2-D) until the spacing is below ``_REFINE_RESOLUTION[d]`` of the range;
@@ -639,7 +655,7 @@ def _refine_on_grids(acqf: AcquisitionFunction, bounds: Tensor, points: Tensor, 
     while bool((spacing > floor).any()):
         local = (points.unsqueeze(-2) + offsets * spacing).reshape(-1, d)
         local = torch.maximum(torch.minimum(local, bounds[1]), bounds[0])
-        with torch.no_grad():
+        with torch.no_grad(), _clamped_variance_quietly():
             v = torch.cat([acqf(chunk.unsqueeze(-2)) for chunk in local.split(_GRID_CHUNK)])
         v = torch.nan_to_num(v, nan=-math.inf)
         top = v.topk(min(_REFINE_KEEP, local.shape[0])).indices
@@ -711,7 +727,7 @@ def maximize_acquisition(
         grid = _grid(bounds, n_axis)
         # A seeded shuffle makes ties (flat regions) resolve at random, not at the lower bound.
         grid = grid[torch.randperm(grid.shape[0])]
-        with torch.no_grad():
+        with torch.no_grad(), _clamped_variance_quietly():
             values = torch.cat(
                 [acqf(chunk.unsqueeze(-2)) for chunk in grid.split(_GRID_CHUNK)]
             )

@@ -258,6 +258,39 @@ def _refined_to(bounds):
     return 0.5 * acquisition._REFINE_RESOLUTION[d] * float((bounds[1] - bounds[0]).max())
 
 
+class _WarnsLikeGPyTorch(AcquisitionFunction):
+    """``-||x - 2||^2`` that warns as GPyTorch does when it clamps a negative variance, and once
+    more with another warning of the same class."""
+
+    def __init__(self, message):
+        super().__init__(model=None)
+        self.message = message
+
+    def forward(self, X):
+        import warnings
+
+        from gpytorch.utils.warnings import NumericalWarning
+
+        warnings.warn(self.message, NumericalWarning)
+        return -((X - 2.0) ** 2).sum(dim=(-1, -2))
+
+
+@pytest.mark.parametrize("bounds", [BOUNDS_1D, BOUNDS_2D])
+def test_maximize_silences_only_the_clamped_variance_warning(bounds):
+    import warnings
+
+    clamp = "Negative variance values detected. This is likely due to numerical instabilities. Rounding negative variances up to 1e-10."
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        x = maximize_acquisition(_WarnsLikeGPyTorch(clamp), bounds)
+    assert torch.allclose(x, torch.full_like(x, 2.0), atol=_refined_to(bounds))
+    assert not [w for w in caught if "Negative variance" in str(w.message)]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        maximize_acquisition(_WarnsLikeGPyTorch("Very small noise values detected."), bounds)
+    assert any("Very small noise" in str(w.message) for w in caught)
+
+
 @pytest.mark.parametrize(
     "center, bounds",
     [([4.2137], BOUNDS_1D), ([-14.3], BOUNDS_1D), ([-3.31, 6.07], BOUNDS_2D)],
