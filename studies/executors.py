@@ -139,7 +139,10 @@ def attempt(fn: RunFn, config: dict[str, Any], retries: int = 1) -> tuple[str, A
             last = traceback.extract_tb(exc.__traceback__)[-1] if exc.__traceback__ else None
             where = f" (at {os.path.basename(last.filename)}:{last.lineno})" if last else ""
             error = f"{type(exc).__name__}: {' '.join(str(exc).split())}{where}"
-            partial = partial_record(exc)
+            try:
+                partial = partial_record(exc)
+            except Exception:  # noqa: BLE001 - the readings are a bonus; the failure itself is stored
+                partial = None
     return "failed", None, error, 1 + retries, time.perf_counter() - t0, partial
 
 

@@ -108,3 +108,22 @@ def test_partial_record_prefers_the_normalisation_s_record_and_is_strict_json() 
     exc.partial_record = {"evaluations": 1, "history": [{"angles_deg": np.float64(2.0)}], "error": "RuntimeError: broke"}
     assert partial_record(exc) == {"evaluations": 1, "history": [{"angles_deg": 2.0}], "error": "RuntimeError: broke"}
     canonical_json(from_history)  # allow_nan=False: raises on a NaN or inf left in
+
+
+class _Unreadable:
+    def tolist(self):
+        raise RuntimeError("cannot be read back")
+
+
+def _fails_with_unreadable_readings(config):
+    exc = ValueError("broke mid-run")
+    exc.partial_history = (_Unreadable(),)
+    raise exc
+
+
+def test_readings_that_cannot_be_recorded_still_leave_the_failure_stored() -> None:
+    from studies.executors import attempt
+
+    status, result, error, attempts, _, partial = attempt(_fails_with_unreadable_readings, {}, retries=0)
+    assert (status, result, attempts, partial) == ("failed", None, 1, None)
+    assert error.startswith("ValueError: broke mid-run")
