@@ -310,11 +310,13 @@ WHY_PEERS_WIN_ON_BODIES = (
     "each body scenario-budget is a mean of a few runs (3 seeds), and the probe senses the collision patch, whose "
     "facet on the nominal axis leans off the ray-cast triangle normal the ground truth is (the 'What the probe can "
     "feel' line below): best ends where the force and the moment say, and so do the force-based peers (in "
-    "session 8's run (benchmark protocol 8, before the simulator's position-loop fix), on H1 out-plane best, force-model and force-direction all ended 1.58-1.69 deg "
-    "off, the facet's 1.62), while a peer that returns a GP's best reading, a grid point or a random pose can "
-    "land nearer the triangle's normal by where its readings fell (optuna-gp 1.06 there); where the skin under "
-    "the face is flat along the searched axis (H0 out-plane), force-model's sweep, symmetric about the centre of "
-    "the limits, averages friction's two leans exactly, as on the flat phantom (0.04 vs best's 0.10-0.36 deg)"
+    "session 16's run at cd0b27e, with the seam rule's truth, on H0 in-plane at 15 readings best ended "
+    "1.83 deg off, force-model 3.28, force-direction 3.50), while a peer that returns a GP's best reading, a grid "
+    "point or a random pose can land nearer the triangle's normal by where its readings fell (optuna-gp 1.10, "
+    "grid 0.62 there); on the aligned out-plane scenes the truth lies at 0 deg on the searched axis, a point of "
+    "the odd grids (5 and 15 points: grid 0.00 on every body, against 3.89 at 10 points), and force-model's "
+    "sweep, symmetric about the centre of the limits, averages friction's two leans exactly, as on the flat "
+    "phantom (0.03 vs best's 0.06 deg on H0 and H1)"
 )
 
 
