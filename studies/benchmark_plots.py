@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Iterable
 
 import matplotlib
 
@@ -24,6 +24,21 @@ def _plain_log_axis(ax: Any) -> None:
 _STYLE = {"best": {"color": "k", "lw": 2.4, "marker": "o"}, "paper": {"color": "C3", "marker": "s"}}
 # The other methods' colours: matplotlib's cycle without the paper's red.
 _PALETTE = tuple(f"C{i}" for i in range(10) if i != 3)
+
+
+def method_colours(names: Iterable[str]) -> dict[str, str]:
+    """A colour per method that does not depend on which methods a run has.
+
+    The colours follow the registry order of the benchmark's peers and then of best's ablation
+    variants, so a ``--peers`` subset keeps every method's colour. Names outside both come after,
+    sorted. ``best`` and ``paper`` have their own style (:data:`_STYLE`) and are not in the map.
+    """
+    from studies.methods import ABLATIONS
+    from studies.peers import PEERS
+
+    known = [n for n in (*PEERS, *ABLATIONS) if n not in _STYLE]
+    others = sorted(set(names) - set(known) - set(_STYLE))
+    return {name: _PALETTE[i % len(_PALETTE)] for i, name in enumerate([*known, *others])}
 
 
 def error_panels(summary: dict[str, Any]) -> list[tuple[str, str, dict[str, Any]]]:
@@ -51,9 +66,7 @@ def plot_error_vs_budget(summary: dict[str, Any], path: str) -> bool:
     sections = list(dict.fromkeys(section for section, _, _ in panels))
     cols = max(sum(1 for p in panels if p[0] == section) for section in sections)
     fig, axes = plt.subplots(len(sections), cols, figsize=(6.2 * cols, 0.6 + 4.0 * len(sections)), dpi=120, squeeze=False)
-    # A method keeps its colour across panels (one legend for all).
-    names = list(dict.fromkeys(name for _, _, methods in panels for name in methods))
-    colour = {name: _PALETTE[i % len(_PALETTE)] for i, name in enumerate(n for n in names if n not in _STYLE)}
+    colour = method_colours(name for _, _, methods in panels for name in methods)
     used = set()
     for section, search, methods in panels:
         row = sections.index(section)

@@ -120,11 +120,6 @@ class ResultStore:
                     f"(tables: {', '.join(sorted(tables))}); use another --out directory"
                 )
             self._db.executescript(_SCHEMA)
-            columns = {row[1] for row in self._db.execute("PRAGMA table_info(runs)")}
-            if "partial" not in columns:
-                # A store written before failed runs kept their readings: the column is new and
-                # nullable, so its runs stay valid as they are.
-                self._db.execute("ALTER TABLE runs ADD COLUMN partial TEXT")
             meta = dict(self._db.execute("SELECT name, value FROM meta").fetchall())
         except sqlite3.DatabaseError as exc:
             raise StoreError(f"results store {self.path!r} cannot be opened as an SQLite database: {exc}") from None
@@ -140,6 +135,12 @@ class ResultStore:
                 f"{meta.get('protocol_version')!r}, not {study!r} version {self.protocol_version!r}; "
                 "use another --out directory or delete the store"
             )
+        # Only a store that is ours is migrated: a refused one is left as it was.
+        columns = {row[1] for row in self._db.execute("PRAGMA table_info(runs)")}
+        if "partial" not in columns:
+            # Written before failed runs kept their readings: the column is new and nullable, so
+            # the store's runs stay valid as they are.
+            self._db.execute("ALTER TABLE runs ADD COLUMN partial TEXT")
 
     def _transaction(self):
         return _Transaction(self._db)

@@ -251,3 +251,16 @@ def test_error_figure_has_a_panel_per_section_and_search_with_runs(tmp_path) -> 
     # A run with neither section (robustness only) writes no empty figure.
     assert not plot_error_vs_budget({"by_search": {}, "bodies": None}, str(tmp_path / "none.png"))
     assert not (tmp_path / "none.png").exists()
+
+
+def test_a_method_keeps_its_colour_whichever_methods_a_run_has() -> None:
+    from studies.benchmark_plots import method_colours
+    from studies.peers import PEERS
+
+    everyone = method_colours(PEERS)
+    subset = method_colours(["grid", "force-model", "my-lab-peer"])
+    assert subset["grid"] == everyone["grid"] and subset["force-model"] == everyone["force-model"]
+    # The paper's red (C3) is the paper's alone; best and paper keep their own style.
+    assert "C3" not in everyone.values() and {"best", "paper"}.isdisjoint(everyone)
+    assert len({everyone[n] for n in PEERS if n not in ("best", "paper")}) == len(PEERS) - 2
+    assert "my-lab-peer" in subset

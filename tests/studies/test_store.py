@@ -135,6 +135,12 @@ def test_a_store_written_before_the_partial_column_opens_and_keeps_its_runs(tmp_
     )
     db.commit()
     db.close()
+    # Refused (another protocol version): left as it was, without the new column.
+    with pytest.raises(StoreError, match="protocol version"):
+        ResultStore(path, study="s", protocol_version="2")
+    db = sqlite3.connect(path)
+    assert "partial" not in {row[1] for row in db.execute("PRAGMA table_info(runs)")}
+    db.close()
     with ResultStore(path, study="s", protocol_version="1") as store:
         row = store.get(run_key(cfg))
         assert row.result == {"angular_error_deg": 2.0} and row.partial is None
