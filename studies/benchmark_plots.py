@@ -63,33 +63,30 @@ def plot_error_vs_budget(summary: dict[str, Any], path: str) -> bool:
     panels = error_panels(summary)
     if not panels:
         return False
-    sections = list(dict.fromkeys(section for section, _, _ in panels))
-    cols = max(sum(1 for p in panels if p[0] == section) for section in sections)
-    fig, axes = plt.subplots(len(sections), cols, figsize=(6.2 * cols, 0.6 + 4.0 * len(sections)), dpi=120, squeeze=False)
-    colour = method_colours(name for _, _, methods in panels for name in methods)
-    used = set()
+    rows: dict[str, list[tuple[str, dict[str, Any]]]] = {}
     for section, search, methods in panels:
-        row = sections.index(section)
-        col = sum(1 for r, c in used if r == row)
-        used.add((row, col))
-        ax = axes[row][col]
-        for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
-            bs = sorted(int(b) for b in m["by_budget"])
-            mean = np.array([m["by_budget"][str(b)]["mean_error_deg"] for b in bs])
-            style = _STYLE.get(name, {"color": colour.get(name), "marker": ".", "lw": 1.2})
-            ax.plot(bs, np.maximum(mean, 1e-2), label=name, **style)
-        ax.axhline(3.0, color="grey", ls=":", lw=1)
-        ax.axhline(1.0, color="grey", ls="--", lw=0.8)
-        _plain_log_axis(ax)
-        ax.set_xlabel("force readings (budget)")
-        ax.set_ylabel("mean angular error (deg)")
-        runs = max((m["runs"] for m in methods.values()), default=0)
-        ax.set_title(f"{search} searches, {section}, limits ±15 deg ({runs} runs a method)", fontsize=10)
-        ax.grid(alpha=0.3, which="both")
-    for row in range(len(sections)):
-        for col in range(cols):
-            if (row, col) not in used:
-                axes[row][col].set_visible(False)
+        rows.setdefault(section, []).append((search, methods))
+    cols = max(len(r) for r in rows.values())
+    height_in = 0.6 + 4.0 * len(rows)  # 0.6 in for the title and the legend below the panels
+    fig, axes = plt.subplots(len(rows), cols, figsize=(6.2 * cols, height_in), dpi=120, squeeze=False)
+    colour = method_colours(name for _, _, methods in panels for name in methods)
+    for ax_row, (section, searches) in zip(axes, rows.items()):
+        for ax in ax_row[len(searches):]:
+            ax.set_visible(False)
+        for ax, (search, methods) in zip(ax_row, searches):
+            for name, m in sorted(methods.items(), key=lambda kv: kv[0] != "best"):
+                bs = sorted(int(b) for b in m["by_budget"])
+                mean = np.array([m["by_budget"][str(b)]["mean_error_deg"] for b in bs])
+                style = _STYLE.get(name, {"color": colour.get(name), "marker": ".", "lw": 1.2})
+                ax.plot(bs, np.maximum(mean, 1e-2), label=name, **style)
+            ax.axhline(3.0, color="grey", ls=":", lw=1)
+            ax.axhline(1.0, color="grey", ls="--", lw=0.8)
+            _plain_log_axis(ax)
+            ax.set_xlabel("force readings (budget)")
+            ax.set_ylabel("mean angular error (deg)")
+            runs = max((m["runs"] for m in methods.values()), default=0)
+            ax.set_title(f"{search} searches, {section}, limits ±15 deg ({runs} runs a method)", fontsize=10)
+            ax.grid(alpha=0.3, which="both")
     # One legend below the panels, where it covers no curve (every method, from every panel).
     legend: dict[str, Any] = {}
     for ax in axes.flat:
@@ -97,7 +94,7 @@ def plot_error_vs_budget(summary: dict[str, Any], path: str) -> bool:
             legend.setdefault(label, handle)
     fig.legend(list(legend.values()), list(legend), loc="lower center", ncol=min(len(legend), 9) or 1, fontsize=8, frameon=False)
     fig.suptitle("studies.benchmark: error of the returned pose vs budget" + (" (--quick)" if summary.get("quick") else ""), fontsize=11)
-    fig.tight_layout(rect=(0.0, 0.35 / (0.6 + 4.0 * len(sections)), 1.0, 1.0))
+    fig.tight_layout(rect=(0.0, 0.35 / height_in, 1.0, 1.0))
     fig.savefig(path)
     plt.close(fig)
     return True

@@ -140,7 +140,10 @@ class ResultStore:
         if "partial" not in columns:
             # Written before failed runs kept their readings: the column is new and nullable, so
             # the store's runs stay valid as they are.
-            self._db.execute("ALTER TABLE runs ADD COLUMN partial TEXT")
+            try:
+                self._db.execute("ALTER TABLE runs ADD COLUMN partial TEXT")
+            except sqlite3.DatabaseError as exc:
+                raise StoreError(f"results store {self.path!r} predates failed runs' readings and cannot be upgraded: {exc}") from None
 
     def _transaction(self):
         return _Transaction(self._db)
