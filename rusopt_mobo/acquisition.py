@@ -57,7 +57,8 @@ from botorch.sampling import SobolQMCNormalSampler
 from gpytorch.utils.warnings import NumericalWarning
 from torch import Tensor
 
-from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, PluginError, one_line
+from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, PluginError, RusoptError, one_line
+from rusopt_mobo.one_shot import augmented_batch, is_one_shot, maximize_one_shot
 
 PAPER_XI: float = 0.45
 r"""The paper's EI exploration margin xi (Sec. IV: eps = 1.0, xi = 0.45, lam = 0.3)."""
@@ -503,7 +504,9 @@ def build_acquisition(
         AcquisitionError: on an unknown name or options the factory does not take.
         PluginError: if a plug-in factory raises, returns something that is not an
             ``AcquisitionFunction``, or an acquisition that does not map a ``2 x 1 x d`` batch
-            of in-bounds points to a finite tensor of shape ``(2,)``.
+            of in-bounds points (``2 x q_aug x d`` for a one-shot acquisition, the candidate
+            and its fantasy points: :mod:`rusopt_mobo.one_shot`) to a finite tensor of shape
+            ``(2,)``.
     """
     factory = check_acquisition_options(name, options, multi_objective=None)
     builtin = _is_builtin(factory)
@@ -522,35 +525,31 @@ def build_acquisition(
 
     if builtin:  # the contract below is for plug-ins; the built-ins meet it by construction
         return acqf
-    if isinstance(acqf, OneShotAcquisitionFunction):
-        raise PluginError(
-            f"acquisition plug-in {name!r} is a one-shot acquisition ({type(acqf).__name__}): it "
-            "needs its fantasy points optimised with the candidate, and the loops maximise one "
-            "candidate at a time; use its evaluate() in a q = 1 wrapper, or another acquisition"
-        )
     # Probe the contract at two interior points: q = 1 batch in, one finite value per batch out.
     lo, hi = bounds[0], bounds[1]
     probe = lo + (hi - lo) * torch.tensor([[0.25], [0.75]], dtype=bounds.dtype)
-    probe = probe.unsqueeze(-2)  # 2 x 1 x d
+    # A one-shot acquisition (the knowledge gradients) takes the candidate and its fantasies.
+    probe = augmented_batch(acqf, probe.unsqueeze(-2))  # 2 x 1 x d, or 2 x q_aug x d
+    batch = f"2 x {probe.shape[-2]} x d"
     try:
         with torch.no_grad():
             values = acqf(probe)
     except Exception as exc:
         raise PluginError(
-            f"acquisition plug-in {name!r} failed on a 2 x 1 x d batch: {one_line(exc)}"
+            f"acquisition plug-in {name!r} failed on a {batch} batch: {one_line(exc)}"
         ) from exc
     if not isinstance(values, Tensor) or tuple(values.shape) != (2,):
         got = (
             f"shape {tuple(values.shape)}" if isinstance(values, Tensor) else type(values).__name__
         )
         raise PluginError(
-            f"acquisition plug-in {name!r} returned {got} on a 2 x 1 x d batch; "
+            f"acquisition plug-in {name!r} returned {got} on a {batch} batch; "
             "expected a tensor of shape (2,)"
         )
     if not bool(torch.isfinite(values).all()):
         raise PluginError(
             f"acquisition plug-in {name!r} returned non-finite values {values.tolist()} "
-            "on a 2 x 1 x d batch of in-bounds points"
+            f"on a {batch} batch of in-bounds points"
         )
     return acqf
 
@@ -586,6 +585,16 @@ class _CheckedPlugin(AcquisitionFunction):
         return values
 
 
+class _CheckedOneShotPlugin(_CheckedPlugin, OneShotAcquisitionFunction):
+    r""":class:`_CheckedPlugin` for a one-shot plug-in: it stays one-shot for ``optimize_acqf``."""
+
+    def get_augmented_q_batch_size(self, q: int) -> int:
+        return self.acqf.get_augmented_q_batch_size(q)
+
+    def extract_candidates(self, X_full: Tensor) -> Tensor:
+        return self.acqf.extract_candidates(X_full)
+
+
 def checked_acquisition(acqf: AcquisitionFunction, name: str) -> AcquisitionFunction:
     r"""``acqf`` as the loops maximise it: a plug-in's calls checked, a built-in's as is.
 
@@ -600,6 +609,8 @@ def checked_acquisition(acqf: AcquisitionFunction, name: str) -> AcquisitionFunc
     """
     if _is_builtin(get_acquisition_factory(name)):
         return acqf
+    if is_one_shot(acqf):
+        return _CheckedOneShotPlugin(acqf, name)
     return _CheckedPlugin(acqf, name)
 
 
@@ -694,7 +705,10 @@ def maximize_acquisition(
     enough at these dimensions and robust where EI is flat: gradient restarts from random
     points stall on EI's zero plateaus, a grid does not. Ties on the grid (a flat acquisition)
     are broken at random from ``seed``. For ``d > 2``, ``optimize_acqf`` runs with 8 restarts
-    from 256 raw samples drawn under ``seed``.
+    from 256 raw samples drawn under ``seed``. A one-shot acquisition (a knowledge gradient) is
+    maximised jointly with its fantasy points by
+    :func:`rusopt_mobo.one_shot.maximize_one_shot` in any dimension, and ``grid_points`` and
+    ``refine`` do not apply to it.
 
     Args:
         acqf: an acquisition mapping ``b x 1 x d`` points to ``b`` values.
@@ -714,6 +728,14 @@ def maximize_acquisition(
     if refine not in ("grid", "polish"):
         raise InvalidArgumentError(f"refine must be 'grid' or 'polish'; got {refine!r}")
     d = bounds.shape[-1]
+    if is_one_shot(acqf):
+        try:
+            return maximize_one_shot(acqf, bounds, seed=seed)
+        except RusoptError:
+            raise
+        except Exception as exc:  # in BoTorch's initial conditions, which call it directly
+            name = getattr(acqf, "name", type(acqf).__name__)
+            raise PluginError(f"one-shot acquisition {name!r} could not be maximised: {one_line(exc)}") from exc
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         if d > 2:

@@ -298,6 +298,39 @@ def _call(
     return MOEvaluation(index, x_deg, values, dict(info), None)
 
 
+def acquisition_inputs(
+    outcomes: Sequence[str],
+    objectives: Sequence[str],
+    constraints: Sequence[OutcomeConstraint],
+    ref_point: Tensor | None,
+) -> tuple[tuple[str, ...], dict[str, Any]]:
+    r"""The modelled outcomes and the options :func:`run_mobo` passes every acquisition factory.
+
+    Only the objectives and the constrained outcomes are modelled, in ``outcomes`` order; the
+    rest are recorded. A study that checks a plug-in before its runs builds the same options.
+
+    Args:
+        outcomes: every outcome the objective returns.
+        objectives: the objectives, a subset of ``outcomes``.
+        constraints: constraints on outcomes in ``outcomes``.
+        ref_point: the ``m`` reference point (or ``None`` while it is not known).
+
+    Returns:
+        ``(modelled, options)``: the ``k`` modelled outcomes, the model's output order, and the
+        ``ref_point``, ``objective`` (an ``IdentityMCMultiOutputObjective`` selecting the
+        objectives, ``None`` when every modelled outcome is one) and ``constraints`` (slack
+        callables, or ``None``) options.
+    """
+    constrained = {c.outcome for c in constraints}
+    modelled = tuple(n for n in outcomes if n in objectives or n in constrained)
+    obj_idx = [modelled.index(n) for n in outcomes if n in objectives]
+    mc_objective = (
+        None if len(obj_idx) == len(modelled) else IdentityMCMultiOutputObjective(outcomes=obj_idx)
+    )
+    slacks = [c.slack(modelled.index(c.outcome)) for c in constraints] or None
+    return modelled, {"ref_point": ref_point, "objective": mc_objective, "constraints": slacks}
+
+
 def run_mobo(
     objective: VectorObjective,
     space: SearchSpace,
@@ -412,15 +445,7 @@ def run_mobo(
             f"acquisition_options must not set {', '.join(sorted(reserved))}: the loop passes them"
         )
     ref = None if ref_point is None else as_ref_point(ref_point, objectives_)
-    # Only the objectives and the constrained outcomes are modelled; the rest are recorded.
-    constrained = {c.outcome for c in constraints_}
-    modelled = tuple(n for n in outcomes if n in objectives_ or n in constrained)
-    obj_idx = [modelled.index(n) for n in objectives_]
-    mc_objective = (
-        None if len(obj_idx) == len(modelled) else IdentityMCMultiOutputObjective(outcomes=obj_idx)
-    )
-    slacks = [c.slack(modelled.index(c.outcome)) for c in constraints_] or None
-    loop_options = {"ref_point": ref, "objective": mc_objective, "constraints": slacks}
+    modelled, loop_options = acquisition_inputs(outcomes, objectives_, constraints_, ref)
     options = dict(acquisition_options or {})
     # Fail before the first (costly, perhaps robotic) evaluation: names, then values, the model
     # factory, a plug-in's contract and the prior on placeholder data.

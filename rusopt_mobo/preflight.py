@@ -19,6 +19,7 @@ from botorch.models.model import Model
 from torch import Tensor
 
 from rusopt_mobo.acquisition import build_acquisition, checked_acquisition, set_pending
+from rusopt_mobo.one_shot import augmented_batch
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, RusoptError, one_line
 from rusopt_mobo.models import ModelFactory, fit_model
 from rusopt_mobo.prior_guided import PriorGuidance
@@ -108,7 +109,7 @@ def preflight(
             acqf = prior.guide(acqf, X.shape[0])
         try:
             with torch.no_grad():
-                checked_acquisition(acqf, acquisition)(X.unsqueeze(-2))
+                checked_acquisition(acqf, acquisition)(augmented_batch(acqf, X.unsqueeze(-2)))
         except RusoptError:
             raise
         except Exception as exc:

@@ -62,6 +62,7 @@ from torch import Tensor
 from torch.nn import Module
 
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError
+from rusopt_mobo.one_shot import is_one_shot
 from rusopt_mobo.priors import TruncatedGaussianMixturePrior
 from rusopt_mobo.search_space import SearchSpace
 
@@ -231,6 +232,14 @@ class PriorGuidance:
                 posterior mean, qSimpleRegret, qNIPV); the returned acquisition raises it when
                 an acquisition outside the EI/PI family returns a negative value.
         """
+        if is_one_shot(acqf):
+            # Its forward takes the fantasy points too, which a density over the candidate
+            # would weight as if they were candidates.
+            raise AcquisitionError(
+                f"piBO weights an acquisition of the candidate by a density; {type(acqf).__name__} "
+                "is a one-shot acquisition (it takes fantasy points with the candidate): use it "
+                "without a prior, or ei, logei or a qLog* acquisition"
+            )
         if isinstance(acqf, _SIGNED_ACQUISITIONS):
             raise AcquisitionError(
                 f"piBO weights a non-negative or log-space acquisition by a density; "

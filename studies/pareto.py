@@ -44,6 +44,7 @@ from rusopt_mobo import (
     multi_output_gp,
     pareto_mask,
 )
+from rusopt_mobo.mobo import acquisition_inputs
 from rusopt_mobo.preflight import preflight
 from sim.cli import OneLineArgumentParser, finite_float, nonnegative_float, positive_int, run_cli, seed_int
 from sim.errors import SimError
@@ -96,22 +97,26 @@ def settings_from_args(args) -> Settings:
     lo, hi = args.limits
     if not (-45.0 <= lo < hi <= 45.0):
         raise StudyConfigError(f"--limits {lo:g} {hi:g}: need -45 <= LO < HI <= 45 degrees")
-    if args.acquisition:
-        # A plug-in that breaks its contract fails here, before any reading, not in every run of
-        # its method (which would then drop out of the tables).
-        bounds = SearchSpace(args.rotation, (lo, hi)).bounds_deg
-        trial = {"ref_point": torch.full((2,), -2.0, dtype=torch.double), "objective": None, "constraints": None}
-        for name in args.acquisition:
-            preflight(name, trial, multi_output_gp, bounds, n_outcomes=2)
-    if args.acquisition and not set(args.acquisition).isdisjoint(args.methods):
-        raise StudyConfigError(f"--acquisition {' '.join(args.acquisition)}: already a method")
+    constraints = []
     for text in args.constraint:
         c = OutcomeConstraint.parse(text)
+        constraints.append(c)
         if c.outcome not in OUTCOMES:
             raise RusoptError(f"--constraint {text!r}: unknown outcome {c.outcome!r}; outcomes: {', '.join(OUTCOMES)}")
         if c.outcome == "contact_fraction" and not 0.0 <= c.bound <= 1.0:
             # The coupled share of the array lies in [0, 1]: a bound outside never (or always) holds.
             raise StudyConfigError(f"--constraint {text!r}: contact_fraction lies in [0, 1]; give a bound in [0, 1]")
+    if args.acquisition:
+        # A plug-in that breaks its contract fails here, before any reading, not in every run of
+        # its method (which would then drop out of the tables); it gets the runs' options.
+        bounds = SearchSpace(args.rotation, (lo, hi)).bounds_deg
+        modelled, trial = acquisition_inputs(
+            OUTCOMES, OBJECTIVES, constraints, torch.full((len(OBJECTIVES),), -2.0, dtype=torch.double)
+        )
+        for name in args.acquisition:
+            preflight(name, trial, multi_output_gp, bounds, n_outcomes=len(modelled))
+    if args.acquisition and not set(args.acquisition).isdisjoint(args.methods):
+        raise StudyConfigError(f"--acquisition {' '.join(args.acquisition)}: already a method")
     settings = Settings(
         rotation=args.rotation,
         limits_deg=(lo, hi),

@@ -9,6 +9,7 @@ from botorch.acquisition import (
     PosteriorMean,
     UpperConfidenceBound,
 )
+from botorch.acquisition.acquisition import OneShotAcquisitionFunction
 from botorch.models.deterministic import GenericDeterministicModel
 
 import rusopt_mobo.acquisition as acquisition
@@ -165,10 +166,17 @@ class _WrongShape(AcquisitionFunction):
         return X.sum(-1)  # b x 1, not b
 
 
-def _one_shot_kg(model):
-    from botorch.acquisition import qKnowledgeGradient
+class _OneShotWrongShape(OneShotAcquisitionFunction):
+    """A one-shot plug-in with 4 fantasies that forgets to reduce over its points."""
 
-    return qKnowledgeGradient(model, num_fantasies=4)
+    def get_augmented_q_batch_size(self, q):
+        return q + 4
+
+    def extract_candidates(self, X_full):
+        return X_full[..., :1, :]
+
+    def forward(self, X):
+        return X.sum(-1)  # b x q_aug, not b
 
 
 class _NonFinite(AcquisitionFunction):
@@ -183,7 +191,7 @@ class _NonFinite(AcquisitionFunction):
         (lambda model, X, Y, bounds: _WrongShape(model), r"'bad' returned shape \(2, 1\).*\(2,\)"),
         (lambda model, X, Y, bounds: _NonFinite(model), r"'bad' returned non-finite"),
         (lambda model, X, Y, bounds: 1 / 0, r"'bad' failed: ZeroDivisionError: division by zero"),
-        (lambda model, X, Y, bounds: _one_shot_kg(model), r"'bad' is a one-shot acquisition \(qKnowledgeGradient\)"),
+        (lambda model, X, Y, bounds: _OneShotWrongShape(model), r"'bad' returned shape \(2, 5\) on a 2 x 5 x d batch"),
     ],
 )
 def test_broken_plugins_raise_plugin_error_naming_them(fitted, plugin_names, factory, fragment):

@@ -58,6 +58,43 @@ def test_broken_multi_objective_plugin_is_named(tmp_path, capsys, monkeypatch):
     assert message == "plug-in 'lab_mo' failed to import: RuntimeError: licence server down"
 
 
+SHAPE_CHECKING_PLUGIN = '''
+from rusopt_mobo import register_acquisition
+from rusopt_mobo.acquisition import qlognehvi
+
+
+def checks_shapes(model, train_X, train_Y, bounds, *, ref_point, objective, constraints):
+    # Records what the study's check before the runs gave it, then refuses constraints.
+    seen.append((train_Y.shape[-1], objective, constraints))
+    if constraints:
+        raise ValueError("no constraints here")
+    return qlognehvi(model, train_X, train_Y, bounds, ref_point=ref_point, objective=objective,
+                     constraints=constraints, mc_samples=16)
+
+
+seen = []
+register_acquisition("checks_shapes", checks_shapes, multi_objective=True)
+'''
+
+
+def test_plugin_is_checked_before_the_runs_with_the_runs_constraints(tmp_path, capsys, monkeypatch):
+    # The runs model the two objectives and each constrained outcome and pass the constraints;
+    # the check before the first run gives the plug-in the same, so a plug-in that cannot take
+    # them fails there, not in every run of its method.
+    monkeypatch.syspath_prepend(str(tmp_path))
+    (tmp_path / "lab_shapes.py").write_text(SHAPE_CHECKING_PLUGIN)
+    argv = ["--out", str(tmp_path / "out"), "--plugin", "lab_shapes", "--acquisition", "checks_shapes",
+            "--constraint", "axial_force_n>=4"]
+    message = one_line_error(capsys, argv)
+    assert message == "acquisition plug-in 'checks_shapes' failed: ValueError: no constraints here"
+    assert not (tmp_path / "out").exists()
+    import lab_shapes
+
+    (k, objective, constraints), = lab_shapes.seen
+    assert k == 3 and len(constraints) == 1
+    assert objective is not None and objective.outcomes.tolist() == [0, 1]
+
+
 LAB_MO_PLUGIN = '''
 """A lab's multi-objective acquisition, outside the package: qLogNEHVI with fewer MC samples."""
 from rusopt_mobo import register_acquisition
