@@ -10,7 +10,8 @@ Factory contract::
 
 with ``train_X`` ``n x d`` angles in degrees, ``train_Y`` ``n x 1`` objective values and
 ``bounds`` ``2 x d`` degrees. The acquisition is evaluated on ``b x 1 x d`` points in degrees
-and returns ``b`` values, larger is better. :func:`build_acquisition` checks that contract, and
+and returns ``b`` values, larger is better; a one-shot acquisition (BoTorch's knowledge
+gradients) on ``b x q_aug x d``, the candidate with its fantasy points (:mod:`rusopt_mobo.one_shot`). :func:`build_acquisition` checks that contract, and
 the loops check every call while they maximise a plug-in (:func:`checked_acquisition`). Before
 their first evaluation the loops build the acquisition once on three placeholder points
 (:mod:`rusopt_mobo.preflight`), so a factory is called once more than there are iterations.
@@ -589,9 +590,11 @@ class _CheckedOneShotPlugin(_CheckedPlugin, OneShotAcquisitionFunction):
     r""":class:`_CheckedPlugin` for a one-shot plug-in: it stays one-shot for ``optimize_acqf``."""
 
     def get_augmented_q_batch_size(self, q: int) -> int:
+        """The plug-in's ``q_aug``: ``q`` candidates and their fantasy points."""
         return self.acqf.get_augmented_q_batch_size(q)
 
     def extract_candidates(self, X_full: Tensor) -> Tensor:
+        """The plug-in's candidates out of a ``b x q_aug x d`` batch."""
         return self.acqf.extract_candidates(X_full)
 
 
@@ -605,7 +608,7 @@ def checked_acquisition(acqf: AcquisitionFunction, name: str) -> AcquisitionFunc
     Returns:
         ``acqf`` itself for a built-in; for a plug-in a wrapper that raises
         :class:`~rusopt_mobo.errors.PluginError` when a call raises or returns a shape other than
-        the batch shape.
+        the batch shape, itself one-shot when ``acqf`` is.
     """
     if _is_builtin(get_acquisition_factory(name)):
         return acqf
@@ -711,7 +714,8 @@ def maximize_acquisition(
     ``refine`` do not apply to it.
 
     Args:
-        acqf: an acquisition mapping ``b x 1 x d`` points to ``b`` values.
+        acqf: an acquisition mapping ``b x 1 x d`` points to ``b`` values (a one-shot one:
+            ``b x q_aug x d``, the candidate and its fantasy points).
         bounds: ``2 x d`` bounds, the acquisition's input units (degrees here).
         grid_points: points per axis of the first grid (default 1001 in 1-D and 35 in 2-D with
             ``refine="grid"``; 1001 and 101 with ``"polish"``); ignored for ``d > 2``.
@@ -724,18 +728,28 @@ def maximize_acquisition(
 
     Raises:
         InvalidArgumentError: if ``grid_points < 2`` or ``refine`` is unknown.
+        PluginError: a one-shot plug-in (checked by :func:`checked_acquisition`) whose
+            maximisation failed; :class:`AcquisitionError` for a bare one-shot acquisition.
     """
     if refine not in ("grid", "polish"):
         raise InvalidArgumentError(f"refine must be 'grid' or 'polish'; got {refine!r}")
     d = bounds.shape[-1]
     if is_one_shot(acqf):
+        plugin = acqf if isinstance(acqf, _CheckedPlugin) else None
         try:
-            return maximize_one_shot(acqf, bounds, seed=seed)
+            return maximize_one_shot(acqf, bounds, seed=seed, base=None if plugin is None else plugin.acqf)
         except RusoptError:
             raise
-        except Exception as exc:  # in BoTorch's initial conditions, which call it directly
-            name = getattr(acqf, "name", type(acqf).__name__)
-            raise PluginError(f"one-shot acquisition {name!r} could not be maximised: {one_line(exc)}") from exc
+        except Exception as exc:
+            # BoTorch's knowledge-gradient initial conditions call the bare acquisition (they
+            # read its attributes), so a plug-in's failure there does not pass the wrapper.
+            if plugin is not None:
+                raise PluginError(
+                    f"one-shot acquisition plug-in {plugin.name!r} could not be maximised: {one_line(exc)}"
+                ) from exc
+            raise AcquisitionError(
+                f"one-shot acquisition {type(acqf).__name__} could not be maximised: {one_line(exc)}"
+            ) from exc
     with torch.random.fork_rng():
         torch.manual_seed(seed)
         if d > 2:

@@ -311,7 +311,7 @@ def acquisition_inputs(
 
     Args:
         outcomes: every outcome the objective returns.
-        objectives: the objectives, a subset of ``outcomes``.
+        objectives: the objectives, a subset of ``outcomes``, in the order of ``ref_point``.
         constraints: constraints on outcomes in ``outcomes``.
         ref_point: the ``m`` reference point (or ``None`` while it is not known).
 
@@ -323,7 +323,7 @@ def acquisition_inputs(
     """
     constrained = {c.outcome for c in constraints}
     modelled = tuple(n for n in outcomes if n in objectives or n in constrained)
-    obj_idx = [modelled.index(n) for n in outcomes if n in objectives]
+    obj_idx = [modelled.index(n) for n in objectives]  # the ref point's order
     mc_objective = (
         None if len(obj_idx) == len(modelled) else IdentityMCMultiOutputObjective(outcomes=obj_idx)
     )

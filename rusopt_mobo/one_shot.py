@@ -30,21 +30,17 @@ from botorch.optim.initializers import (
 )
 from torch import Tensor
 
-# Restarts and raw samples of the joint optimisation. BoTorch's KG tutorial uses 10 and 512 in
-# 6-D; our spaces are 1-D and 2-D, and each raw sample costs one fantasy-model evaluation.
+#: L-BFGS-B restarts of the joint optimisation (BoTorch's KG tutorial: 10, in 6-D; ours are 1-D
+#: and 2-D).
 ONE_SHOT_RESTARTS = 8
+#: Raw samples the restarts are picked from (the tutorial: 512); each costs one evaluation of the
+#: fantasy model.
 ONE_SHOT_RAW_SAMPLES = 128
 
 
 def is_one_shot(acqf: AcquisitionFunction) -> bool:
     r"""Whether ``acqf`` is evaluated on a candidate and its fantasy points together."""
     return isinstance(acqf, OneShotAcquisitionFunction)
-
-
-def base_acquisition(acqf: AcquisitionFunction) -> AcquisitionFunction:
-    r"""The acquisition under the loops' checking wrapper (``acqf`` itself if unwrapped)."""
-    inner = getattr(acqf, "acqf", None)
-    return inner if isinstance(inner, AcquisitionFunction) else acqf
 
 
 def augmented_batch(acqf: AcquisitionFunction, X: Tensor) -> Tensor:
@@ -66,28 +62,36 @@ def augmented_batch(acqf: AcquisitionFunction, X: Tensor) -> Tensor:
     return X.expand(*X.shape[:-2], q_aug, X.shape[-1])
 
 
-def _initial_conditions(acqf: AcquisitionFunction) -> Callable[..., Tensor]:
-    r"""BoTorch's one-shot initial conditions for the acquisition under any wrapper.
+def _initial_conditions(acqf: AcquisitionFunction, base: AcquisitionFunction) -> Callable[..., Tensor]:
+    r"""BoTorch's one-shot initial conditions for ``acqf``, chosen by the type of ``base``.
 
-    ``optimize_acqf`` picks them by the acquisition's type, which a wrapper hides; they also read
-    its fantasy count and value function, so they are given the acquisition itself.
+    ``optimize_acqf`` picks them by the acquisition's type, which the loops' checking wrapper
+    hides, and they read the acquisition's fantasy count, sampler and value function (and, for
+    qHVKG, test its multi-fidelity subclass), so the knowledge gradients' generators get ``base``
+    itself. Any other one-shot acquisition gets BoTorch's generic raw-sample starts on its
+    augmented batch, evaluated through ``acqf``.
     """
-    base = base_acquisition(acqf)
     if isinstance(base, qKnowledgeGradient):
         generator: Callable[..., Tensor] = gen_one_shot_kg_initial_conditions
     elif isinstance(base, qHypervolumeKnowledgeGradient):
         generator = gen_one_shot_hvkg_initial_conditions
     else:
-        generator = gen_batch_initial_conditions
-        base = acqf
 
-    def generate(acq_function: AcquisitionFunction, *args: Any, **kwargs: Any) -> Tensor:
-        return generator(base, *args, **kwargs)
+        def generic(acq_function: AcquisitionFunction, bounds: Tensor, q: int, **kwargs: Any) -> Tensor:
+            q_aug = int(acqf.get_augmented_q_batch_size(q))
+            return gen_batch_initial_conditions(acq_function=acqf, bounds=bounds, q=q_aug, **kwargs)
+
+        return generic
+
+    def generate(acq_function: AcquisitionFunction, **kwargs: Any) -> Tensor:
+        return generator(acq_function=base, **kwargs)
 
     return generate
 
 
-def maximize_one_shot(acqf: AcquisitionFunction, bounds: Tensor, *, seed: int = 0) -> Tensor:
+def maximize_one_shot(
+    acqf: AcquisitionFunction, bounds: Tensor, *, seed: int = 0, base: AcquisitionFunction | None = None
+) -> Tensor:
     r"""The ``q = 1`` candidate that maximises a one-shot acquisition.
 
     ``optimize_acqf`` over the candidate and its fantasy points jointly (L-BFGS-B from
@@ -95,9 +99,12 @@ def maximize_one_shot(acqf: AcquisitionFunction, bounds: Tensor, *, seed: int = 
     one-shot initial conditions), under ``seed``; the global generator is restored afterwards.
 
     Args:
-        acqf: a one-shot acquisition (or the loops' checking wrapper of one).
+        acqf: a one-shot acquisition, or a wrapper of one that is itself one-shot (the loops'
+            checking wrapper).
         bounds: ``2 x d`` bounds, degrees.
         seed: seeds the raw samples and the fantasies' starting points.
+        base: the acquisition under ``acqf``'s wrapper, whose type and attributes BoTorch's
+            knowledge-gradient initial conditions read (default: ``acqf``).
 
     Returns:
         A ``d`` tensor, the candidate.
@@ -113,7 +120,7 @@ def maximize_one_shot(acqf: AcquisitionFunction, bounds: Tensor, *, seed: int = 
             q=1,
             num_restarts=ONE_SHOT_RESTARTS,
             raw_samples=ONE_SHOT_RAW_SAMPLES,
-            ic_generator=_initial_conditions(acqf),
+            ic_generator=_initial_conditions(acqf, acqf if base is None else base),
             retry_on_optimization_warning=False,
         )
     return candidate.detach().reshape(d)

@@ -19,9 +19,9 @@ from botorch.models.model import Model
 from torch import Tensor
 
 from rusopt_mobo.acquisition import build_acquisition, checked_acquisition, set_pending
-from rusopt_mobo.one_shot import augmented_batch
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, RusoptError, one_line
 from rusopt_mobo.models import ModelFactory, fit_model
+from rusopt_mobo.one_shot import augmented_batch
 from rusopt_mobo.prior_guided import PriorGuidance
 
 

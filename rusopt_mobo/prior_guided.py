@@ -238,7 +238,7 @@ class PriorGuidance:
             raise AcquisitionError(
                 f"piBO weights an acquisition of the candidate by a density; {type(acqf).__name__} "
                 "is a one-shot acquisition (it takes fantasy points with the candidate): use it "
-                "without a prior, or ei, logei or a qLog* acquisition"
+                "without a prior, or a non-negative or log-space one (logei, a qLog* acquisition)"
             )
         if isinstance(acqf, _SIGNED_ACQUISITIONS):
             raise AcquisitionError(

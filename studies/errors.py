@@ -25,3 +25,7 @@ class ExecutorError(StudyError):
 
 class PeerUnavailableError(StudyError):
     """A benchmark peer's library is not installed (``pip install 'rusopt_mobo[peers]'``)."""
+
+
+class PlotError(StudyError):
+    """A run's plot could not be drawn or written; the run's results are kept (``partial_record``)."""

@@ -22,6 +22,7 @@ from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel
 from sim.robot import make_simulator
+from studies.errors import PlotError
 from studies.force_objective import SimulatedForceObjective
 from studies.methods import Method
 
@@ -194,19 +195,6 @@ def run_normalization(
             _render(sim, angles, render_dir)
     true_n = scene.true_normal()
     est_n = -probe_axis(angles["in_plane"], angles["out_plane"], scene.nominal)
-    if plot_path is not None:
-        from studies.plots import plot_bo_run, plot_bo_run_2d
-
-        true_angles = angles_for_axis(-true_n, scene.nominal)
-        title = f"{method.name} on {scene.name}, {probe.name} probe, seed {seed}: error {angular_error_deg(scene, angles['in_plane'], angles['out_plane']):.2f} deg"
-        if space.dim == 1:
-            true_deg = true_angles[0] if space.rotation == "in-plane" else true_angles[1]
-            plot_bo_run(
-                result, true_deg, title, plot_path, acquisition=(method.acquisition, method.acquisition_options),
-                flat_face_axes=method.recommend_options.get("flat_face_axes"),
-            )
-        else:
-            plot_bo_run_2d(result, (float(true_angles[0]), float(true_angles[1])), title, plot_path)
     history = history_entries(scene, space, result.history)
     floor, _ = error_floor_deg(scene, space)
     record = {
@@ -237,8 +225,36 @@ def run_normalization(
             }
             for n, x in trace
         ]
+    if plot_path is not None:
+        try:
+            _plot(result, scene, probe, space, method, angles, seed, plot_path)
+        except Exception as exc:
+            # The run is done: its record goes out with the error (the CLI prints it first).
+            error = PlotError(f"the run finished but its plot {plot_path!r} failed: {one_line(exc)}")
+            record["error"] = str(error)
+            record["wall_s"] = round(time.perf_counter() - t0, 3)
+            error.partial_record = record
+            raise error from exc
     record["wall_s"] = round(time.perf_counter() - t0, 3)
     return record
+
+
+def _plot(
+    result: Any, scene: Scene, probe: ProbeGeometry, space: SearchSpace, method: Method, angles: dict[str, float], seed: int, path: str
+) -> None:
+    """The run's ``--plot``: the GP over the search with the readings (:mod:`studies.plots`)."""
+    from studies.plots import plot_bo_run, plot_bo_run_2d
+
+    true_angles = angles_for_axis(-scene.true_normal(), scene.nominal)
+    title = f"{method.name} on {scene.name}, {probe.name} probe, seed {seed}: error {angular_error_deg(scene, angles['in_plane'], angles['out_plane']):.2f} deg"
+    if space.dim == 1:
+        true_deg = true_angles[0] if space.rotation == "in-plane" else true_angles[1]
+        plot_bo_run(
+            result, true_deg, title, path, acquisition=(method.acquisition, method.acquisition_options),
+            flat_face_axes=method.recommend_options.get("flat_face_axes"),
+        )
+    else:
+        plot_bo_run_2d(result, (float(true_angles[0]), float(true_angles[1])), title, path)
 
 
 class _RecommendationRecorder:

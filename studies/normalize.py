@@ -25,6 +25,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+from argparse import Namespace
 
 from rusopt_mobo import (
     PAPER_XI,
@@ -51,6 +52,7 @@ from sim.cli import (
     seed_int,
 )
 from sim.errors import SimError
+from studies.errors import StudyError
 from studies.methods import METHODS, get_method
 from studies.normalization import COLLISION_LEAN_WARN_DEG, FLOOR_TOLERANCE_DEG, run_normalization
 from studies.progress import progress_bar
@@ -128,26 +130,33 @@ def main(argv: list[str] | None = None) -> int:
             )
     except Exception as exc:
         partial = getattr(exc, "partial_record", None)
-        if partial is not None:
+        if partial is not None and "angular_error_deg" in partial:
+            _print_record(partial, scene.name, args)  # the run finished; what failed came after
+        elif partial is not None:
             _print_partial(partial, as_json=args.json)
         raise
+    _print_record(record, scene.name, args)
+    return 0
+
+
+def _print_record(record: dict, scene_name: str, args: Namespace) -> None:
+    """A finished run's record: one JSON object with ``--json``, else a readable summary."""
     if args.json:
         print(json.dumps(record))
-    else:
-        a = record["best_angles_deg"]
-        f = record["forces_at_best_n"]
-        print(f"{record['method']} on {scene.name} ({args.probe} probe, {space.rotation} in [{space.limits_deg[0]:g}, {space.limits_deg[1]:g}] deg)")
-        print(f"  returned pose: in-plane {a['in_plane']:+.2f} deg, out-plane {a['out_plane']:+.2f} deg")
-        print(f"  angular error: {record['angular_error_deg']:.2f} deg after {record['evaluations']} readings ({record['failed_evaluations']} failed, stopped: {record['stopped']})")
-        if record["error_floor_deg"] > FLOOR_TOLERANCE_DEG:
-            print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
-        lean = record["collision_normal_error_deg"]
-        if lean is not None and lean > COLLISION_LEAN_WARN_DEG:
-            print(f"  the collision geometry the probe rests on here leans {lean:.2f} deg off the true normal; the forces sense that surface")
-        if f is not None:
-            print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")
-        print(f"  wall time: {record['wall_s']:.1f} s")
-    return 0
+        return
+    a = record["best_angles_deg"]
+    f = record["forces_at_best_n"]
+    print(f"{record['method']} on {scene_name} ({args.probe} probe, {record['rotation']} in [{record['limits_deg'][0]:g}, {record['limits_deg'][1]:g}] deg)")
+    print(f"  returned pose: in-plane {a['in_plane']:+.2f} deg, out-plane {a['out_plane']:+.2f} deg")
+    print(f"  angular error: {record['angular_error_deg']:.2f} deg after {record['evaluations']} readings ({record['failed_evaluations']} failed, stopped: {record['stopped']})")
+    if record["error_floor_deg"] > FLOOR_TOLERANCE_DEG:
+        print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
+    lean = record["collision_normal_error_deg"]
+    if lean is not None and lean > COLLISION_LEAN_WARN_DEG:
+        print(f"  the collision geometry the probe rests on here leans {lean:.2f} deg off the true normal; the forces sense that surface")
+    if f is not None:
+        print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")
+    print(f"  wall time: {record['wall_s']:.1f} s")
 
 
 def _print_partial(record: dict, as_json: bool) -> None:
@@ -164,7 +173,7 @@ def _print_partial(record: dict, as_json: bool) -> None:
 
 def run(argv: list[str] | None = None) -> int:
     """``main`` with every typed error mapped to one line on stderr and exit code 2."""
-    return run_cli(PROG, main, argv, errors=(SimError, RusoptError))
+    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError))
 
 
 if __name__ == "__main__":

@@ -108,13 +108,14 @@ def settings_from_args(args) -> Settings:
             raise StudyConfigError(f"--constraint {text!r}: contact_fraction lies in [0, 1]; give a bound in [0, 1]")
     if args.acquisition:
         # A plug-in that breaks its contract fails here, before any reading, not in every run of
-        # its method (which would then drop out of the tables); it gets the runs' options.
+        # its method (which would then drop out of the tables); it gets the runs' options and,
+        # with --q 2 or more, pending points as the runs do.
         bounds = SearchSpace(args.rotation, (lo, hi)).bounds_deg
         modelled, trial = acquisition_inputs(
             OUTCOMES, OBJECTIVES, constraints, torch.full((len(OBJECTIVES),), -2.0, dtype=torch.double)
         )
         for name in args.acquisition:
-            preflight(name, trial, multi_output_gp, bounds, n_outcomes=len(modelled))
+            preflight(name, trial, multi_output_gp, bounds, n_outcomes=len(modelled), pending=args.q > 1)
     if args.acquisition and not set(args.acquisition).isdisjoint(args.methods):
         raise StudyConfigError(f"--acquisition {' '.join(args.acquisition)}: already a method")
     settings = Settings(

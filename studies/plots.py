@@ -15,8 +15,9 @@ from typing import Any  # noqa: E402
 from botorch.acquisition import ExpectedImprovement, LogExpectedImprovement  # noqa: E402
 
 from rusopt_mobo import BOResult  # noqa: E402
-from rusopt_mobo.acquisition import build_acquisition  # noqa: E402
+from rusopt_mobo.acquisition import build_acquisition, checked_acquisition, maximize_acquisition  # noqa: E402
 from rusopt_mobo.friction_circle import PRESSURE_CENTRE_KEY, fit_friction_circle, force_normals_of, pinned_angles, pressure_centres_of  # noqa: E402
+from rusopt_mobo.one_shot import is_one_shot  # noqa: E402
 from rusopt_mobo.pressure_bracket import pressure_brackets  # noqa: E402
 
 _LOG_EI_RANGE = 30.0  # natural-log units of EI shown below its maximum (13 decades)
@@ -45,7 +46,14 @@ def plot_bo_run(
             model in a panel below (where the loop would probe next).
         flat_face_axes: the recommendation's ``flat_face_axes`` (which axes may bracket).
     """
-    panels = 2 if acquisition is not None and result.model is not None else 1
+    acqf = None
+    if acquisition is not None and result.model is not None:
+        name, options = acquisition
+        acqf = build_acquisition(name, result.model, result.train_X, result.train_Y, result.space.bounds_deg, **options)
+    # A one-shot acquisition (a knowledge gradient) has no curve over single candidates: each
+    # value needs its own inner optimisation. Its maximiser is marked in the upper panel instead.
+    one_shot = acqf is not None and is_one_shot(acqf)
+    panels = 2 if acqf is not None and not one_shot else 1
     circle = result.recommendation.startswith("friction-circle") and any(e.failed is None for e in result.history)
     fig = plt.figure(figsize=(7.0 + 4.5 * circle, 4.0 + 2.0 * (panels - 1)), dpi=120)
     grid_spec = fig.add_gridspec(panels, 1 + circle, height_ratios=[2, 1][:panels], width_ratios=[7.0, 4.5][: 1 + circle])
@@ -68,12 +76,13 @@ def plot_bo_run(
         ax.axvline(float(result.x_deg[0]), color="C3", ls="--", label=f"returned pose ({result.recommendation})")
     if true_deg is not None:
         ax.axvline(true_deg, color="C2", ls=":", lw=2, label="true normal")
+    if one_shot:
+        x_next = maximize_acquisition(checked_acquisition(acqf, name), result.space.bounds_deg)
+        ax.axvline(float(x_next[0]), color="C4", ls="-.", lw=1, label=f"{name}'s maximiser (next reading)")
     ax.set_ylabel("objective")
     ax.set_title(title, fontsize=10)
     ax.legend(fontsize=8, loc="best")
     if panels == 2:
-        name, options = acquisition
-        acqf = build_acquisition(name, result.model, result.train_X, result.train_Y, result.space.bounds_deg, **options)
         label = f"{name} of the final GP"
         if isinstance(acqf, ExpectedImprovement):
             # EI underflows to 0 far from the incumbent (the replica's xi makes that common):

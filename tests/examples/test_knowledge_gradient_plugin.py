@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from botorch.acquisition import qKnowledgeGradient
 
-from rusopt_mobo import build_acquisition, load_plugin, run_bo, SearchSpace, unregister_acquisition
+from rusopt_mobo import SearchSpace, build_acquisition, load_plugin, run_bo, unregister_acquisition
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "examples" / "knowledge_gradient_plugin.py"
@@ -45,4 +45,3 @@ def test_example_options_reach_botorch(qkg):
     acqf = build_acquisition(qkg, result.model, result.train_X, result.train_Y, space.bounds_deg,
                              num_fantasies=4)
     assert isinstance(acqf, qKnowledgeGradient) and acqf.num_fantasies == 4
-    assert acqf.get_augmented_q_batch_size(1) == 5

@@ -3,6 +3,7 @@
 import pytest
 import torch
 from botorch.acquisition import qKnowledgeGradient
+from botorch.acquisition.acquisition import OneShotAcquisitionFunction
 from botorch.optim import optimize_acqf
 from botorch.sampling import SobolQMCNormalSampler
 
@@ -79,8 +80,9 @@ def test_checked_plugin_stays_one_shot_and_is_maximised_as_botorch_would(fitted,
             retry_on_optimization_warning=False,
         )
     assert x.shape == (1,) and -15.0 <= float(x) <= 15.0
-    assert torch.allclose(x, reference.reshape(1))
-    assert torch.equal(maximize_one_shot(checked, BOUNDS_1D, seed=3), x)  # same seed, same point
+    # BoTorch's generic starts instead of its KG ones moved this candidate by 1e-4 deg.
+    assert torch.allclose(x, reference.reshape(1), rtol=0.0, atol=1e-6)
+    assert torch.equal(maximize_one_shot(checked, BOUNDS_1D, seed=3, base=acqf), x)  # same seed, same point
 
 
 def test_run_bo_with_knowledge_gradient_finds_the_maximum(kg_plugin):
@@ -123,3 +125,30 @@ def test_a_one_shot_plugin_that_fails_in_its_maximisation_is_a_plugin_error(fitt
     with pytest.raises(PluginError, match="'fails_kg'.*fantasy model diverged") as info:
         maximize_acquisition(acqf, BOUNDS_1D, seed=0)
     assert "\n" not in str(info.value)
+
+
+class _MeanOfFantasyMeans(OneShotAcquisitionFunction):
+    """A one-shot acquisition of another kind: the posterior mean at the candidate plus a small
+    reward for fantasy points that are far from it (so the fantasy points matter)."""
+
+    def get_augmented_q_batch_size(self, q):
+        return q + 3
+
+    def extract_candidates(self, X_full):
+        return X_full[..., :1, :]
+
+    def forward(self, X):
+        mean = self.model.posterior(X[..., :1, :]).mean.reshape(X.shape[:-2])
+        spread = (X[..., 1:, :] - X[..., :1, :]).pow(2).sum((-1, -2))
+        return mean + 1e-4 * spread
+
+
+def test_another_one_shot_plugin_gets_starts_on_its_augmented_batch(fitted, plugin_names):
+    # BoTorch's generic starts take q = 1 and would hand it b x 1 x d batches; they get q_aug.
+    plugin_names.append("fantasy_means")
+    register_acquisition("fantasy_means", lambda model, X, Y, bounds: _MeanOfFantasyMeans(model))
+    model, X, Y = fitted
+    acqf = checked_acquisition(build_acquisition("fantasy_means", model, X, Y, BOUNDS_1D), "fantasy_means")
+    x = maximize_acquisition(acqf, BOUNDS_1D, seed=0)
+    assert x.shape == (1,)
+    assert abs(float(x) - 4.2) < 0.5  # the posterior mean's maximum (data: -(x - 4.2)^2 / 10)

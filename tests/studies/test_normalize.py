@@ -325,6 +325,33 @@ def test_plot_writes_a_png(tmp_path, rotation):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize("as_json", [True, False])
+def test_a_plot_that_fails_after_the_run_keeps_the_record(tmp_path, capsys, monkeypatch, as_json):
+    # The readings are taken when the plot is drawn: a plot that breaks (a plug-in's acquisition
+    # the figure cannot evaluate, a full disk) prints the finished run's record, then one line.
+    from studies import plots
+    from studies.normalize import run
+
+    def broken(*args, **kwargs):
+        raise OSError("No space left on device")
+
+    monkeypatch.setattr(plots, "plot_bo_run", broken)
+    argv = ["--budget", "4", "--plot", str(tmp_path / "run.png")] + (["--json"] if as_json else [])
+    with pytest.raises(SystemExit) as info:
+        run(argv)
+    assert info.value.code == 2
+    captured = capsys.readouterr()
+    lines = [line for line in captured.err.strip().splitlines() if "error:" in line]  # not the progress bar
+    assert len(lines) == 1 and captured.err.rstrip().endswith(lines[0]) and "Traceback" not in captured.err
+    assert "the run finished but its plot" in lines[0] and "OSError: No space left on device" in lines[0]
+    if as_json:
+        record = json.loads(captured.out)
+        assert record["evaluations"] == 4 and math.isfinite(record["angular_error_deg"])
+        assert len(record["history"]) == 4 and "plot" in record["error"]
+    else:
+        assert "angular error:" in captured.out and "after 4 readings" in captured.out
+
+
 @pytest.mark.parametrize("name", ["run.xyz", "", "."])
 def test_a_plot_path_that_is_not_a_png_file_fails_before_the_run(tmp_path, name):
     # matplotlib refused an unknown extension after the whole run; a directory got "DIR.png".

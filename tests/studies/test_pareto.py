@@ -77,12 +77,24 @@ register_acquisition("checks_shapes", checks_shapes, multi_objective=True)
 '''
 
 
-def test_plugin_is_checked_before_the_runs_with_the_runs_constraints(tmp_path, capsys, monkeypatch):
+@pytest.fixture
+def lab_shapes(tmp_path, monkeypatch):
+    """The shape-checking plug-in as module ``lab_shapes``, forgotten (and unregistered) after."""
+    from rusopt_mobo import available_acquisitions, unregister_acquisition
+
+    monkeypatch.syspath_prepend(str(tmp_path))
+    (tmp_path / "lab_shapes.py").write_text(SHAPE_CHECKING_PLUGIN)
+    monkeypatch.delitem(sys.modules, "lab_shapes", raising=False)
+    yield
+    sys.modules.pop("lab_shapes", None)
+    if "checks_shapes" in available_acquisitions():
+        unregister_acquisition("checks_shapes")
+
+
+def test_plugin_is_checked_before_the_runs_with_the_runs_constraints(tmp_path, capsys, lab_shapes):
     # The runs model the two objectives and each constrained outcome and pass the constraints;
     # the check before the first run gives the plug-in the same, so a plug-in that cannot take
     # them fails there, not in every run of its method.
-    monkeypatch.syspath_prepend(str(tmp_path))
-    (tmp_path / "lab_shapes.py").write_text(SHAPE_CHECKING_PLUGIN)
     argv = ["--out", str(tmp_path / "out"), "--plugin", "lab_shapes", "--acquisition", "checks_shapes",
             "--constraint", "axial_force_n>=4"]
     message = one_line_error(capsys, argv)
@@ -93,6 +105,39 @@ def test_plugin_is_checked_before_the_runs_with_the_runs_constraints(tmp_path, c
     (k, objective, constraints), = lab_shapes.seen
     assert k == 3 and len(constraints) == 1
     assert objective is not None and objective.outcomes.tolist() == [0, 1]
+
+
+def test_plugin_is_checked_with_pending_points_when_the_runs_take_q_2(tmp_path, capsys, monkeypatch):
+    # BoTorch's analytic acquisitions take no pending points; with --q 2 every run would fail.
+    monkeypatch.syspath_prepend(str(tmp_path))
+    (tmp_path / "lab_analytic.py").write_text(ANALYTIC_PLUGIN)
+    monkeypatch.delitem(sys.modules, "lab_analytic", raising=False)
+    from rusopt_mobo import unregister_acquisition
+
+    argv = ["--out", str(tmp_path / "out"), "--plugin", "lab_analytic", "--acquisition", "analytic_ehvi"]
+    try:
+        message = one_line_error(capsys, [*argv, "--q", "2"])
+        assert "'analytic_ehvi' does not take pending points, which q >= 2 needs" in message
+        assert not (tmp_path / "out").exists()
+    finally:
+        sys.modules.pop("lab_analytic", None)
+        unregister_acquisition("analytic_ehvi")
+
+
+ANALYTIC_PLUGIN = '''
+from botorch.acquisition.multi_objective.analytic import ExpectedHypervolumeImprovement
+from botorch.utils.multi_objective.box_decompositions.non_dominated import FastNondominatedPartitioning
+from rusopt_mobo import register_acquisition
+
+
+def analytic_ehvi(model, train_X, train_Y, bounds, *, ref_point, objective, constraints):
+    Y = train_Y if objective is None else objective(train_Y)
+    partitioning = FastNondominatedPartitioning(ref_point=ref_point, Y=Y)
+    return ExpectedHypervolumeImprovement(model, ref_point=ref_point, partitioning=partitioning)
+
+
+register_acquisition("analytic_ehvi", analytic_ehvi, multi_objective=True)
+'''
 
 
 LAB_MO_PLUGIN = '''

@@ -42,3 +42,24 @@ def test_the_maps_take_the_marginals_of_the_joint_posterior(monkeypatch) -> None
     torch.testing.assert_close(torch.from_numpy(mean), joint.mean.reshape(-1))
     torch.testing.assert_close(torch.from_numpy(sd), joint.variance.clamp_min(0).sqrt().reshape(-1))
     assert float(sd.max() - sd.min()) > 0.1  # the map is not flat: the comparison has teeth
+
+
+def test_a_one_shot_acquisition_gets_its_maximiser_marked_not_a_curve(tmp_path) -> None:
+    # A knowledge gradient cannot be evaluated on single candidates (it takes its fantasy points
+    # too); the plot marks where it would read next instead of drawing the lower panel.
+    from botorch.acquisition import qKnowledgeGradient
+
+    from rusopt_mobo import register_acquisition, unregister_acquisition
+
+    register_acquisition("plot_kg", lambda model, X, Y, bounds: qKnowledgeGradient(model, num_fantasies=4))
+    try:
+        space = SearchSpace("in-plane", (-10.0, 10.0))
+        result = run_bo(lambda x: -float(x[0] - 2.0) ** 2, space, budget=5, n_init=3, recommend="posterior", seed=0)
+        heights = {}
+        for name in ("logei", "plot_kg"):
+            path = tmp_path / f"{name}.png"
+            plot_bo_run(result, 2.0, name, str(path), acquisition=(name, {}))
+            heights[name] = mpimg.imread(path).shape[0]
+    finally:
+        unregister_acquisition("plot_kg")
+    assert heights["plot_kg"] < 0.8 * heights["logei"]  # one panel, not two
