@@ -1,7 +1,7 @@
 """The body's collision patch radius: bridged concave skin against the face reaching the patch's rim.
 
 ``python benchmarks/patch_radius.py`` builds each body scene's convex collision patch
-(:class:`sim.scenes._MeshSurface`) with ``sim.scenes.PATCH_RADIUS_M`` set to each radius, holds
+(:class:`sim.scenes._MeshSurface`) with ``patch_radius_m`` set to each radius, holds
 each probe (friction 0, noise 0, the vertical nominal frame) at tilts up to 45 deg, and prints
 the angle between the force it reads and the skin's own normal (ray cast on the body's mesh)
 under its contacts, which is 0 for a frictionless contact on the real skin. Two errors trade off:
@@ -17,7 +17,6 @@ import argparse
 
 import numpy as np
 
-import sim.scenes
 from sim.bodies import body_scene
 from sim.frames import angle_between_deg, probe_rotation
 from sim.ground_truth import ray_cast_surface
@@ -48,10 +47,9 @@ def main() -> None:
     poses = " ".join(f"{a:+.0f}/{b:+.0f}" for a, b in POSES_DEG)
     print(f"force off the skin normal (deg) at in/out-plane poses {poses}")
     for radius in args.radii_mm:
-        sim.scenes.PATCH_RADIUS_M = radius / 1000.0  # read when a scene's patch is built
         for name in args.bodies:
             for region in args.regions:
-                scene = body_scene(name, region, tissue=TissueContact(friction=0.0))
+                scene = body_scene(name, region, tissue=TissueContact(friction=0.0), patch_radius_m=radius / 1000.0)
                 lean = angle_between_deg(scene.collision_normal(), scene.true_normal())
                 row = []
                 for probe in ("linear", "convex"):

@@ -7,8 +7,8 @@ the body's own mesh, and the body is built in PyBullet as static collision geome
 Collision geometry (``collision=``), measured on the bodies (``tests/sim/test_body_scene.py``,
 the README's Bodies section):
 
-* ``"patch"`` (default): the convex hull of the skin within 45 mm of the contact point
-  (:class:`sim.scenes._MeshSurface`), as for every mesh scene. Frictionless statics hold on it:
+* ``"patch"`` (default): the convex hull of the skin within 45 mm (``patch_radius_m``) of the
+  contact point (:class:`sim.scenes._MeshSurface`), as for every mesh scene. Frictionless statics hold on it:
   the force the probe reads points along the skin's normal where it touches, and mirrored
   out-plane tilts on the body's midline give mirrored lateral forces.
 * ``"trimesh"``: the whole body as one concave static triangle mesh (Bullet's
@@ -96,6 +96,7 @@ class BodyScene(_MeshSurface):
     _region: Region | None = field(init=False, default=None, repr=False)
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         self.name = "body"
         if self.body is None:
             raise BodyError("BodyScene needs a body (sim.bodies.load_body)")
@@ -173,6 +174,8 @@ class BodyScene(_MeshSurface):
             footprint_normal=np.round(self._footprint_normal, 8).tolist(),
             ray_vs_footprint_deg=round(math.degrees(math.acos(float(np.clip(self._ray_normal @ self._footprint_normal, -1, 1)))), 4),
         )
+        if self.collision != "patch":
+            del d["patch_radius_mm"]  # only the patch has one
         return d
 
     # -- internals ------------------------------------------------------------------------------
@@ -185,9 +188,10 @@ class BodyScene(_MeshSurface):
         return R_NOMINAL @ rot_y(math.atan2(t[0], t[2]))
 
     def _patch_mesh(self) -> trimesh.Trimesh:
-        """The skin within 0.1 m of the contact point (the patch is cut from it, faster)."""
+        """The skin within 0.1 m (twice a wider patch's radius) of the contact point: the patch is
+        cut from it, faster."""
         mesh = self.body.mesh
-        near = np.linalg.norm(mesh.triangles_center - self._contact, axis=1) < 0.1
+        near = np.linalg.norm(mesh.triangles_center - self._contact, axis=1) < max(0.1, 2.0 * self.patch_radius_m)
         return mesh.submesh([np.nonzero(near)[0]], append=True)
 
     def collision_normal(self) -> np.ndarray:

@@ -17,7 +17,7 @@ from typing import NoReturn
 from sim.control import ControlConfig
 from sim.errors import SceneError, SimError
 from sim.probes import PROBES, ProbeGeometry, get_probe
-from sim.scenes import SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom
+from sim.scenes import PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom
 from sim.sensing import NoiseModel
 from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIFFNESS_N_PER_M, TissueContact
 
@@ -120,6 +120,15 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--surface-seed", type=seed_int, default=0, help="seed of the rough phantom's height field (default: 0)")
     g.add_argument("--mesh", metavar="FILE", help="mesh file trimesh reads (with --surface mesh), supine: skin faces +z, metres")
     g.add_argument("--point", nargs=3, type=finite_float, metavar=("X", "Y", "Z"), help="contact point on the mesh, mesh coordinates, metres")
+    lo, hi = (r * 1e3 for r in PATCH_RADIUS_LIMITS_M)
+    g.add_argument(
+        "--patch-radius-mm",
+        type=finite_float,
+        default=None,
+        metavar="R",
+        help=f"rough, mesh and body (patch) surfaces: radius of the convex collision patch around the contact, "
+        f"mm, within [{lo:g}, {hi:g}] (default: {PATCH_RADIUS_M * 1e3:g}; README, Bodies)",
+    )
     g.add_argument("--probe", choices=PROBES, default="linear", help="probe (default: linear)")
     add_body_arguments(parser)
     c = parser.add_argument_group("contact, control and sensor")
@@ -191,6 +200,7 @@ def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact) -> Sc
     body = load_body(args.body or "H0", parse_phenotype_items(args.phenotype))
     return BodyScene(
         tissue=tissue,
+        patch_radius_m=_patch_radius_m(args),
         body=body,
         region=args.region or "suprapubic",
         point_m=tuple(args.point) if args.point is not None else None,
@@ -198,6 +208,17 @@ def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact) -> Sc
         collision=args.body_collision,
         ground_truth=args.ground_truth,
     )
+
+
+def _patch_radius_m(args: argparse.Namespace) -> float:
+    """``--patch-radius-mm`` in metres (the default when not given), checked against its range."""
+    radius_mm = getattr(args, "patch_radius_mm", None)
+    if radius_mm is None:
+        return PATCH_RADIUS_M
+    lo, hi = (r * 1e3 for r in PATCH_RADIUS_LIMITS_M)
+    if not lo <= radius_mm <= hi:
+        raise SceneError(f"--patch-radius-mm must lie in [{lo:g}, {hi:g}] mm, got {radius_mm:g}")
+    return radius_mm / 1e3
 
 
 def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, float] = (10.0, 10.0)) -> Scene:
@@ -212,6 +233,11 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, "patch"), ("--ground-truth", args.ground_truth, "ray")) if v != d]
     if args.surface != "rough" and args.surface_seed != 0:
         raise SceneError(f"--surface-seed applies to --surface rough, not --surface {args.surface}")
+    if getattr(args, "patch_radius_mm", None) is not None:
+        if args.surface in ("planar", "tilted"):
+            raise SceneError(f"--patch-radius-mm applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
+        if args.surface == "body" and args.body_collision != "patch":
+            raise SceneError(f"--patch-radius-mm applies to --body-collision patch, not --body-collision {args.body_collision}")
     if args.surface == "body":
         if args.mesh is not None:
             raise SceneError("--mesh applies to --surface mesh, not --surface body")
@@ -228,10 +254,10 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         tilt = tuple(args.tilt_deg) if args.tilt_deg is not None else default_tilt_deg
         return TiltedPhantom(tissue=tissue, tilt_deg=tilt)
     if args.surface == "rough":
-        return RoughPhantom(tissue=tissue, seed=args.surface_seed)
+        return RoughPhantom(tissue=tissue, patch_radius_m=_patch_radius_m(args), seed=args.surface_seed)
     if args.mesh is None or args.point is None:
         raise SceneError("--surface mesh needs --mesh FILE and --point X Y Z")
-    return MeshScene.from_file(args.mesh, args.point, tissue=tissue)
+    return MeshScene.from_file(args.mesh, args.point, tissue=tissue, patch_radius_m=_patch_radius_m(args))
 
 
 def probe_from_args(args: argparse.Namespace) -> ProbeGeometry:

@@ -197,12 +197,18 @@ class TiltedPhantom(PlanarPhantom):
         self.name = "tilted"
 
 
-#: Radius of the patch of a mesh that is built as collision geometry around the contact point.
+#: Default radius of the patch of a mesh that is built as collision geometry around the contact
+#: point (``_MeshSurface.patch_radius_m``; its trade-off is measured by
+#: ``benchmarks/patch_radius.py``).
 PATCH_RADIUS_M = 0.045
+#: The patch radii a mesh scene accepts, metres: from about half the convex probe's footprint
+#: (several of the patch's 4 mm edges across) to 100 mm (wider than any probe's reach at 45 deg).
+PATCH_RADIUS_LIMITS_M = (0.01, 0.1)
 #: How far the collision patch is extruded into the body.
 PRISM_THICKNESS_M = 0.01
 
 
+@dataclass
 class _MeshSurface(Scene):
     """PyBullet build for triangle-mesh surfaces: the convex hull of the patch around the contact.
 
@@ -214,12 +220,38 @@ class _MeshSurface(Scene):
     into one convex prism per triangle still gave twice the true ratio where the tilted edge
     crosses a prism boundary. Convex-convex contact with one large convex body is exact (the box
     phantoms' statics hold to 1e-4), so the collision geometry is the convex hull of the surface
-    within :data:`PATCH_RADIUS_M` of the contact point (in the tangent plane), extruded
+    within ``patch_radius_m`` of the contact point (in the tangent plane), extruded
     :data:`PRISM_THICKNESS_M` inward. On a locally convex patch (a curved body, a plane) that is
     the surface itself; on a rough or locally concave one it is the surface a rigid flat face
     rests on (the plane of the highest bumps), and a concave dip narrower than the patch is
     bridged. Ground truth is always computed on the real mesh.
+
+    Attributes:
+        patch_radius_m: radius of the patch, metres, within :data:`PATCH_RADIUS_LIMITS_M`
+            (default :data:`PATCH_RADIUS_M`). Narrower bridges less concave skin but brings the
+            hull's rim within reach of a steeply tilted face (README, Bodies;
+            ``benchmarks/patch_radius.py``).
     """
+
+    patch_radius_m: float = PATCH_RADIUS_M
+
+    def __post_init__(self) -> None:
+        lo, hi = PATCH_RADIUS_LIMITS_M
+        try:
+            radius = float(self.patch_radius_m)
+        except (TypeError, ValueError):
+            radius = math.nan
+        if isinstance(self.patch_radius_m, bool) or not lo <= radius <= hi:
+            raise SceneError(
+                f"patch radius must be a number of metres in [{lo:g}, {hi:g}] ({lo * 1e3:.0f}-{hi * 1e3:.0f} mm), "
+                f"got {self.patch_radius_m!r}"
+            )
+        self.patch_radius_m = radius
+
+    def describe(self) -> dict:
+        d = super().describe()
+        d["patch_radius_mm"] = round(self.patch_radius_m * 1e3, 6)
+        return d
 
     def _patch_mesh(self) -> trimesh.Trimesh:
         """The mesh the collision patch is cut from (a subclass may hand a local crop)."""
@@ -234,13 +266,14 @@ class _MeshSurface(Scene):
         # Triangles that reach into the patch, cut into pieces no longer than 4 mm, so that a long
         # triangle (a cylinder's side, a coarse body mesh) still contributes points near the contact.
         closest = trimesh.triangles.closest_point(mesh.triangles, np.tile(c, (len(mesh.faces), 1)))
-        faces = mesh.faces[np.linalg.norm(closest - c, axis=1) < PATCH_RADIUS_M]
+        radius = self.patch_radius_m
+        faces = mesh.faces[np.linalg.norm(closest - c, axis=1) < radius]
         if len(faces) == 0:
             raise SceneError("no triangle of the mesh lies near the contact point")
-        verts = _patch_vertices(mesh.vertices, faces, c, n)
+        verts = _patch_vertices(mesh.vertices, faces, c, n, radius)
         rel = verts - c
         lateral = rel - np.outer(rel @ n, n)
-        near = np.linalg.norm(lateral, axis=1) < PATCH_RADIUS_M
+        near = np.linalg.norm(lateral, axis=1) < radius
         # Keep the skin side only: vertices within the patch and not far below the contact point.
         near &= (rel @ n) < PRISM_THICKNESS_M
         if np.count_nonzero(near) < 3:
@@ -278,14 +311,14 @@ PATCH_MAX_EDGE_M = 0.004
 _PATCH_MAX_TRIANGLES = 200_000
 
 
-def _patch_vertices(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, axis: np.ndarray) -> np.ndarray:
+def _patch_vertices(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, axis: np.ndarray, radius: float) -> np.ndarray:
     """Points of the triangles ``faces`` no farther apart than :data:`PATCH_MAX_EDGE_M`.
 
     Small triangles (a body's, the rough phantom's) are cut whole by trimesh's
     ``subdivide_to_size``. A triangle metres long (a coarse box, a plane of a few triangles) would
     be cut into millions of pieces that way, nearly all outside the patch: it is cut in four
     level by level, keeping only the pieces whose projection on the tangent plane comes within
-    :data:`PATCH_RADIUS_M` of the contact point (the only points the patch keeps).
+    ``radius`` of the contact point (the only points the patch keeps).
     """
     tri = vertices[faces]
     longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
@@ -301,7 +334,7 @@ def _patch_vertices(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray,
         v, f = trimesh.remesh.subdivide(v, f, face_index=np.flatnonzero(longest > PATCH_MAX_EDGE_M))
         flat = v[f] - np.einsum("fkj,j->fk", v[f] - centre, axis)[..., None] * axis  # on the tangent plane
         closest = trimesh.triangles.closest_point(flat, np.tile(centre, (len(f), 1)))
-        f = f[np.linalg.norm(closest - centre, axis=1) < PATCH_RADIUS_M]
+        f = f[np.linalg.norm(closest - centre, axis=1) < radius]
 
 
 @dataclass
@@ -321,6 +354,7 @@ class RoughPhantom(_MeshSurface):
     resolution_m: float = 0.005
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         self.name = "rough"
         from scipy.ndimage import gaussian_filter
 
@@ -378,6 +412,7 @@ class MeshScene(_MeshSurface):
     source: str = "<mesh>"
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         self.name = "mesh"
         if self.mesh is None or len(self.mesh.faces) == 0:
             raise SceneError(f"mesh {self.source!r} has no triangles")
@@ -423,7 +458,9 @@ class MeshScene(_MeshSurface):
         self._normal = normal
 
     @classmethod
-    def from_file(cls, path: str, point_m, tissue: TissueContact | None = None) -> MeshScene:
+    def from_file(
+        cls, path: str, point_m, tissue: TissueContact | None = None, patch_radius_m: float = PATCH_RADIUS_M
+    ) -> MeshScene:
         """Load a mesh file (any format trimesh reads) and place the contact point on it."""
         if os.path.isdir(path):
             raise SceneError(f"mesh file {path!r} is a directory; give a mesh file (any format trimesh reads)")
@@ -455,7 +492,7 @@ class MeshScene(_MeshSurface):
         if len(loaded.faces) == 0:
             what = "its one triangle is" if n_faces == 1 else f"all its {n_faces} triangles are"
             raise SceneError(f"mesh file {path!r} holds no triangles with an area: {what} degenerate (narrower than 10 nm)")
-        return cls(tissue=tissue or TissueContact(), mesh=loaded, point_m=tuple(point_m), source=path)
+        return cls(tissue=tissue or TissueContact(), patch_radius_m=patch_radius_m, mesh=loaded, point_m=tuple(point_m), source=path)
 
     @property
     def contact_point_m(self) -> np.ndarray:

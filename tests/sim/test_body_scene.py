@@ -106,3 +106,23 @@ def test_collision_normal_is_what_a_frictionless_reading_feels_on_the_skin(bodie
     # V-HACD's pieces are PyBullet's own: no normal is claimed for them.
     with pytest.raises(SceneError, match="not available for collision='vhacd'"):
         BodyScene(body=bodies[name], region="suprapubic", collision="vhacd").collision_normal()
+
+
+def test_a_narrower_patch_bridges_less_of_the_ribs(bodies):
+    # H0's ribs: the 45 mm hull bridges the concave skin between them (its facet leans about
+    # 15 deg off the skin's normal); a 25 mm one follows the skin within 5 deg, and the convex
+    # probe's frictionless force, upright, with it: within 4 deg of the skin's normal under the
+    # contacts at every pose benchmarks/patch_radius.py holds (README, Bodies).
+    off_skin = {}
+    for radius in (0.045, 0.025):
+        scene = BodyScene(tissue=FRICTIONLESS, body=bodies["H0"], region="ribs", patch_radius_m=radius)
+        with ProbeSimulator(scene, get_probe("convex"), noise=NOISELESS) as sim:
+            reading = sim.measure(0.0, 0.0)
+            skin = _local_normal(scene, sim)
+        push = -probe_rotation(0.0, 0.0, scene.nominal) @ reading.true_force_n
+        off_skin[radius] = angle_between_deg(push, skin)
+        lean = angle_between_deg(scene.collision_normal(), scene.true_normal())
+        assert (lean > 10.0) if radius == 0.045 else (lean < 5.0), (radius, lean)
+        assert scene.describe()["patch_radius_mm"] == radius * 1e3
+    assert off_skin[0.025] < 4.0 and off_skin[0.025] < off_skin[0.045] / 3, off_skin
+    assert "patch_radius_mm" not in BodyScene(body=bodies["H0"], region="ribs", collision="trimesh").describe()

@@ -36,6 +36,7 @@ REPO = Path(__file__).resolve().parents[2]
         (["--surface", "body", "--robot", "ur5"], "invalid choice: 'ur5'"),
         (["--surface", "planar", "--nominal", "vertical"], "--nominal applies to --surface body"),
         (["--surface", "planar", "--render", "/proc/no/such"], "--render '/proc/no/such': cannot create"),
+        (["--surface", "body", "--body-collision", "trimesh", "--patch-radius-mm", "30"], "--patch-radius-mm applies to --body-collision patch"),
     ],
 )
 def test_bad_body_input_is_one_line_and_exit_2(argv, message, capsys, bodies):

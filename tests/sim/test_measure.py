@@ -93,6 +93,7 @@ def test_bad_angles_exit_2_with_one_line(angles, expected):
     "argv, expected",
     [
         (["--surface", "planar", "--surface-seed", "5"], "--surface-seed applies to --surface rough, not --surface planar"),
+        (["--surface", "planar", "--patch-radius-mm", "30"], "--patch-radius-mm applies to --surface rough, mesh or body, not --surface planar"),
         (["--seed", str(2**63)], "must be < 2**63"),
     ],
 )

@@ -10,7 +10,7 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import angle_between_deg, angles_for_axis, probe_axis, probe_rotation
-from sim.scenes import MeshScene, RoughPhantom, TiltedPhantom
+from sim.scenes import PATCH_RADIUS_M, MeshScene, RoughPhantom, TiltedPhantom
 from sim.tissue import TissueContact
 
 
@@ -168,3 +168,50 @@ def test_sphere_collision_normal_follows_the_sphere():
     normal = scene.collision_normal()
     assert np.isclose(np.abs(scene.patch_hull.face_normals @ normal).max(), 1.0)
     assert angle_between_deg(normal, (point - np.array([0.0, 0.0, -0.15])) / 0.15) < 1.0
+
+
+def _plate_with_a_step(step_x_m: float = 0.035, step_m: float = 0.01) -> trimesh.Trimesh:
+    """A flat plate (top at z = 0) with a block ``step_m`` high beyond ``x = step_x_m``."""
+    plate = trimesh.creation.box(extents=(0.2, 0.2, 0.02))
+    plate.apply_translation((0.0, 0.0, -0.01))
+    block = trimesh.creation.box(extents=(0.1 - step_x_m, 0.2, step_m))
+    block.apply_translation(((0.1 + step_x_m) / 2, 0.0, step_m / 2))
+    return trimesh.util.concatenate([plate, block])
+
+
+def test_patch_radius_sets_what_the_patch_bridges():
+    # At the default 45 mm the hull reaches the step 35 mm away and bridges it (its facet under
+    # the contact leans toward the step); at 30 mm the patch is the flat plate alone.
+    wide = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0))
+    narrow = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=0.03)
+    assert wide.patch_radius_m == PATCH_RADIUS_M and wide.describe()["patch_radius_mm"] == 45.0
+    assert narrow.describe()["patch_radius_mm"] == 30.0
+    assert angle_between_deg(wide.collision_normal(), wide.true_normal()) > 5.0
+    assert angle_between_deg(narrow.collision_normal(), narrow.true_normal()) < 1e-6
+    for scene in (wide, narrow):
+        lateral = np.linalg.norm(scene.patch_hull.vertices[:, :2], axis=1)
+        assert scene.patch_radius_m - 0.005 < lateral.max() < scene.patch_radius_m
+
+
+def test_a_frictionless_reading_feels_only_the_patch():
+    # Statics on the narrow patch: the force is pushed back along the plate's normal, which the
+    # step 35 mm away does not change; on the wide one it leans with the bridged facet.
+    from sim.probes import get_probe
+    from sim.sensing import NOISELESS
+    from sim.simulator import ProbeSimulator
+
+    pushes = {}
+    for radius in (0.03, 0.045):
+        scene = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=radius, tissue=TissueContact(friction=0.0))
+        with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
+            reading = sim.measure(0.0, 0.0)
+        pushes[radius] = -probe_rotation(0.0, 0.0, scene.nominal) @ np.asarray(reading.true_force_n)
+        assert angle_between_deg(pushes[radius], scene.collision_normal()) < 0.05
+    assert angle_between_deg(pushes[0.03], [0.0, 0.0, 1.0]) < 0.05
+    assert pushes[0.045][0] < 0.0  # bridged facet rises toward +x: the push leans to -x
+
+
+@pytest.mark.parametrize("radius", [0.005, 0.2, float("nan"), float("inf"), "wide", True, None])
+def test_bad_patch_radius(radius):
+    with pytest.raises(SceneError, match=r"patch radius must be a number of metres in \[0.01, 0.1\]"):
+        RoughPhantom(patch_radius_m=radius)

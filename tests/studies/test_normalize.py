@@ -123,6 +123,10 @@ BAD_INPUT = {
     "force-negative": (["--force", "-2", "--budget", "3"], ["--force", "-2"]),
     "mesh-surface-without-mesh": (["--surface", "mesh", "--budget", "3"], ["--mesh"]),
     "mesh-surface-with-point-without-mesh": (["--surface", "mesh", "--point", "0", "0", "0", "--budget", "3"], ["--mesh"]),
+    "patch-radius-small": (["--surface", "rough", "--patch-radius-mm", "5", "--budget", "3"], ["--patch-radius-mm", "[10, 100] mm", "got 5"]),
+    "patch-radius-large": (["--surface", "rough", "--patch-radius-mm", "1e3", "--budget", "3"], ["--patch-radius-mm", "[10, 100] mm", "got 1000"]),
+    "patch-radius-nan": (["--surface", "rough", "--patch-radius-mm", "nan", "--budget", "3"], ["--patch-radius-mm", "nan"]),
+    "patch-radius-on-a-box": (["--surface", "tilted", "--patch-radius-mm", "30", "--budget", "3"], ["--patch-radius-mm applies to", "not --surface tilted"]),
 }
 
 
@@ -510,6 +514,9 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path):
     assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
     out = run_normalize(*args)
     assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
+    # A patch narrower than the step's distance is the floor alone, and the record says its radius.
+    narrow = json_record(run_normalize(*args, "--patch-radius-mm", 30, "--json"))
+    assert narrow["collision_normal_error_deg"] < 1e-6 and narrow["scene"]["patch_radius_mm"] == 30.0
     # A box phantom is its own collision geometry (the summary's silence there: the test above).
     from sim.scenes import TiltedPhantom
     from studies.normalization import collision_normal_error_deg
