@@ -81,15 +81,18 @@ def qhvkg(
         A ``qHypervolumeKnowledgeGradient``.
 
     Raises:
-        ValueError: if constraints are given.
+        ValueError: if constraints are given, or a count is not a positive integer.
     """
     if constraints:
         raise ValueError("qhvkg takes no outcome constraints (BoTorch's qHVKG has none); drop --constraint")
+    for key, value in (("num_fantasies", num_fantasies), ("num_pareto", num_pareto)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"qhvkg: {key} must be a positive integer, got {value!r}")
     return qHypervolumeKnowledgeGradient(
         as_model_list(model),
         ref_point=ref_point,
-        num_fantasies=int(num_fantasies),
-        num_pareto=int(num_pareto),
+        num_fantasies=num_fantasies,
+        num_pareto=num_pareto,
         objective=objective,
     )
 

@@ -50,13 +50,21 @@ def qkg(
         train_X: ``n x d`` observed angles, degrees (unused: the model holds them).
         train_Y: ``n x 1`` observed objective values (unused).
         bounds: ``2 x d`` bounds, degrees (unused: the maximiser keeps the fantasies in them).
-        num_fantasies: fantasy observations per candidate, Sobol QMC.
+        num_fantasies: fantasy observations per candidate, Sobol QMC; an integer of at least 2
+            (BoTorch's one-shot starts draw 90 % of the fantasy points from the posterior and
+            round that down: with 1 there is none to draw, and the maximisation fails).
 
     Returns:
         A ``qKnowledgeGradient``; its ``current_value`` is left out, which shifts every value
         by the same constant and so does not move the maximiser.
+
+    Raises:
+        ValueError: if ``num_fantasies`` is not an integer of at least 2 (checked here, before
+            the run's first reading, not in its first maximisation).
     """
-    n = int(num_fantasies)
+    if isinstance(num_fantasies, bool) or not isinstance(num_fantasies, int) or num_fantasies < 2:
+        raise ValueError(f"qkg: num_fantasies must be an integer >= 2, got {num_fantasies!r}")
+    n = num_fantasies
     return qKnowledgeGradient(model, sampler=SobolQMCNormalSampler(torch.Size([n])), num_fantasies=n)
 
 

@@ -530,7 +530,10 @@ def build_acquisition(
     lo, hi = bounds[0], bounds[1]
     probe = lo + (hi - lo) * torch.tensor([[0.25], [0.75]], dtype=bounds.dtype)
     # A one-shot acquisition (the knowledge gradients) takes the candidate and its fantasies.
-    probe = augmented_batch(acqf, probe.unsqueeze(-2))  # 2 x 1 x d, or 2 x q_aug x d
+    try:
+        probe = augmented_batch(acqf, probe.unsqueeze(-2))  # 2 x 1 x d, or 2 x q_aug x d
+    except AcquisitionError as exc:  # its get_augmented_q_batch_size, named in the message
+        raise PluginError(f"acquisition plug-in {name!r}: {exc}") from exc
     batch = f"2 x {probe.shape[-2]} x d"
     try:
         with torch.no_grad():

@@ -318,14 +318,17 @@ def acquisition_inputs(
     Returns:
         ``(modelled, options)``: the ``k`` modelled outcomes, the model's output order, and the
         ``ref_point``, ``objective`` (an ``IdentityMCMultiOutputObjective`` selecting the
-        objectives, ``None`` when every modelled outcome is one) and ``constraints`` (slack
-        callables, or ``None``) options.
+        objectives in ``ref_point`` order, ``None`` when the modelled outcomes are exactly the
+        objectives in that order) and ``constraints`` (slack callables, or ``None``) options.
     """
     constrained = {c.outcome for c in constraints}
     modelled = tuple(n for n in outcomes if n in objectives or n in constrained)
     obj_idx = [modelled.index(n) for n in objectives]  # the ref point's order
+    # None only when the model's outputs are the objectives in the ref point's order already.
     mc_objective = (
-        None if len(obj_idx) == len(modelled) else IdentityMCMultiOutputObjective(outcomes=obj_idx)
+        None
+        if obj_idx == list(range(len(modelled)))
+        else IdentityMCMultiOutputObjective(outcomes=obj_idx)
     )
     slacks = [c.slack(modelled.index(c.outcome)) for c in constraints] or None
     return modelled, {"ref_point": ref_point, "objective": mc_objective, "constraints": slacks}

@@ -12,6 +12,7 @@ and check its contract on :func:`augmented_batch` points.
 
 from __future__ import annotations
 
+import operator
 import warnings
 from typing import Any, Callable
 
@@ -29,6 +30,8 @@ from botorch.optim.initializers import (
     gen_one_shot_kg_initial_conditions,
 )
 from torch import Tensor
+
+from rusopt_mobo.errors import AcquisitionError, one_line
 
 #: L-BFGS-B restarts of the joint optimisation (BoTorch's KG tutorial: 10, in 6-D; ours are 1-D
 #: and 2-D).
@@ -58,8 +61,32 @@ def augmented_batch(acqf: AcquisitionFunction, X: Tensor) -> Tensor:
     """
     if not is_one_shot(acqf):
         return X
-    q_aug = int(acqf.get_augmented_q_batch_size(1))
-    return X.expand(*X.shape[:-2], q_aug, X.shape[-1])
+    q_aug = augmented_q(acqf)
+    # Contiguous: a plug-in may view or write into its batch, as it can with the optimiser's.
+    return X.expand(*X.shape[:-2], q_aug, X.shape[-1]).contiguous()
+
+
+def augmented_q(acqf: AcquisitionFunction, q: int = 1) -> int:
+    r"""The candidate-plus-fantasy batch size of a one-shot acquisition for ``q`` candidates.
+
+    Raises:
+        AcquisitionError: if ``get_augmented_q_batch_size`` fails or returns anything but an
+            integer above ``q`` (a one-shot acquisition needs at least one fantasy point).
+    """
+    try:
+        raw = acqf.get_augmented_q_batch_size(q)
+    except Exception as exc:
+        raise AcquisitionError(f"{type(acqf).__name__}.get_augmented_q_batch_size({q}) failed: {one_line(exc)}") from exc
+    try:
+        q_aug = None if isinstance(raw, bool) else operator.index(raw)  # int, NumPy or 0-d torch integer
+    except TypeError:
+        q_aug = None
+    if q_aug is None or q_aug <= q:
+        raise AcquisitionError(
+            f"{type(acqf).__name__}.get_augmented_q_batch_size({q}) returned {raw!r}; "
+            f"allowed: an integer above {q} (the candidates and at least one fantasy point)"
+        )
+    return q_aug
 
 
 def _initial_conditions(acqf: AcquisitionFunction, base: AcquisitionFunction) -> Callable[..., Tensor]:
@@ -78,7 +105,7 @@ def _initial_conditions(acqf: AcquisitionFunction, base: AcquisitionFunction) ->
     else:
 
         def generic(acq_function: AcquisitionFunction, bounds: Tensor, q: int, **kwargs: Any) -> Tensor:
-            q_aug = int(acqf.get_augmented_q_batch_size(q))
+            q_aug = augmented_q(acqf, q)
             return gen_batch_initial_conditions(acq_function=acqf, bounds=bounds, q=q_aug, **kwargs)
 
         return generic

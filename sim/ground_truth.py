@@ -59,9 +59,11 @@ def ray_cast_surface(
     p = np.asarray(point_m, dtype=float)
     origin = p - standoff_m * d
     engine = intersector if intersector is not None else ray_intersector(mesh)
-    locations, _, faces = engine.intersects_location(origin[None, :], d[None, :], multiple_hits=True)
+    locations, faces, offset = ray_hits(engine, origin, d)
     if len(locations) == 0:
         raise SceneError(f"a ray through the contact point {np.round(p, 4).tolist()} m misses the mesh")
+    # Back onto the ray asked for: the nudge (if any) is parallel to it, far inside FEATURE_TOL_M.
+    locations = locations - offset
     k = int(np.argmin(np.linalg.norm(locations - p, axis=1)))
     hit = np.asarray(locations[k], dtype=float)
     sharing, weights = _faces_at(mesh, int(faces[k]), hit)
@@ -72,6 +74,30 @@ def ray_cast_surface(
     if np.linalg.norm(normal) < 1e-9:  # a knife edge (a sheet folded flat): its faces cancel
         normal = normals[int(np.argmax(sharing == faces[k]))]
     return hit, normal / np.linalg.norm(normal), int(faces[k])
+
+
+#: How far a ray that misses is moved sideways to try again, metres: trimesh's numpy engine can
+#: miss a ray running exactly along an edge between two triangles (a contact point on a grid line
+#: of a height field: both triangles reject it); well below :data:`FEATURE_TOL_M`, so the hit is
+#: still read as on that edge.
+NUDGE_M = 1e-7
+
+
+def ray_hits(engine, origin: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All hits of the ray, retried :data:`NUDGE_M` to each side if it misses.
+
+    Returns:
+        ``(locations (n, 3), faces (n,), offset (3,))``: the hits of the ray moved by ``offset``.
+    """
+    # Two directions at right angles to the ray (any pair will do).
+    u = np.cross(d, [1.0, 0.0, 0.0] if abs(d[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(d, u)
+    for offset in (np.zeros(3), NUDGE_M * u, -NUDGE_M * u, NUDGE_M * v, -NUDGE_M * v):
+        locations, _, faces = engine.intersects_location((origin + offset)[None, :], d[None, :], multiple_hits=True)
+        if len(locations):
+            return np.asarray(locations, dtype=float), np.asarray(faces), offset
+    return np.zeros((0, 3)), np.zeros(0, dtype=int), np.zeros(3)
 
 
 #: A hit closer than this to a triangle's vertex or edge is on that vertex or edge, metres. The
@@ -124,9 +150,10 @@ def topmost_hit(mesh: trimesh.Trimesh, xy_m, intersector=None) -> tuple[np.ndarr
     down = np.array([0.0, 0.0, -1.0])
     origin = np.array([float(xy_m[0]), float(xy_m[1]), float(mesh.bounds[1][2]) + 0.05])
     engine = intersector if intersector is not None else ray_intersector(mesh)
-    locations, _, _ = engine.intersects_location(origin[None, :], down[None, :], multiple_hits=True)
+    locations, _, offset = ray_hits(engine, origin, down)
     if len(locations) == 0:
         raise SceneError(f"a vertical ray at x={origin[0]:.3f} y={origin[1]:.3f} m misses the mesh")
+    locations = locations - offset
     # Re-cast through the topmost hit so its normal is oriented like every other ground truth.
     return ray_cast_surface(mesh, locations[int(np.argmax(locations[:, 2]))], down, standoff_m=0.01, intersector=engine)
 

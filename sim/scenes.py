@@ -19,7 +19,7 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
-from sim.ground_truth import ray_cast_surface, ray_intersector, topmost_hit
+from sim.ground_truth import ray_cast_surface, ray_hits, ray_intersector, topmost_hit
 from sim.tissue import TissueContact
 
 if TYPE_CHECKING:
@@ -300,9 +300,24 @@ class _MeshSurface(Scene):
         return [(shape, tuple(centre), (0.0, 0.0, 0.0, 1.0))]
 
     def collision_normal(self) -> np.ndarray:
-        """Outward normal of the collision patch's facet on the nominal axis through the contact."""
+        """Outward normal of the collision patch's facet on the nominal axis through the contact:
+        the facet a probe coming down that axis meets first.
+
+        The ray enters the convex hull once; that entry, not the hit nearest to the contact point,
+        is what the probe touches. Under a bridged dip deeper than half the prism
+        (:data:`PRISM_THICKNESS_M`) the nearest hit is the hull's far side, the skin's own shape
+        shifted inward, which reads as no lean at all.
+        """
         n = self.nominal[:, 2]  # into the body
-        return ray_cast_surface(self.patch_hull, self.contact_point_m, n)[1]
+        hull = self.patch_hull
+        origin = self.contact_point_m - 0.5 * n
+        locations, _, offset = ray_hits(ray_intersector(hull), origin, n)
+        locations = locations - offset
+        if len(locations) == 0:
+            raise SceneError(f"the nominal axis through the contact point {np.round(self.contact_point_m, 4).tolist()} m misses the collision patch")
+        entry = locations[int(np.argmin((locations - origin) @ n))]
+        # Re-cast through the entry: ray_cast_surface orients the normal and averages at an edge.
+        return ray_cast_surface(hull, entry, n, standoff_m=0.01)[1]
 
 
 #: Longest triangle edge in the collision patch's point set, metres.

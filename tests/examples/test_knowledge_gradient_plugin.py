@@ -2,14 +2,25 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+import torch
 from botorch.acquisition import qKnowledgeGradient
 
-from rusopt_mobo import SearchSpace, build_acquisition, load_plugin, run_bo, unregister_acquisition
+from rusopt_mobo import (
+    PluginError,
+    SearchSpace,
+    build_acquisition,
+    fit_model,
+    load_plugin,
+    paper_gp,
+    run_bo,
+    unregister_acquisition,
+)
 
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLE = REPO / "examples" / "knowledge_gradient_plugin.py"
@@ -45,3 +56,14 @@ def test_example_options_reach_botorch(qkg):
     acqf = build_acquisition(qkg, result.model, result.train_X, result.train_Y, space.bounds_deg,
                              num_fantasies=4)
     assert isinstance(acqf, qKnowledgeGradient) and acqf.num_fantasies == 4
+
+
+@pytest.mark.parametrize("bad", [1, 0, 2.5, True, "8"])
+def test_a_fantasy_count_botorch_cannot_start_from_is_refused_when_built(qkg, bad):
+    # With 1 fantasy BoTorch's one-shot starts have no fantasy point to draw: the maximisation,
+    # after the run's first readings, failed ("cannot sample n_sample <= 0 samples").
+    space = SearchSpace("in-plane", (-15.0, 15.0))
+    X = torch.tensor([[-5.0], [0.0], [5.0]], dtype=torch.double)
+    model = fit_model(paper_gp(X, -(X**2) / 50, space.bounds_deg))
+    with pytest.raises(PluginError, match=rf"qkg: num_fantasies must be an integer >= 2, got {re.escape(repr(bad))}"):
+        build_acquisition(qkg, model, X, -(X**2) / 50, space.bounds_deg, num_fantasies=bad)

@@ -179,6 +179,27 @@ class _OneShotWrongShape(OneShotAcquisitionFunction):
         return X.sum(-1)  # b x q_aug, not b
 
 
+class _OneShotBadAugmentedSize(_OneShotWrongShape):
+    """A one-shot plug-in whose augmented batch size is not one (broken, or no fantasy point)."""
+
+    def __init__(self, model, size):
+        super().__init__(model)
+        self.size = size
+
+    def get_augmented_q_batch_size(self, q):
+        if isinstance(self.size, Exception):
+            raise self.size
+        return self.size
+
+
+class _OneShotViewsItsBatch(_OneShotWrongShape):
+    """A one-shot plug-in that reshapes its batch with ``view``, as the optimiser's batches allow."""
+
+    def forward(self, X):
+        flat = X.view(-1, X.shape[-1])
+        return flat.sum(-1).view(X.shape[:-1]).mean(-1)
+
+
 class _NonFinite(AcquisitionFunction):
     def forward(self, X):
         return torch.full(X.shape[:-2], float("nan"), dtype=X.dtype)
@@ -192,6 +213,16 @@ class _NonFinite(AcquisitionFunction):
         (lambda model, X, Y, bounds: _NonFinite(model), r"'bad' returned non-finite"),
         (lambda model, X, Y, bounds: 1 / 0, r"'bad' failed: ZeroDivisionError: division by zero"),
         (lambda model, X, Y, bounds: _OneShotWrongShape(model), r"'bad' returned shape \(2, 5\) on a 2 x 5 x d batch"),
+        (
+            lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, RuntimeError("boom")),
+            r"'bad': _OneShotBadAugmentedSize.get_augmented_q_batch_size\(1\) failed: RuntimeError: boom",
+        ),
+        (
+            lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, -1),
+            r"'bad': .*get_augmented_q_batch_size\(1\) returned -1; allowed: an integer above 1",
+        ),
+        (lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, 1), r"returned 1; allowed: an integer above 1"),
+        (lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, 2.5), r"returned 2.5; allowed"),
     ],
 )
 def test_broken_plugins_raise_plugin_error_naming_them(fitted, plugin_names, factory, fragment):
@@ -441,3 +472,12 @@ def test_register_multi_objective_decorator(plugin_names):
     assert is_multi_objective("my_mo")
     register_acquisition("my_mo", my_mo, overwrite=True)  # re-registered single-objective
     assert not is_multi_objective("my_mo")
+
+
+def test_a_one_shot_plugin_may_view_its_batch(fitted, plugin_names):
+    # The contract probe's batch is contiguous, like the optimiser's: ``view`` works on both.
+    model, X, Y = fitted
+    plugin_names.append("views")
+    register_acquisition("views", lambda model, X, Y, bounds: _OneShotViewsItsBatch(model))
+    acqf = build_acquisition("views", model, X, Y, BOUNDS_1D)
+    assert isinstance(acqf, OneShotAcquisitionFunction)

@@ -244,3 +244,28 @@ def test_design_only_run_is_sobol_search_with_an_inferred_ref_point():
     expected = draw_sobol_samples(bounds=SPACE.bounds_deg, n=8, q=1, seed=0).squeeze(-2)
     assert torch.equal(torch.stack([e.x_deg for e in r.history]), expected)
     assert r.model is None and r.ref_point_inferred and r.final_hypervolume > 0
+
+
+@pytest.mark.parametrize(
+    "objectives, constraints, expected",
+    [
+        (["a", "b"], [], None),  # the model's outputs are the objectives, in order
+        (["b", "a"], [], [1, 0]),  # reordered: the ref point is in this order, so select it
+        (["a", "c"], ["b>=0"], [0, 2]),  # a constrained outcome is modelled but is no objective
+    ],
+)
+def test_acquisition_inputs_select_the_objectives_in_the_ref_points_order(objectives, constraints, expected):
+    from rusopt_mobo.mobo import acquisition_inputs
+
+    ref = torch.zeros(len(objectives), dtype=torch.double)
+    modelled, options = acquisition_inputs(["a", "b", "c"], objectives, [OutcomeConstraint.parse(c) for c in constraints], ref)
+    # In outcomes order, and only those modelled: an outcome neither objective nor constrained
+    # is only recorded.
+    assert modelled == (("a", "b", "c") if constraints else ("a", "b"))
+    objective = options["objective"]
+    if expected is None:
+        assert objective is None
+    else:
+        Y = torch.tensor([[[10.0, 20.0, 30.0][: len(modelled)]]], dtype=torch.double)  # samples x batch x outputs
+        assert objective(Y).squeeze().reshape(-1).tolist() == [Y[0, 0, i].item() for i in expected]
+    assert (options["constraints"] is None) == (not constraints)

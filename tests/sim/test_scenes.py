@@ -215,3 +215,58 @@ def test_a_frictionless_reading_feels_only_the_patch():
 def test_bad_patch_radius(radius):
     with pytest.raises(SceneError, match=r"patch radius must be a number of metres in \[0.01, 0.1\]"):
         RoughPhantom(patch_radius_m=radius)
+
+
+def _height_field(fn, size_m: float = 0.16, step_m: float = 0.004) -> trimesh.Trimesh:
+    """A square height field ``z = fn(x, y)`` triangulated on a regular grid, skin facing +z."""
+    xs = np.linspace(-size_m / 2, size_m / 2, int(round(size_m / step_m)) + 1)
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    n = len(xs)
+    a = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None, :]).ravel()
+    faces = np.concatenate([np.column_stack([a, a + n, a + 1]), np.column_stack([a + 1, a + n, a + n + 1])])
+    return trimesh.Trimesh(np.column_stack([X.ravel(), Y.ravel(), fn(X, Y).ravel()]), faces)
+
+
+def _waves(x, y):
+    return 0.01 * np.sin(x / 0.02) * np.cos(y / 0.03)
+
+
+def test_collision_normal_is_the_facet_a_probe_meets_over_a_deep_dip():
+    # In a 10 mm deep trough the 45 mm hull bridges the skin by more than half its 10 mm prism:
+    # the hit nearest the contact point was the hull's far side (the skin's own shape, 0.2 deg
+    # off the truth), while the probe rests on the bridge; the frictionless push says which.
+    from sim.probes import get_probe
+    from sim.sensing import NOISELESS
+    from sim.simulator import ProbeSimulator
+
+    x, y = -0.03, 0.02
+    scene = MeshScene(mesh=_height_field(_waves), point_m=(x, y, float(_waves(x, y))), tissue=TissueContact(friction=0.0))
+    with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
+        reading = sim.measure(0.0, 0.0)
+    push = -probe_rotation(0.0, 0.0, scene.nominal) @ np.asarray(reading.true_force_n)
+    assert angle_between_deg(push, scene.collision_normal()) < 0.05
+    assert angle_between_deg(scene.collision_normal(), scene.true_normal()) > 5.0
+
+
+def test_a_contact_point_on_a_grid_line_of_a_mesh_file(tmp_path, monkeypatch):
+    # Read from STL (float32 vertices), the numpy ray engine misses a vertical ray along the edge
+    # between two triangles at y = 0; the ray is retried a tenth of a micrometre to the side,
+    # and the hit is still on the edge: the normal is the mean of the two triangles'.
+    import sim.ground_truth
+
+    path = tmp_path / "waves.stl"
+    _height_field(_waves).export(path)
+    x = -0.025
+    point = (x, 0.0, float(_waves(x, 0.0)))
+    scene = MeshScene.from_file(str(path), point)
+    sides = [MeshScene.from_file(str(path), (x, dy, point[2])).true_normal() for dy in (-1e-5, 1e-5)]
+    assert angle_between_deg(sides[0], sides[1]) > 0.01  # two triangles meet there
+    assert angle_between_deg(scene.true_normal(), sides[0] + sides[1]) < 1e-6
+    mesh = trimesh.load(path)  # processed as trimesh loads by default: this one misses unnudged
+    monkeypatch.setattr(sim.ground_truth, "NUDGE_M", 0.0)
+    if not isinstance(scene.ray_engine, trimesh.ray.ray_triangle.RayMeshIntersector):
+        pytest.skip("Embree is installed: the miss is the numpy engine's")
+    with pytest.raises(SceneError, match="no surface"):
+        MeshScene(mesh=mesh, point_m=point)
+    monkeypatch.undo()
+    assert angle_between_deg(MeshScene(mesh=mesh, point_m=point).true_normal(), scene.true_normal()) < 1e-4
