@@ -207,6 +207,12 @@ class BodyScene(_MeshSurface):
             return self.ray_cast_normal()
         raise SceneError(f"collision_normal is not available for collision={self.collision!r}; allowed: patch, trimesh")
 
+    def check_probe(self, probe) -> None:
+        """The patch's reach check (:meth:`sim.scenes._MeshSurface.check_probe`) with
+        ``collision="patch"``; the whole mesh and V-HACD's pieces hold any probe."""
+        if self.collision == "patch":
+            super().check_probe(probe)
+
     def arm_obstacle(self) -> BodyObstacle:
         """The whole skin and, with :attr:`with_table`, the table, which an arm must keep clear of."""
         from sim.bodies import table_mesh

@@ -49,6 +49,11 @@ class ProbeGeometry:
     def is_convex(self) -> bool:
         return self.tip_radius_m is not None
 
+    @property
+    def reach_m(self) -> float:
+        """Half the face's diagonal, metres: how far from the axis the face's corners lie."""
+        return math.hypot(self.face_length_m / 2, self.face_width_m / 2)
+
     def face_samples(self, n_x: int = 9, n_y: int = 5) -> np.ndarray:
         """``n x 3`` points on the probe's contact surface in the probe (tip) frame, metres.
 

@@ -270,6 +270,7 @@ class ArmSimulator(ClientOwner):
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
         check_lateral_loop(self.control, WRIST_STAGE_MASS_KG + probe.mass_kg)  # before connecting
+        scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._samples = probe.face_samples()

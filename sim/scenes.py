@@ -24,6 +24,7 @@ from sim.tissue import TissueContact
 
 if TYPE_CHECKING:
     from sim.clearance import BodyObstacle
+    from sim.probes import ProbeGeometry
 
 SURFACES = ("planar", "tilted", "rough", "mesh")
 
@@ -85,6 +86,13 @@ class Scene(ABC):
         averages readings over many poses may land closer).
         """
         return self.true_normal()
+
+    def check_probe(self, probe: ProbeGeometry) -> None:
+        """Refuse a probe the scene's collision geometry cannot hold; a box phantom holds any.
+
+        Raises:
+            SceneError: (a mesh scene) the collision patch is narrower than the probe's reach.
+        """
 
     def arm_obstacle(self) -> BodyObstacle | None:
         """What an arm must keep clear of besides its collision geometry in PyBullet, or ``None``.
@@ -252,6 +260,22 @@ class _MeshSurface(Scene):
         d = super().describe()
         d["patch_radius_mm"] = round(self.patch_radius_m * 1e3, 6)
         return d
+
+    def check_probe(self, probe: ProbeGeometry) -> None:
+        """Refuse a patch narrower than the probe's reach (:attr:`ProbeGeometry.reach_m`).
+
+        The face would overhang the hull even untilted, and on its rim the force points anywhere
+        (at 25 mm the linear face's end reached the rim at 45 deg: README, Bodies).
+
+        Raises:
+            SceneError: naming the radius, the probe and the least radius allowed.
+        """
+        if self.patch_radius_m < probe.reach_m:
+            least_mm = math.ceil(probe.reach_m * 1e5) / 100  # rounded up: the number given is allowed
+            raise SceneError(
+                f"patch radius {self.patch_radius_m * 1e3:g} mm is smaller than the {probe.name} probe's reach, "
+                f"half its face's diagonal: the face would overhang the collision patch; allowed: at least {least_mm:g} mm"
+            )
 
     def _patch_mesh(self) -> trimesh.Trimesh:
         """The mesh the collision patch is cut from (a subclass may hand a local crop)."""

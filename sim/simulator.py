@@ -66,6 +66,7 @@ class ProbeSimulator(ClientOwner):
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
         self._check_lateral_loop()  # before connecting: a refused loop builds no scene
+        scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._samples = probe.face_samples()

@@ -270,3 +270,17 @@ def test_a_contact_point_on_a_grid_line_of_a_mesh_file(tmp_path, monkeypatch):
         MeshScene(mesh=mesh, point_m=point)
     monkeypatch.undo()
     assert angle_between_deg(MeshScene(mesh=mesh, point_m=point).true_normal(), scene.true_normal()) < 1e-4
+
+
+def test_a_patch_narrower_than_the_probe_is_refused_before_the_scene_is_built():
+    from sim.probes import get_probe
+    from sim.simulator import ProbeSimulator
+
+    linear, convex = get_probe("linear"), get_probe("convex")
+    assert linear.reach_m == pytest.approx(math.hypot(0.020, 0.005))
+    scene = RoughPhantom(patch_radius_m=0.015)
+    scene.check_probe(convex)  # 11.2 mm: held
+    with pytest.raises(SceneError, match=r"patch radius 15 mm is smaller than the linear probe's reach.*at least 20.62 mm"):
+        ProbeSimulator(scene, linear)
+    RoughPhantom(patch_radius_m=0.02062).check_probe(linear)  # the least radius the message names
+    TiltedPhantom().check_probe(linear)  # a box holds any probe

@@ -126,6 +126,7 @@ BAD_INPUT = {
     "patch-radius-small": (["--surface", "rough", "--patch-radius-mm", "5", "--budget", "3"], ["--patch-radius-mm", "[10, 100] mm", "got 5"]),
     "patch-radius-large": (["--surface", "rough", "--patch-radius-mm", "1e3", "--budget", "3"], ["--patch-radius-mm", "[10, 100] mm", "got 1000"]),
     "patch-radius-nan": (["--surface", "rough", "--patch-radius-mm", "nan", "--budget", "3"], ["--patch-radius-mm", "nan"]),
+    "patch-radius-under-the-probe": (["--surface", "rough", "--patch-radius-mm", "15", "--budget", "3"], ["patch radius 15 mm", "linear probe's reach", "at least 20.62 mm"]),
     "patch-radius-on-a-box": (["--surface", "tilted", "--patch-radius-mm", "30", "--budget", "3"], ["--patch-radius-mm applies to", "not --surface tilted"]),
 }
 
