@@ -160,6 +160,7 @@ class BodyScene(_MeshSurface):
         return BodyScene(
             tissue=self.tissue, body=self.body, region=self.region if self.point_m is None else "suprapubic", point_m=self.point_m,
             align=align, collision=self.collision, ground_truth=self.ground_truth, with_table=self.with_table,
+            patch_radius_m=self.patch_radius_m,
         )
 
     def describe(self) -> dict:

@@ -126,3 +126,11 @@ def test_a_narrower_patch_bridges_less_of_the_ribs(bodies):
         assert scene.describe()["patch_radius_mm"] == radius * 1e3
     assert off_skin[0.025] < 4.0 and off_skin[0.025] < off_skin[0.045] / 3, off_skin
     assert "patch_radius_mm" not in BodyScene(body=bodies["H0"], region="ribs", collision="trimesh").describe()
+
+
+def test_aligned_keeps_the_scene_but_its_nominal_frame(bodies):
+    scene = BodyScene(body=bodies["H2"], region="ribs", patch_radius_m=0.03, ground_truth="footprint")
+    turned = scene.aligned("in-plane")
+    assert (turned.patch_radius_m, turned.ground_truth, turned.region) == (0.03, "footprint", "ribs")
+    assert np.array_equal(turned.contact_point_m, scene.contact_point_m)
+    assert not np.allclose(turned.nominal, scene.nominal)  # H2's ribs lean in-plane off the vertical
