@@ -515,6 +515,7 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path):
     assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
     out = run_normalize(*args)
     assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
+    assert "bridges concave skin within 45 mm; --patch-radius-mm narrows it" in out.stdout, out.stdout
     # A patch narrower than the step's distance is the floor alone, and the record says its radius.
     narrow = json_record(run_normalize(*args, "--patch-radius-mm", 30, "--json"))
     assert narrow["collision_normal_error_deg"] < 1e-6 and narrow["scene"]["patch_radius_mm"] == 30.0
