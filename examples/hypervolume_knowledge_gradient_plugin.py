@@ -22,6 +22,7 @@ input transform; in training mode, as BoTorch builds models, they did not).
 from __future__ import annotations
 
 import copy
+import numbers
 
 from botorch.acquisition.multi_objective.hypervolume_knowledge_gradient import (
     qHypervolumeKnowledgeGradient,
@@ -86,13 +87,13 @@ def qhvkg(
     if constraints:
         raise ValueError("qhvkg takes no outcome constraints (BoTorch's qHVKG has none); drop --constraint")
     for key, value in (("num_fantasies", num_fantasies), ("num_pareto", num_pareto)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
             raise ValueError(f"qhvkg: {key} must be a positive integer, got {value!r}")
     return qHypervolumeKnowledgeGradient(
         as_model_list(model),
         ref_point=ref_point,
-        num_fantasies=num_fantasies,
-        num_pareto=num_pareto,
+        num_fantasies=int(num_fantasies),
+        num_pareto=int(num_pareto),
         objective=objective,
     )
 

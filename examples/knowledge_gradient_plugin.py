@@ -24,6 +24,8 @@ were candidates, and the loops refuse it before the first reading.
 
 from __future__ import annotations
 
+import numbers
+
 import torch
 from botorch.acquisition import qKnowledgeGradient
 from botorch.models.model import Model
@@ -62,9 +64,9 @@ def qkg(
         ValueError: if ``num_fantasies`` is not an integer of at least 2 (checked here, before
             the run's first reading, not in its first maximisation).
     """
-    if isinstance(num_fantasies, bool) or not isinstance(num_fantasies, int) or num_fantasies < 2:
+    if isinstance(num_fantasies, bool) or not isinstance(num_fantasies, numbers.Integral) or num_fantasies < 2:
         raise ValueError(f"qkg: num_fantasies must be an integer >= 2, got {num_fantasies!r}")
-    n = num_fantasies
+    n = int(num_fantasies)
     return qKnowledgeGradient(model, sampler=SobolQMCNormalSampler(torch.Size([n])), num_fantasies=n)
 
 

@@ -17,7 +17,7 @@ from typing import NoReturn
 from sim.control import ControlConfig
 from sim.errors import SceneError, SimError
 from sim.probes import PROBES, ProbeGeometry, get_probe
-from sim.scenes import PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom
+from sim.scenes import PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom, check_patch_reach
 from sim.sensing import NoiseModel
 from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIFFNESS_N_PER_M, TissueContact
 
@@ -121,13 +121,15 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--mesh", metavar="FILE", help="mesh file trimesh reads (with --surface mesh), supine: skin faces +z, metres")
     g.add_argument("--point", nargs=3, type=finite_float, metavar=("X", "Y", "Z"), help="contact point on the mesh, mesh coordinates, metres")
     lo, hi = (r * 1e3 for r in PATCH_RADIUS_LIMITS_M)
+    reach = ", ".join(f"{math.ceil(get_probe(name).reach_m * 1e5) / 100:g} {name}" for name in PROBES)
     g.add_argument(
         "--patch-radius-mm",
         type=finite_float,
         default=None,
         metavar="R",
         help=f"rough, mesh and body (patch) surfaces: radius of the convex collision patch around the contact, "
-        f"mm, within [{lo:g}, {hi:g}] (default: {PATCH_RADIUS_M * 1e3:g}; README, Bodies)",
+        f"mm, within [{lo:g}, {hi:g}] and at least the probe's reach, half its face's diagonal ({reach}; "
+        f"default: {PATCH_RADIUS_M * 1e3:g}; README, Bodies)",
     )
     g.add_argument("--probe", choices=PROBES, default="linear", help="probe (default: linear)")
     add_body_arguments(parser)
@@ -218,6 +220,8 @@ def _patch_radius_m(args: argparse.Namespace) -> float:
     lo, hi = (r * 1e3 for r in PATCH_RADIUS_LIMITS_M)
     if not lo <= radius_mm <= hi:
         raise SceneError(f"--patch-radius-mm must lie in [{lo:g}, {hi:g}] mm, got {radius_mm:g}")
+    # Before the scene: a body scene places its region and casts its normals first (seconds).
+    check_patch_reach(radius_mm / 1e3, probe_from_args(args))
     return radius_mm / 1e3
 
 

@@ -8,6 +8,7 @@ static collision geometry in a PyBullet client. Skin faces world ``+z`` (supine)
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -216,6 +217,20 @@ PATCH_RADIUS_LIMITS_M = (0.01, 0.1)
 PRISM_THICKNESS_M = 0.01
 
 
+def check_patch_reach(radius_m: float, probe: ProbeGeometry) -> None:
+    """Refuse a collision patch radius below the probe's reach (:meth:`_MeshSurface.check_probe`).
+
+    Raises:
+        SceneError: naming the radius, the probe and the least radius allowed.
+    """
+    if radius_m < probe.reach_m:
+        least_mm = math.ceil(probe.reach_m * 1e5) / 100  # rounded up: the number given is allowed
+        raise SceneError(
+            f"patch radius {radius_m * 1e3:g} mm is smaller than the {probe.name} probe's reach, "
+            f"half its face's diagonal: the face would overhang the collision patch; allowed: at least {least_mm:g} mm"
+        )
+
+
 @dataclass
 class _MeshSurface(Scene):
     """PyBullet build for triangle-mesh surfaces: the convex hull of the patch around the contact.
@@ -245,11 +260,9 @@ class _MeshSurface(Scene):
 
     def __post_init__(self) -> None:
         lo, hi = PATCH_RADIUS_LIMITS_M
-        try:
-            radius = float(self.patch_radius_m)
-        except (TypeError, ValueError):
-            radius = math.nan
-        if isinstance(self.patch_radius_m, bool) or not lo <= radius <= hi:
+        given = self.patch_radius_m
+        radius = float(given) if isinstance(given, numbers.Real) and not isinstance(given, bool) else math.nan
+        if not lo <= radius <= hi:
             raise SceneError(
                 f"patch radius must be a number of metres in [{lo:g}, {hi:g}] ({lo * 1e3:.0f}-{hi * 1e3:.0f} mm), "
                 f"got {self.patch_radius_m!r}"
@@ -270,12 +283,7 @@ class _MeshSurface(Scene):
         Raises:
             SceneError: naming the radius, the probe and the least radius allowed.
         """
-        if self.patch_radius_m < probe.reach_m:
-            least_mm = math.ceil(probe.reach_m * 1e5) / 100  # rounded up: the number given is allowed
-            raise SceneError(
-                f"patch radius {self.patch_radius_m * 1e3:g} mm is smaller than the {probe.name} probe's reach, "
-                f"half its face's diagonal: the face would overhang the collision patch; allowed: at least {least_mm:g} mm"
-            )
+        check_patch_reach(self.patch_radius_m, probe)
 
     def _patch_mesh(self) -> trimesh.Trimesh:
         """The mesh the collision patch is cut from (a subclass may hand a local crop)."""

@@ -153,8 +153,11 @@ def _print_record(record: dict, scene_name: str, args: Namespace) -> None:
         print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
     lean = record["collision_normal_error_deg"]
     if lean is not None and lean > COLLISION_LEAN_WARN_DEG:
+        # A mesh's or body's patch bridges concave skin; the rough phantom's leans on its bumps,
+        # and narrowing it there leans it more (README, Bodies).
         radius = record["scene"].get("patch_radius_mm")
-        why = f" (the convex patch bridges concave skin within {radius:g} mm; --patch-radius-mm narrows it)" if radius is not None else ""
+        bridged = radius is not None and record["scene"]["surface"] in ("mesh", "body")
+        why = f" (the convex patch bridges concave skin within {radius:g} mm; --patch-radius-mm narrows it)" if bridged else ""
         print(f"  the collision geometry the probe rests on here leans {lean:.2f} deg off the true normal; the forces sense that surface{why}")
     if f is not None:
         print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from botorch.acquisition import qKnowledgeGradient
@@ -54,8 +55,9 @@ def test_example_options_reach_botorch(qkg):
     space = SearchSpace("both", (-15.0, 15.0))
     result = run_bo(lambda x: float(-(x**2).sum() / 50), space, budget=6, acquisition=qkg, seed=1)
     acqf = build_acquisition(qkg, result.model, result.train_X, result.train_Y, space.bounds_deg,
-                             num_fantasies=4)
+                             num_fantasies=np.int64(4))  # a numpy integer, as from a config array
     assert isinstance(acqf, qKnowledgeGradient) and acqf.num_fantasies == 4
+    assert type(acqf.num_fantasies) is int
 
 
 @pytest.mark.parametrize("bad", [1, 0, 2.5, True, "8"])

@@ -37,6 +37,7 @@ REPO = Path(__file__).resolve().parents[2]
         (["--surface", "planar", "--nominal", "vertical"], "--nominal applies to --surface body"),
         (["--surface", "planar", "--render", "/proc/no/such"], "--render '/proc/no/such': cannot create"),
         (["--surface", "body", "--body-collision", "trimesh", "--patch-radius-mm", "30"], "--patch-radius-mm applies to --body-collision patch"),
+        (["--surface", "body", "--patch-radius-mm", "15"], "patch radius 15 mm is smaller than the linear probe's reach"),
     ],
 )
 def test_bad_body_input_is_one_line_and_exit_2(argv, message, capsys, bodies):

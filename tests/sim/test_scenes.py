@@ -211,7 +211,7 @@ def test_a_frictionless_reading_feels_only_the_patch():
     assert pushes[0.045][0] < 0.0  # bridged facet rises toward +x: the push leans to -x
 
 
-@pytest.mark.parametrize("radius", [0.005, 0.2, float("nan"), float("inf"), "wide", True, None])
+@pytest.mark.parametrize("radius", [0.005, 0.2, float("nan"), float("inf"), "wide", "0.03", True, None])
 def test_bad_patch_radius(radius):
     with pytest.raises(SceneError, match=r"patch radius must be a number of metres in \[0.01, 0.1\]"):
         RoughPhantom(patch_radius_m=radius)

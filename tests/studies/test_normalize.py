@@ -516,6 +516,9 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path):
     out = run_normalize(*args)
     assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
     assert "bridges concave skin within 45 mm; --patch-radius-mm narrows it" in out.stdout, out.stdout
+    # The rough phantom's patch leans on its bumps, more when narrower: no such advice there.
+    rough = run_normalize("--surface", "rough", "--surface-seed", 1, "--patch-radius-mm", 20.62, "--budget", 2)
+    assert rough.returncode == 0 and "leans" in rough.stdout and "narrows" not in rough.stdout, rough.stdout
     # A patch narrower than the step's distance is the floor alone, and the record says its radius.
     narrow = json_record(run_normalize(*args, "--patch-radius-mm", 30, "--json"))
     assert narrow["collision_normal_error_deg"] < 1e-6 and narrow["scene"]["patch_radius_mm"] == 30.0
