@@ -41,6 +41,7 @@ def test_model_list_has_the_same_posterior_and_leaves_the_model_alone(example):
     assert torch.allclose(listed.posterior(Xt).variance, model.posterior(Xt).variance, atol=1e-8)
 
 
+@pytest.mark.slow  # one-shot qHVKG over a 2-objective run: 21 s (session 20, a slow spell)
 def test_run_mobo_with_the_example_repeats_and_reads_new_points(example):
     torch.set_num_threads(1)
     space = SearchSpace("out-plane", (-15.0, 15.0))

@@ -35,6 +35,7 @@ def qkg():
     sys.modules.pop(module.__name__, None)
 
 
+@pytest.mark.slow  # a subprocess BO run with one-shot qKG: 16 s (session 20, a slow spell)
 def test_example_runs_through_studies_normalize():
     # The command of the example's docstring, on a tilted phantom so that 0 deg is not the answer.
     proc = subprocess.run(

@@ -85,6 +85,7 @@ def test_checked_plugin_stays_one_shot_and_is_maximised_as_botorch_would(fitted,
     assert torch.equal(maximize_one_shot(checked, BOUNDS_1D, seed=3, base=acqf), x)  # same seed, same point
 
 
+@pytest.mark.slow  # one-shot qKG maximised each iteration: 17 s (session 20, a slow spell)
 def test_run_bo_with_knowledge_gradient_finds_the_maximum(kg_plugin):
     torch.set_num_threads(1)
     calls = []
