@@ -78,7 +78,9 @@ def augmented_q(acqf: AcquisitionFunction, q: int = 1) -> int:
     except Exception as exc:
         raise AcquisitionError(f"{type(acqf).__name__}.get_augmented_q_batch_size({q}) failed: {one_line(exc)}") from exc
     try:
-        q_aug = None if isinstance(raw, bool) else operator.index(raw)  # int, NumPy or 0-d torch integer
+        # An int, a NumPy integer or a 0-d torch integer; a 1-element tensor is a batch, not a size.
+        scalar = not isinstance(raw, bool) and getattr(raw, "ndim", 0) == 0
+        q_aug = operator.index(raw) if scalar else None
     except TypeError:
         q_aug = None
     if q_aug is None or q_aug <= q:

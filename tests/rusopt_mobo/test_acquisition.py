@@ -223,6 +223,7 @@ class _NonFinite(AcquisitionFunction):
         ),
         (lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, 1), r"returned 1; allowed: an integer above 1"),
         (lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, 2.5), r"returned 2.5; allowed"),
+        (lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, torch.tensor([3])), r"returned tensor\(\[3\]\); allowed"),
     ],
 )
 def test_broken_plugins_raise_plugin_error_naming_them(fitted, plugin_names, factory, fragment):

@@ -1,5 +1,6 @@
 """Tests of rusopt_mobo/one_shot.py: one-shot (knowledge-gradient) plug-ins in the loops."""
 
+import numpy as np
 import pytest
 import torch
 from botorch.acquisition import qKnowledgeGradient
@@ -23,6 +24,7 @@ from rusopt_mobo.one_shot import (
     ONE_SHOT_RAW_SAMPLES,
     ONE_SHOT_RESTARTS,
     augmented_batch,
+    augmented_q,
     is_one_shot,
     maximize_one_shot,
 )
@@ -153,3 +155,22 @@ def test_another_one_shot_plugin_gets_starts_on_its_augmented_batch(fitted, plug
     x = maximize_acquisition(acqf, BOUNDS_1D, seed=0)
     assert x.shape == (1,)
     assert abs(float(x) - 4.2) < 0.5  # the posterior mean's maximum (data: -(x - 4.2)^2 / 10)
+
+
+class _SizedBy(_MeanOfFantasyMeans):
+    """A one-shot plug-in whose augmented batch size comes as another integer type."""
+
+    def __init__(self, model, size):
+        super().__init__(model)
+        self.size = size
+
+    def get_augmented_q_batch_size(self, q):
+        return self.size
+
+
+@pytest.mark.parametrize("size", [4, np.int64(4), torch.tensor(4)])
+def test_an_integer_scalar_of_any_kind_is_an_augmented_size(fitted, size):
+    model, _, _ = fitted
+    q_aug = augmented_q(_SizedBy(model, size))
+    assert q_aug == 4 and type(q_aug) is int
+    assert augmented_batch(_SizedBy(model, size), torch.zeros(2, 1, 1)).shape == (2, 4, 1)
