@@ -226,18 +226,12 @@ def _patch_radius_m(args: argparse.Namespace) -> float:
 
 
 def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, float] = (10.0, 10.0)) -> Scene:
-    """Build the scene the flags describe, checked against the probe they name.
+    """Build the scene the flags describe.
 
     Raises:
-        SceneError: inconsistent or bad scene flags (with a one-line message), or a collision
-            patch narrower than the probe (before any run starts).
+        SceneError: inconsistent or bad scene flags (with a one-line message), among them a
+            ``--patch-radius-mm`` narrower than the probe's reach (before the scene is built).
     """
-    scene = _scene_from_args(args, default_tilt_deg)
-    scene.check_probe(probe_from_args(args))
-    return scene
-
-
-def _scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, float]) -> Scene:
     tissue = TissueContact(friction=args.friction, stiffness_n_per_m=args.stiffness, damping_n_s_per_m=args.damping)
     _check_render_dir(args)
     body_flags = [f for f, v in (("--body", args.body), ("--region", args.region), ("--phenotype", args.phenotype)) if v is not None]

@@ -343,13 +343,14 @@ class _MeshSurface(Scene):
         n = self.nominal[:, 2]  # into the body
         hull = self.patch_hull
         origin = self.contact_point_m - 0.5 * n
-        locations, _, offset = ray_hits(ray_intersector(hull), origin, n)
+        engine = ray_intersector(hull)
+        locations, _, offset = ray_hits(engine, origin, n)
         locations = locations - offset
         if len(locations) == 0:
             raise SceneError(f"the nominal axis through the contact point {np.round(self.contact_point_m, 4).tolist()} m misses the collision patch")
         entry = locations[int(np.argmin((locations - origin) @ n))]
         # Re-cast through the entry: ray_cast_surface orients the normal and averages at an edge.
-        return ray_cast_surface(hull, entry, n, standoff_m=0.01)[1]
+        return ray_cast_surface(hull, entry, n, standoff_m=0.01, intersector=engine)[1]
 
 
 #: Longest triangle edge in the collision patch's point set, metres.

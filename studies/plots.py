@@ -49,7 +49,11 @@ def plot_bo_run(
     acqf = None
     if acquisition is not None and result.model is not None:
         name, options = acquisition
-        acqf = build_acquisition(name, result.model, result.train_X, result.train_Y, result.space.bounds_deg, **options)
+        # Seeded, as the loop builds it: a build may draw (an unseeded sampler's seed, qMES's max
+        # values), and the figure must not depend on the caller's generator.
+        with torch.random.fork_rng():
+            torch.manual_seed(0)
+            acqf = build_acquisition(name, result.model, result.train_X, result.train_Y, result.space.bounds_deg, **options)
     # A one-shot acquisition (a knowledge gradient) has no curve over single candidates: each
     # value needs its own inner optimisation. Its maximiser is marked in the upper panel instead.
     one_shot = acqf is not None and is_one_shot(acqf)
@@ -208,4 +212,4 @@ def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None, fl
         title += "\n(less the fitted curvature times the centre of pressure)"
     ax.set_title(title, fontsize=10)
     # Below the panel: inside, it hides the centre and the true normal it is there to show.
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=2)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2)

@@ -60,6 +60,15 @@ def test_a_one_shot_acquisition_gets_its_maximiser_marked_not_a_curve(tmp_path) 
             path = tmp_path / f"{name}.png"
             plot_bo_run(result, 2.0, name, str(path), acquisition=(name, {}))
             heights[name] = mpimg.imread(path).shape[0]
+        # The knowledge gradient's unseeded sampler draws its seed when built: the mark must not
+        # move with the caller's generator.
+        images = []
+        for seed in (1, 2):
+            torch.manual_seed(seed)
+            path = tmp_path / f"kg_after_seed_{seed}.png"
+            plot_bo_run(result, 2.0, "plot_kg", str(path), acquisition=("plot_kg", {}))
+            images.append(mpimg.imread(path))
     finally:
         unregister_acquisition("plot_kg")
     assert heights["plot_kg"] < 0.8 * heights["logei"]  # one panel, not two
+    assert (images[0] == images[1]).all()
