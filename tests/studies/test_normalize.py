@@ -1,4 +1,7 @@
-"""The ``python -m studies.normalize`` command line, run as a subprocess.
+"""The ``python -m studies.normalize`` command line: in this process through its entry point
+(``studies.normalize.run``), and as a real subprocess where the process itself is the contract
+(same seed, same JSON across interpreters; a plug-in module on PYTHONPATH; nothing above the
+entry point printing a traceback).
 
 DESIGN.md §5 (the ``--json`` contract, same seed same numbers) and §7 (bad input: exit code 2 and
 one line on stderr naming the value, never a traceback). Budgets are tiny: these tests check the
@@ -149,6 +152,13 @@ def run_in_process(capsys, *args) -> subprocess.CompletedProcess:
     return subprocess.CompletedProcess(args, code, out.out, out.err)
 
 
+@pytest.fixture
+def normalize(capsys):
+    """``python -m studies.normalize ARGS`` in this process, through the same entry point, as a
+    CompletedProcess: what a test checks of one run needs no interpreter start and torch import."""
+    return lambda *args: run_in_process(capsys, *args)
+
+
 @pytest.mark.parametrize("args, expected", BAD_INPUT.values(), ids=BAD_INPUT.keys())
 def test_bad_input_exits_2_with_one_line(capsys, args, expected):
     message = one_line_error(run_in_process(capsys, *args))
@@ -166,25 +176,25 @@ def test_bad_input_as_a_subprocess_exits_2_with_one_line(case):
 
 @pytest.mark.parametrize("suffix", [".obj", ".stl"])
 @pytest.mark.parametrize("content", ["binary", "text"])
-def test_unreadable_mesh_exits_2_with_one_line(tmp_path, suffix, content):
+def test_unreadable_mesh_exits_2_with_one_line(tmp_path, suffix, content, normalize):
     path = tmp_path / f"garbage{suffix}"
     if content == "binary":
         path.write_bytes(np.random.default_rng(0).integers(0, 256, size=4096, dtype=np.uint8).tobytes())
     else:
         path.write_text("this is not a mesh\n{[ 1 2 ; garbage ]}\n")
-    message = one_line_error(run_normalize("--surface", "mesh", "--mesh", path, "--point", "0", "0", "0", "--budget", "3"))
+    message = one_line_error(normalize("--surface", "mesh", "--mesh", path, "--point", "0", "0", "0", "--budget", "3"))
     assert str(path) in message, message
 
 
-def test_contact_point_off_the_mesh_exits_2_with_one_line(sphere_stl):
-    message = one_line_error(run_normalize("--surface", "mesh", "--mesh", sphere_stl, "--point", "0", "0", "0.5", "--budget", "3"))
+def test_contact_point_off_the_mesh_exits_2_with_one_line(sphere_stl, normalize):
+    message = one_line_error(normalize("--surface", "mesh", "--mesh", sphere_stl, "--point", "0", "0", "0.5", "--budget", "3"))
     assert "0.5" in message, message
     assert "mesh" in message, message
 
 
-def test_contact_point_on_the_meshs_underside_exits_2_with_one_line(sphere_stl):
+def test_contact_point_on_the_meshs_underside_exits_2_with_one_line(sphere_stl, normalize):
     bottom = SPHERE_CENTRE[2] - SPHERE_RADIUS
-    message = one_line_error(run_normalize("--surface", "mesh", "--mesh", sphere_stl, "--point", "0", "0", str(bottom), "--budget", "3"))
+    message = one_line_error(normalize("--surface", "mesh", "--mesh", sphere_stl, "--point", "0", "0", str(bottom), "--budget", "3"))
     assert "under another surface" in message, message
 
 
@@ -271,9 +281,9 @@ def test_json_mode_prints_no_progress_bar():
 # ---------------------------------------------------------------------------------------------
 
 
-def test_rotation_both_returns_a_pose_inside_the_limits_on_both_axes():
+def test_rotation_both_returns_a_pose_inside_the_limits_on_both_axes(normalize):
     lo, hi = -12.0, 8.0
-    record = json_record(run_normalize("--json", "--rotation", "both", "--limits", lo, hi, "--budget", 4, "--seed", 1))
+    record = json_record(normalize("--json", "--rotation", "both", "--limits", lo, hi, "--budget", 4, "--seed", 1))
     best = record["best_angles_deg"]
     assert lo <= best["in_plane"] <= hi
     assert lo <= best["out_plane"] <= hi
@@ -285,15 +295,15 @@ def test_rotation_both_returns_a_pose_inside_the_limits_on_both_axes():
 
 
 @pytest.mark.parametrize("method", ["paper", "best"])
-def test_rotation_in_plane_returns_out_plane_zero(method):
-    record = json_record(run_normalize("--json", "--rotation", "in-plane", "--method", method, "--budget", 4))
+def test_rotation_in_plane_returns_out_plane_zero(method, normalize):
+    record = json_record(normalize("--json", "--rotation", "in-plane", "--method", method, "--budget", 4))
     assert record["method"] == method
     assert record["best_angles_deg"]["out_plane"] == 0.0
     assert all(h["angles_deg"]["out_plane"] == 0.0 for h in record["history"])
 
 
-def test_mesh_scene_runs_and_its_true_normal_is_the_spheres_normal(sphere_stl):
-    record = json_record(run_normalize("--json", "--surface", "mesh", "--mesh", sphere_stl, "--point", *SPHERE_POINT.tolist(), "--budget", 4))
+def test_mesh_scene_runs_and_its_true_normal_is_the_spheres_normal(sphere_stl, normalize):
+    record = json_record(normalize("--json", "--surface", "mesh", "--mesh", sphere_stl, "--point", *SPHERE_POINT.tolist(), "--budget", 4))
     assert record["evaluations"] == 4
     assert record["forces_at_best_n"] is not None and record["forces_at_best_n"][2] > 0.0
     analytic = (SPHERE_POINT - SPHERE_CENTRE) / np.linalg.norm(SPHERE_POINT - SPHERE_CENTRE)
@@ -312,8 +322,8 @@ def test_summary_without_json_is_human_readable_on_stdout():
     assert "it/s" not in proc.stdout  # the progress bar, if any, is on stderr
 
 
-def test_unwritable_plot_path_fails_before_the_run():
-    proc = run_normalize("--budget", "4", "--plot", "/no/such/dir/run.png")
+def test_unwritable_plot_path_fails_before_the_run(normalize):
+    proc = normalize("--budget", "4", "--plot", "/no/such/dir/run.png")
     assert proc.returncode == 2
     line = one_line_error(proc)
     assert "--plot" in line and "/no/such/dir" in line
@@ -358,10 +368,10 @@ def test_a_plot_that_fails_after_the_run_keeps_the_record(tmp_path, capsys, monk
 
 
 @pytest.mark.parametrize("name", ["run.xyz", "", "."])
-def test_a_plot_path_that_is_not_a_png_file_fails_before_the_run(tmp_path, name):
+def test_a_plot_path_that_is_not_a_png_file_fails_before_the_run(tmp_path, name, normalize):
     # matplotlib refused an unknown extension after the whole run; a directory got "DIR.png".
     path = {"": str(tmp_path) + "/", ".": str(tmp_path)}.get(name, str(tmp_path / name))
-    proc = run_normalize("--budget", "4", "--plot", path)
+    proc = normalize("--budget", "4", "--plot", path)
     assert "give the path of a .png file to write" in one_line_error(proc)
     assert proc.stdout == ""
 
@@ -484,24 +494,24 @@ def test_bad_plugin_or_acquisition_fails_before_the_run(tmp_path, monkeypatch, c
     assert len(lines) == 1 and lines[0].startswith(ERROR_PREFIX) and expected in lines[0]
 
 
-def test_the_summary_says_when_the_normal_is_outside_the_searched_space():
+def test_the_summary_says_when_the_normal_is_outside_the_searched_space(normalize):
     # Tilted 20 deg in-plane, searched in [-15, 15]: no pose in the space is closer than 5 deg.
-    out = run_normalize("--surface", "tilted", "--tilt-deg", "20", "0", "--rotation", "in-plane", "--budget", "3")
+    out = normalize("--surface", "tilted", "--tilt-deg", "20", "0", "--rotation", "in-plane", "--budget", "3")
     assert out.returncode == 0, out.stderr
     assert "outside the searched space: no pose in it is closer than 5.00 deg" in out.stdout, out.stdout
-    inside = run_normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", "3")
+    inside = normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", "3")
     assert inside.returncode == 0 and "outside the searched space" not in inside.stdout, inside.stdout
     assert "leans" not in inside.stdout  # a box phantom: no collision-patch lean to report
 
 
-def test_the_mesh_file_is_recorded_as_the_path_given(tmp_path):
+def test_the_mesh_file_is_recorded_as_the_path_given(tmp_path, normalize):
     path = tmp_path / "tri angle.obj"  # a space, as lab folders have
     path.write_text("v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 0\nf 1 2 3\n")
-    record = json_record(run_normalize("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--budget", 2, "--json"))
+    record = json_record(normalize("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--budget", 2, "--json"))
     assert record["scene"]["mesh"] == str(path)  # not its repr, quotes and all
 
 
-def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path):
+def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path, normalize):
     # A 10 mm step 35 mm from the contact: out of a 40 mm face's reach, yet inside the convex
     # collision patch, whose top facet then slopes from the floor to the step's edge.
     floor = trimesh.creation.box((0.2, 0.2, 0.05))
@@ -511,16 +521,16 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path):
     path = tmp_path / "step.stl"
     trimesh.util.concatenate([floor, step]).export(path)
     args = ("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--rotation", "in-plane", "--budget", 2)
-    lean = json_record(run_normalize(*args, "--json"))["collision_normal_error_deg"]
+    lean = json_record(normalize(*args, "--json"))["collision_normal_error_deg"]
     assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
-    out = run_normalize(*args)
+    out = normalize(*args)
     assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
     assert "bridges concave skin within 45 mm; --patch-radius-mm narrows it" in out.stdout, out.stdout
     # The rough phantom's patch leans on its bumps, more when narrower: no such advice there.
-    rough = run_normalize("--surface", "rough", "--surface-seed", 1, "--patch-radius-mm", 20.62, "--budget", 2)
+    rough = normalize("--surface", "rough", "--surface-seed", 1, "--patch-radius-mm", 20.62, "--budget", 2)
     assert rough.returncode == 0 and "leans" in rough.stdout and "narrows" not in rough.stdout, rough.stdout
     # A patch narrower than the step's distance is the floor alone, and the record says its radius.
-    narrow = json_record(run_normalize(*args, "--patch-radius-mm", 30, "--json"))
+    narrow = json_record(normalize(*args, "--patch-radius-mm", 30, "--json"))
     assert narrow["collision_normal_error_deg"] < 1e-6 and narrow["scene"]["patch_radius_mm"] == 30.0
     # A box phantom is its own collision geometry (the summary's silence there: the test above).
     from sim.scenes import TiltedPhantom

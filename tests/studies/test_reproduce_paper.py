@@ -25,39 +25,64 @@ def _run(args, **kw) -> subprocess.CompletedProcess:
     return subprocess.run(PROG + args, capture_output=True, text=True, env=ENV, timeout=900, **kw)
 
 
+def _run_in_process(capsys, args) -> subprocess.CompletedProcess:
+    """The CLI in this process, through the ``run_cli`` its ``__main__`` calls, as a
+    CompletedProcess (a subprocess per bad flag would spend its time importing torch)."""
+    from rusopt_mobo import RusoptError
+    from sim.cli import run_cli
+    from sim.errors import SimError
+    from studies.errors import StudyError
+    from studies.reproduce_paper import PROG as NAME, main
+
+    try:
+        code = run_cli(NAME, main, args, errors=(SimError, RusoptError, StudyError))
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(args, code, out.out, out.err)
+
+
 def _one_line_exit_2(proc: subprocess.CompletedProcess, needle: str) -> None:
     assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout and proc.stdout == "", proc.stdout
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("python -m studies.reproduce_paper: error: "), proc.stderr
     assert needle in lines[0]
 
 
-@pytest.mark.parametrize(
-    "args, needle",
-    [
-        (["--executor", "threads"], "invalid choice: 'threads'"),
-        (["--workers", "0"], "--workers"),
-        (["--budget", "-3"], "--budget"),
-        (["--tables", "table9"], "invalid choice: 'table9'"),
-        (["--address", "auto"], "--address needs --executor ray"),
-        (["--seed", "x"], "--seed"),
-    ],
-)
-def test_bad_flags(tmp_path, args, needle) -> None:
+BAD_FLAGS = {
+    "executor": (["--executor", "threads"], "invalid choice: 'threads'"),
+    "workers": (["--workers", "0"], "--workers"),
+    "budget": (["--budget", "-3"], "--budget"),
+    "tables": (["--tables", "table9"], "invalid choice: 'table9'"),
+    "address": (["--address", "auto"], "--address needs --executor ray"),
+    "seed": (["--seed", "x"], "--seed"),
+}
+
+
+@pytest.mark.parametrize("args, needle", BAD_FLAGS.values(), ids=BAD_FLAGS.keys())
+def test_bad_flags(tmp_path, capsys, args, needle) -> None:
+    _one_line_exit_2(_run_in_process(capsys, args + ["--out", str(tmp_path / "o")]), needle)
+    assert not (tmp_path / "o" / "results.sqlite").exists()
+
+
+def test_a_bad_flag_as_a_subprocess(tmp_path) -> None:
+    # The real ``python -m``: nothing above the entry point prints a traceback.
+    args, needle = BAD_FLAGS["address"]
     _one_line_exit_2(_run(args + ["--out", str(tmp_path / "o")]), needle)
 
 
-def test_unwritable_out(tmp_path) -> None:
+def test_unwritable_out(tmp_path, capsys) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    _one_line_exit_2(_run(["--out", str(blocker / "sub"), "--quick"]), "cannot be created")
+    _one_line_exit_2(_run_in_process(capsys, ["--out", str(blocker / "sub"), "--quick"]), "cannot be created")
 
 
-def test_store_of_another_protocol_version(tmp_path) -> None:
+def test_store_of_another_protocol_version(tmp_path, capsys) -> None:
     out = tmp_path / "o"
     out.mkdir()
     ResultStore(out / "results.sqlite", study="reproduce_paper", protocol_version=PROTOCOL_VERSION + "-old").close()
-    _one_line_exit_2(_run(["--out", str(out), "--quick"]), "protocol version")
+    _one_line_exit_2(_run_in_process(capsys, ["--out", str(out), "--quick"]), "protocol version")
 
 
 @pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
