@@ -46,17 +46,14 @@ import trimesh
 from sim.clearance import BodyObstacle
 from sim.errors import BodyError, SceneError
 from sim.frames import R_NOMINAL, rot_x, rot_y
-from sim.ground_truth import footprint_normal, ray_cast_surface
+from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, vertical_footprint_normal
 from sim.regions import Region, place_region, skin_point_below
 from sim.scenes import MAX_POINT_OFFSET_M, _MeshSurface
 
 COLLISIONS = ("patch", "trimesh", "vhacd")
-GROUND_TRUTHS = ("ray", "footprint")
 ALIGNS = (None, "in-plane", "out-plane")
 #: Radius of the skin decomposed by V-HACD around the contact point, metres.
 VHACD_RADIUS_M = 0.08
-#: Linear probe footprint half sizes for the footprint ground truth (along, across), metres.
-FOOTPRINT_HALF_M = (0.020, 0.005)
 
 
 def _distance_to_mesh(mesh: trimesh.Trimesh, p: np.ndarray) -> float:
@@ -128,9 +125,7 @@ class BodyScene(_MeshSurface):
         self._contact = contact
         down = np.array([0.0, 0.0, -1.0])
         self._ray_normal = ray_cast_surface(mesh, contact, down, intersector=self._engine)[1]
-        self._footprint_normal = footprint_normal(
-            mesh, contact, down, FOOTPRINT_HALF_M, (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])), intersector=self._engine
-        )
+        self._footprint_normal = vertical_footprint_normal(mesh, contact, intersector=self._engine)
         self._nominal = self._aligned_nominal()
 
     # -- Scene API ------------------------------------------------------------------------------
@@ -169,11 +164,8 @@ class BodyScene(_MeshSurface):
         d.update(
             region=self.region,
             collision=self.collision,
-            ground_truth=self.ground_truth,
             nominal="vertical" if self.align is None else f"aligned for {self.align}",
-            ray_normal=np.round(self._ray_normal, 8).tolist(),
-            footprint_normal=np.round(self._footprint_normal, 8).tolist(),
-            ray_vs_footprint_deg=round(math.degrees(math.acos(float(np.clip(self._ray_normal @ self._footprint_normal, -1, 1)))), 4),
+            **ground_truth_description(self.ground_truth, self._ray_normal, self._footprint_normal),
         )
         if self.collision != "patch":
             del d["patch_radius_mm"]  # only the patch has one

@@ -16,6 +16,7 @@ from typing import NoReturn
 
 from sim.control import ControlConfig
 from sim.errors import SceneError, SimError
+from sim.ground_truth import GROUND_TRUTHS
 from sim.probes import PROBES, ProbeGeometry, get_probe
 from sim.scenes import PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom, check_patch_reach
 from sim.sensing import NoiseModel
@@ -131,6 +132,13 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
         f"mm, within [{lo:g}, {hi:g}] and at least the probe's reach, half its face's diagonal ({reach}; "
         f"default: {PATCH_RADIUS_M * 1e3:g}; README, Bodies)",
     )
+    g.add_argument(
+        "--ground-truth",
+        choices=GROUND_TRUTHS,
+        default="ray",
+        help="mesh and body surfaces: the true normal, ray (the triangle under the contact point, the paper's) "
+        "or footprint (the mean under the linear probe's 40 x 10 mm face there; default: ray)",
+    )
     g.add_argument("--probe", choices=PROBES, default="linear", help="probe (default: linear)")
     add_body_arguments(parser)
     c = parser.add_argument_group("contact, control and sensor")
@@ -146,7 +154,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
 
 def add_body_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the body (``--surface body``), robot arm and viewing flags to ``parser``."""
-    from sim.body_scene import COLLISIONS, GROUND_TRUTHS
+    from sim.body_scene import COLLISIONS
     from sim.phenotypes import NAMED_BODIES, PHENOTYPE_KEYS
     from sim.regions import REGION_ALIASES, REGIONS
     from sim.robot import ROBOTS
@@ -156,7 +164,6 @@ def add_body_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--region", default=None, metavar="NAME", help=f"scanning region: {', '.join(list(REGIONS) + sorted(REGION_ALIASES))} (default: suprapubic); or --point X Y Z on the skin")
     g.add_argument("--phenotype", nargs="+", default=None, metavar="KEY=VALUE", help=f"override the body's anny phenotype, values in [0, 1]; keys: {', '.join(PHENOTYPE_KEYS)}")
     g.add_argument("--body-collision", choices=COLLISIONS, default="patch", help="body collision geometry (default: patch, the convex skin patch; see sim/body_scene.py)")
-    g.add_argument("--ground-truth", choices=GROUND_TRUTHS, default="ray", help="body ground-truth normal: ray (the paper's) or footprint (area-weighted; default: ray)")
     g.add_argument(
         "--nominal",
         choices=("auto", "vertical", "aligned"),
@@ -235,7 +242,7 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     tissue = TissueContact(friction=args.friction, stiffness_n_per_m=args.stiffness, damping_n_s_per_m=args.damping)
     _check_render_dir(args)
     body_flags = [f for f, v in (("--body", args.body), ("--region", args.region), ("--phenotype", args.phenotype)) if v is not None]
-    body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, "patch"), ("--ground-truth", args.ground_truth, "ray")) if v != d]
+    body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, "patch")) if v != d]
     if args.surface != "rough" and args.surface_seed != 0:
         raise SceneError(f"--surface-seed applies to --surface rough, not --surface {args.surface}")
     if getattr(args, "patch_radius_mm", None) is not None:
@@ -243,6 +250,8 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
             raise SceneError(f"--patch-radius-mm applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
         if args.surface == "body" and args.body_collision != "patch":
             raise SceneError(f"--patch-radius-mm applies to --body-collision patch, not --body-collision {args.body_collision}")
+    if args.ground_truth != "ray" and args.surface not in ("mesh", "body"):
+        raise SceneError(f"--ground-truth applies to --surface mesh or body, not --surface {args.surface} (a phantom's true normal is its plane's)")
     if args.surface == "body":
         if args.mesh is not None:
             raise SceneError("--mesh applies to --surface mesh, not --surface body")
@@ -262,7 +271,7 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         return RoughPhantom(tissue=tissue, patch_radius_m=_patch_radius_m(args), seed=args.surface_seed)
     if args.mesh is None or args.point is None:
         raise SceneError("--surface mesh needs --mesh FILE and --point X Y Z")
-    return MeshScene.from_file(args.mesh, args.point, tissue=tissue, patch_radius_m=_patch_radius_m(args))
+    return MeshScene.from_file(args.mesh, args.point, tissue=tissue, patch_radius_m=_patch_radius_m(args), ground_truth=args.ground_truth)
 
 
 def probe_from_args(args: argparse.Namespace) -> ProbeGeometry:

@@ -10,10 +10,18 @@ vertex, the usual vertex normal), not whichever triangle the ray engine reported
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import trimesh
 
 from sim.errors import SceneError
+
+#: Ground truths a mesh or body scene can measure the angular error against: ``"ray"`` (the
+#: paper's, the triangle under the contact point) or ``"footprint"`` (:func:`vertical_footprint_normal`).
+GROUND_TRUTHS = ("ray", "footprint")
+#: Linear probe footprint half sizes for the footprint ground truth (along, across), metres.
+FOOTPRINT_HALF_M = (0.020, 0.005)
 
 
 def ray_intersector(mesh: trimesh.Trimesh):
@@ -197,3 +205,27 @@ def footprint_normal(
         raise SceneError("no ray over the probe footprint hits the mesh")
     m = np.mean(normals, axis=0)
     return m / np.linalg.norm(m)
+
+
+def vertical_footprint_normal(mesh: trimesh.Trimesh, point_m: np.ndarray, intersector=None) -> np.ndarray:
+    """The ``"footprint"`` ground truth: :func:`footprint_normal` of vertical rays over the linear
+    probe's 40 x 10 mm face (:data:`FOOTPRINT_HALF_M`, long side along x) centred on ``point_m``.
+
+    On skin rougher than the face is wide (a scanned mesh's noise, a body's small triangles) the
+    one triangle under the point may lean far off the surface the face rests on, and this mean
+    is nearer it; on flat facets as wide as the face's short side the face lies flush on one
+    facet, the ray's (``tests/sim/test_scenes.py``, the README's "The default method").
+    """
+    axes = (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    return footprint_normal(mesh, point_m, np.array([0.0, 0.0, -1.0]), FOOTPRINT_HALF_M, axes, intersector=intersector)
+
+
+def ground_truth_description(ground_truth: str, ray: np.ndarray, footprint: np.ndarray) -> dict:
+    """A scene's ``describe()`` fields for its two ground truths and the one in use."""
+    cos = float(np.clip(np.dot(ray, footprint), -1.0, 1.0))
+    return {
+        "ground_truth": ground_truth,
+        "ray_normal": np.round(ray, 8).tolist(),
+        "footprint_normal": np.round(footprint, 8).tolist(),
+        "ray_vs_footprint_deg": round(math.degrees(math.acos(cos)), 4),
+    }

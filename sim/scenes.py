@@ -20,7 +20,7 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
-from sim.ground_truth import ray_cast_surface, ray_hits, ray_intersector, topmost_hit
+from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, ray_hits, ray_intersector, topmost_hit, vertical_footprint_normal
 from sim.tissue import TissueContact
 
 if TYPE_CHECKING:
@@ -451,17 +451,29 @@ class MeshScene(_MeshSurface):
     the surface along the vertical (the nominal axis): it must lie within
     :data:`MAX_POINT_OFFSET_M` of the mesh and of the surface along the vertical (a point beside a
     steep side is refused, not moved onto the face above it), and the surface must be the first a
-    probe coming down from ``+z`` meets (a point on a closed mesh's underside is refused). Ground
-    truth is the normal of the triangle hit by that vertical ray.
+    probe coming down from ``+z`` meets (a point on a closed mesh's underside is refused).
+
+    Attributes:
+        mesh: the surface, metres.
+        point_m: the contact point, mesh coordinates.
+        source: the file it came from (named in errors and in :meth:`describe`).
+        ground_truth: ``"ray"`` (default, the paper's): the normal of the triangle hit by that
+            vertical ray; ``"footprint"``: the mean normal under the linear probe's face there
+            (:func:`sim.ground_truth.vertical_footprint_normal`: nearer what the face rests on
+            where the skin is rougher than the face is wide). :meth:`describe` has both and the
+            angle between them.
     """
 
     mesh: trimesh.Trimesh | None = None
     point_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     source: str = "<mesh>"
+    ground_truth: str = "ray"
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.name = "mesh"
+        if self.ground_truth not in GROUND_TRUTHS:
+            raise SceneError(f"unknown ground truth {self.ground_truth!r}; allowed: {', '.join(GROUND_TRUTHS)}")
         if self.mesh is None or len(self.mesh.faces) == 0:
             raise SceneError(f"mesh {self.source!r} has no triangles")
         extent = float(np.max(self.mesh.extents))
@@ -504,10 +516,16 @@ class MeshScene(_MeshSurface):
             )
         self._contact = hit
         self._normal = normal
+        self._footprint_normal = vertical_footprint_normal(self.mesh, hit, intersector=self.ray_engine)
 
     @classmethod
     def from_file(
-        cls, path: str, point_m, tissue: TissueContact | None = None, patch_radius_m: float = PATCH_RADIUS_M
+        cls,
+        path: str,
+        point_m,
+        tissue: TissueContact | None = None,
+        patch_radius_m: float = PATCH_RADIUS_M,
+        ground_truth: str = "ray",
     ) -> MeshScene:
         """Load a mesh file (any format trimesh reads) and place the contact point on it."""
         if os.path.isdir(path):
@@ -540,7 +558,14 @@ class MeshScene(_MeshSurface):
         if len(loaded.faces) == 0:
             what = "its one triangle is" if n_faces == 1 else f"all its {n_faces} triangles are"
             raise SceneError(f"mesh file {path!r} holds no triangles with an area: {what} degenerate (narrower than 10 nm)")
-        return cls(tissue=tissue or TissueContact(), patch_radius_m=patch_radius_m, mesh=loaded, point_m=tuple(point_m), source=path)
+        return cls(
+            tissue=tissue or TissueContact(),
+            patch_radius_m=patch_radius_m,
+            mesh=loaded,
+            point_m=tuple(point_m),
+            source=path,
+            ground_truth=ground_truth,
+        )
 
     @property
     def contact_point_m(self) -> np.ndarray:
@@ -551,9 +576,11 @@ class MeshScene(_MeshSurface):
         return self.mesh
 
     def true_normal(self) -> np.ndarray:
-        return self._normal.copy()
+        """``(3,)`` outward unit normal the angular error is measured against (``ground_truth``)."""
+        return (self._normal if self.ground_truth == "ray" else self._footprint_normal).copy()
 
     def describe(self) -> dict:
         d = super().describe()
         d["mesh"] = self.source
+        d.update(ground_truth_description(self.ground_truth, self._normal, self._footprint_normal))
         return d

@@ -51,6 +51,79 @@ def test_mesh_scene_normal_on_a_sphere():
     assert angle_between_deg(scene.true_normal(), analytic) < facet_deg
 
 
+def _polygonal_cylinder(radius: float, sections: int) -> trimesh.Trimesh:
+    """A cylinder of ``sections`` flat facets, its axis along y, its top at z = radius."""
+    cyl = trimesh.creation.cylinder(radius=radius, height=0.4, sections=sections)
+    cyl.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [1.0, 0.0, 0.0]))
+    return cyl
+
+
+def test_footprint_ground_truth_is_the_smooth_normal_under_facets_coarser_than_the_face():
+    # 48 facets of 7.5 deg, 15.7 mm wide: the 40 mm face spans more than two of them. The ray
+    # truth is the one facet under the point (up to half a facet's angle off the round cylinder);
+    # the footprint's mean is the round cylinder's normal there.
+    r = 0.12
+    cyl = _polygonal_cylinder(r, 48)
+    ray_off, foot_off = [], []
+    for deg in range(1, 15):
+        t = math.radians(deg)
+        smooth = np.array([math.sin(t), 0.0, math.cos(t)])
+        ray = MeshScene(mesh=cyl, point_m=tuple(r * smooth))
+        foot = MeshScene(mesh=cyl, point_m=tuple(r * smooth), ground_truth="footprint")
+        d = foot.describe()
+        assert d["ground_truth"] == "footprint" and ray.describe()["ground_truth"] == "ray"
+        assert np.allclose(d["ray_normal"], ray.true_normal(), atol=1e-8)
+        assert np.allclose(d["footprint_normal"], foot.true_normal(), atol=1e-8)
+        assert d["ray_vs_footprint_deg"] == pytest.approx(angle_between_deg(ray.true_normal(), foot.true_normal()), abs=1e-3)
+        ray_off.append(angle_between_deg(ray.true_normal(), smooth))
+        foot_off.append(angle_between_deg(foot.true_normal(), smooth))
+    assert max(ray_off) > 3.0  # the facet: up to 3.75 deg off
+    assert max(foot_off) < 0.6, foot_off
+
+
+def _noisy_sphere(radius: float, noise_m: float, seed: int = 0) -> trimesh.Trimesh:
+    """An icosphere (5.7 mm triangles at 150 mm) with seeded radial vertex noise, top at z = 0."""
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=radius)
+    scale = 1.0 + np.random.default_rng(seed).normal(0.0, noise_m / radius, size=(len(sphere.vertices), 1))
+    noisy = trimesh.Trimesh(sphere.vertices * scale, sphere.faces)
+    noisy.apply_translation((0.0, 0.0, -radius))
+    return noisy
+
+
+def test_which_ground_truth_the_collision_patch_is_nearer_depends_on_the_mesh():
+    # Skin rougher than the face (0.4 mm of noise on 5.7 mm triangles): the face rests on the
+    # highest bumps, nearer the mean under it than the one triangle under the point. Facets as
+    # wide as the face's short side and wider (a 48-facet cylinder): it lies flush on one facet,
+    # the ray's (README, "The default method": the runs against either truth).
+    to_footprint, to_ray = [], []
+    for seed in range(5):
+        mesh = _noisy_sphere(0.15, 0.0004, seed)
+        for deg in (3.0, 6.0, 9.0):
+            t = math.radians(deg)
+            d = (rough := MeshScene(mesh=mesh, point_m=(0.15 * math.sin(t), 0.0, 0.15 * (math.cos(t) - 1.0)))).describe()
+            to_footprint.append(angle_between_deg(rough.collision_normal(), d["footprint_normal"]))
+            to_ray.append(angle_between_deg(rough.collision_normal(), d["ray_normal"]))
+    # Measured: 2.2 vs 5.9 deg on average, the footprint nearer at all 15 points.
+    assert np.mean(to_footprint) < 0.5 * np.mean(to_ray), (to_footprint, to_ray)
+    assert sum(f < r for f, r in zip(to_footprint, to_ray)) >= 13
+    t = math.radians(7.0)
+    faceted = MeshScene(mesh=_polygonal_cylinder(0.12, 48), point_m=(0.12 * math.sin(t), 0.0, 0.12 * math.cos(t)), ground_truth="footprint")
+    d = faceted.describe()
+    assert d["ray_vs_footprint_deg"] > 3.0
+    assert angle_between_deg(faceted.collision_normal(), d["ray_normal"]) < 0.1
+
+
+def test_footprint_ground_truth_on_a_plane_is_the_plane_and_a_bad_name_is_refused():
+    plane = trimesh.creation.box((0.3, 0.3, 0.05))
+    plane.apply_translation((0.0, 0.0, -0.025))
+    plane.apply_transform(trimesh.transformations.rotation_matrix(math.radians(8.0), [0.0, 1.0, 0.0]))
+    scene = MeshScene(mesh=plane, point_m=(0.0, 0.0, 0.0), ground_truth="footprint")
+    assert scene.describe()["ray_vs_footprint_deg"] == pytest.approx(0.0, abs=1e-4)
+    assert angle_between_deg(scene.true_normal(), [math.sin(math.radians(8.0)), 0.0, math.cos(math.radians(8.0))]) < 1e-4
+    with pytest.raises(SceneError, match="unknown ground truth 'smooth'; allowed: ray, footprint"):
+        MeshScene(mesh=plane, point_m=(0.0, 0.0, 0.0), ground_truth="smooth")
+
+
 def test_mesh_scene_rejects_a_point_off_the_mesh():
     sphere = trimesh.creation.icosphere(radius=0.1)
     with pytest.raises(SceneError, match="from the mesh"):

@@ -130,6 +130,8 @@ BAD_INPUT = {
     "patch-radius-large": (["--surface", "rough", "--patch-radius-mm", "1e3", "--budget", "3"], ["--patch-radius-mm", "[10, 100] mm", "got 1000"]),
     "patch-radius-nan": (["--surface", "rough", "--patch-radius-mm", "nan", "--budget", "3"], ["--patch-radius-mm", "nan"]),
     "patch-radius-under-the-probe": (["--surface", "rough", "--patch-radius-mm", "15", "--budget", "3"], ["patch radius 15 mm", "linear probe's reach", "at least 20.62 mm"]),
+    "ground-truth-on-a-box": (["--surface", "tilted", "--ground-truth", "footprint", "--budget", "3"], ["--ground-truth applies to --surface mesh or body", "not --surface tilted"]),
+    "ground-truth-unknown": (["--ground-truth", "smooth", "--budget", "3"], ["--ground-truth", "invalid choice: 'smooth'"]),
     "patch-radius-on-a-box": (["--surface", "tilted", "--patch-radius-mm", "30", "--budget", "3"], ["--patch-radius-mm applies to", "not --surface tilted"]),
 }
 
@@ -309,6 +311,28 @@ def test_mesh_scene_runs_and_its_true_normal_is_the_spheres_normal(sphere_stl, n
     analytic = (SPHERE_POINT - SPHERE_CENTRE) / np.linalg.norm(SPHERE_POINT - SPHERE_CENTRE)
     assert angle_deg(analytic, [0.0, 0.0, 1.0]) > 5.0  # the check below is not trivially "vertical"
     assert angle_deg(record["true_normal"], analytic) < 1.0
+
+
+def test_footprint_ground_truth_is_what_the_error_is_measured_against(tmp_path, normalize):
+    # A cylinder of 48 facets: the ray truth is the facet under the point, the footprint's the
+    # mean under the face; the record's true normal and error follow --ground-truth.
+    cyl = trimesh.creation.cylinder(radius=0.12, height=0.4, sections=48)
+    cyl.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, [1.0, 0.0, 0.0]))
+    path = tmp_path / "cylinder.stl"
+    cyl.export(path)
+    t = math.radians(7.0)
+    args = ("--surface", "mesh", "--mesh", path, "--point", 0.12 * math.sin(t), 0.0, 0.12 * math.cos(t), "--budget", 4, "--json")
+    ray = json_record(normalize(*args))
+    foot = json_record(normalize(*args, "--ground-truth", "footprint"))
+    def readings(record):
+        return [(h["angles_deg"], h["force_n"]) for h in record["history"]]
+
+    assert readings(ray) == readings(foot)  # the same readings: only the truth differs
+    assert ray["scene"]["ground_truth"] == "ray" and foot["scene"]["ground_truth"] == "footprint"
+    assert ray["true_normal"] == ray["scene"]["ray_normal"] and foot["true_normal"] == foot["scene"]["footprint_normal"]
+    assert foot["scene"]["ray_vs_footprint_deg"] > 3.0
+    assert foot["angular_error_deg"] == pytest.approx(angle_deg(foot["estimated_normal"], foot["true_normal"]), abs=1e-3)
+    assert abs(foot["angular_error_deg"] - ray["angular_error_deg"]) > 0.1
 
 
 def test_summary_without_json_is_human_readable_on_stdout():
