@@ -79,6 +79,15 @@ def ft_sensor_wrench(client, rig: int, joint: int, probe_mass_kg: float, probe_c
     return wrench_from_ft_state(state[2], state[3], probe_com_m, w)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of ``(..., 3)`` arrays: the same products in the same order, so bit for bit
+    the same, without its per-call axis handling (~35 us a call, most of a settled reading's
+    time: the window's every step is converted)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def wrench_from_ft_state(reaction, motor_force_n: float, probe_com_m: np.ndarray, weight_n: np.ndarray) -> Wrench:
     """The tissue wrench from one raw sensor state (see :func:`ft_sensor_wrench`).
 
@@ -91,8 +100,8 @@ def wrench_from_ft_state(reaction, motor_force_n: float, probe_com_m: np.ndarray
     """
     reaction = np.asarray(reaction, dtype=float)
     j_force = np.array([reaction[0], reaction[1], motor_force_n])
-    j_torque = reaction[3:] + np.cross(probe_com_m, j_force)  # about the COM -> about the sensor
-    return Wrench(force_n=j_force + weight_n, torque_nm=j_torque + np.cross(probe_com_m, weight_n))
+    j_torque = reaction[3:] + _cross(probe_com_m, j_force)  # about the COM -> about the sensor
+    return Wrench(force_n=j_force + weight_n, torque_nm=j_torque + _cross(probe_com_m, weight_n))
 
 
 def contact_wrench(client, probe: int, link: int, sensor_pos_m: np.ndarray, r_world: np.ndarray) -> tuple[Wrench, int]:
@@ -114,23 +123,27 @@ def contact_wrench(client, probe: int, link: int, sensor_pos_m: np.ndarray, r_wo
 
 def contact_wrench_from_points(pts, sensor_pos_m: np.ndarray, r_world: np.ndarray) -> tuple[Wrench, int]:
     """:func:`contact_wrench` from an already fetched ``getContactPoints`` result."""
-    f_world = np.zeros(3)
-    t_world = np.zeros(3)
-    for c in pts:
-        normal_on_b = np.asarray(c[7], dtype=float)  # points from B (tissue) towards A (probe)
-        dir1, dir2 = np.asarray(c[11], dtype=float), np.asarray(c[13], dtype=float)
-        # PyBullet flips the normal to the query's body order but not the friction directions and
-        # forces, which keep Bullet's internal body order: that order depends on the shapes (a
-        # box probe, a mesh tip, a URDF link's compound shape), not on creation order. Bullet
-        # builds (normal, dir1, dir2) right-handed in its own order, so the handedness of the
-        # reported triad tells whether the query swapped the bodies and so which body the
-        # friction forces act on; checked against the joint sensor for both probes, free and on
-        # the arms, in tests/sim/test_sensing.py and tests/sim/test_robot.py.
-        swapped = float(np.cross(dir1, dir2) @ normal_on_b) < 0.0
-        friction = c[10] * dir1 + c[12] * dir2
-        f_on_tissue = -c[9] * normal_on_b + (friction if swapped else -friction)
-        f_world += f_on_tissue
-        t_world += np.cross(np.asarray(c[5], dtype=float) - sensor_pos_m, f_on_tissue)
+    if len(pts) == 0:
+        return Wrench(force_n=np.zeros(3), torque_nm=np.zeros(3)), 0
+    # One array per field over the points, not a loop of 3-vector operations: a settled reading
+    # converts every step of its window.
+    position = np.array([c[5] for c in pts], dtype=float)
+    normal_on_b = np.array([c[7] for c in pts], dtype=float)  # points from B (tissue) towards A (probe)
+    dir1 = np.array([c[11] for c in pts], dtype=float)
+    dir2 = np.array([c[13] for c in pts], dtype=float)
+    normal_force, force1, force2 = (np.array([c[i] for c in pts], dtype=float)[:, None] for i in (9, 10, 12))
+    # PyBullet flips the normal to the query's body order but not the friction directions and
+    # forces, which keep Bullet's internal body order: that order depends on the shapes (a box
+    # probe, a mesh tip, a URDF link's compound shape), not on creation order. Bullet builds
+    # (normal, dir1, dir2) right-handed in its own order, so the handedness of the reported triad
+    # tells whether the query swapped the bodies and so which body the friction forces act on;
+    # checked against the joint sensor for both probes, free and on the arms, in
+    # tests/sim/test_sensing.py and tests/sim/test_robot.py.
+    swapped = np.einsum("ij,ij->i", _cross(dir1, dir2), normal_on_b)[:, None] < 0.0
+    friction = force1 * dir1 + force2 * dir2
+    f_on_tissue = -normal_force * normal_on_b + np.where(swapped, friction, -friction)
+    f_world = f_on_tissue.sum(axis=0)
+    t_world = _cross(position - sensor_pos_m, f_on_tissue).sum(axis=0)
     return Wrench(force_n=r_world.T @ f_world, torque_nm=r_world.T @ t_world), len(pts)
 
 

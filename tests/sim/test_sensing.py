@@ -186,3 +186,39 @@ def test_noise_model_statistics():
     samples = np.array([model.apply(w, rng).force_n for _ in range(4000)])
     np.testing.assert_allclose(samples.mean(axis=0), [0.2, 0.0, -0.1], atol=0.01)
     np.testing.assert_allclose(samples.std(axis=0), 0.1, rtol=0.05)
+
+
+def test_the_readings_cross_product_is_numpys_bit_for_bit():
+    from sim.sensing import _cross
+
+    rng = np.random.default_rng(0)
+    for shape in ((3,), (7, 3), (2, 5, 3)):
+        a, b = rng.normal(size=shape), rng.normal(size=shape) * 1e3
+        assert np.array_equal(_cross(a, b), np.cross(a, b))  # exact: readings stay what they were
+
+
+def test_contact_wrench_of_hand_made_points_and_of_none():
+    # Two points of a pybullet getContactPoints result (only the fields read): a normal force and
+    # a friction force each, at either side of the sensor, the probe frame turned about x.
+    from sim.frames import rot_x
+    from sim.sensing import contact_wrench_from_points
+
+    def point(position, normal_force, f1, dir1, f2, dir2):
+        row = [0] * 14
+        row[5], row[7], row[9], row[10], row[11], row[12], row[13] = position, (0.0, 0.0, 1.0), normal_force, f1, dir1, f2, dir2
+        return tuple(row)
+
+    # (dir1, dir2, normal) right-handed: the friction acts on the probe, the opposite on the
+    # tissue; left-handed (the third point), PyBullet swapped the bodies: it acts on the tissue.
+    pts = [point((0.01, 0.0, 0.0), 2.0, 0.5, (1.0, 0.0, 0.0), 0.0, (0.0, 1.0, 0.0)),
+           point((-0.01, 0.0, 0.0), 3.0, 0.0, (1.0, 0.0, 0.0), 0.2, (0.0, 1.0, 0.0)),
+           point((0.0, 0.01, 0.0), 1.0, 0.3, (1.0, 0.0, 0.0), 0.0, (0.0, -1.0, 0.0))]
+    r = rot_x(math.radians(30.0))
+    wrench, n = contact_wrench_from_points(pts, np.zeros(3), r)
+    on_tissue = [[-0.5, 0.0, -2.0], [0.0, -0.2, -3.0], [0.3, 0.0, -1.0]]
+    f_world = np.sum(on_tissue, axis=0)
+    t_world = sum(np.cross(p[5], f) for p, f in zip(pts, on_tissue))
+    assert n == 3
+    assert np.allclose(wrench.force_n, r.T @ f_world) and np.allclose(wrench.torque_nm, r.T @ t_world)
+    none, n = contact_wrench_from_points((), np.zeros(3), r)
+    assert n == 0 and not none.force_n.any() and not none.torque_nm.any()
