@@ -251,7 +251,7 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         if args.surface == "body" and args.body_collision != "patch":
             raise SceneError(f"--patch-radius-mm applies to --body-collision patch, not --body-collision {args.body_collision}")
     if args.ground_truth != "ray" and args.surface not in ("mesh", "body"):
-        raise SceneError(f"--ground-truth applies to --surface mesh or body, not --surface {args.surface} (a phantom's true normal is its plane's)")
+        raise SceneError(f"--ground-truth applies to --surface mesh or body, not --surface {args.surface} (a phantom's true normal is its plane's or, rough, its mean plane's)")
     if args.surface == "body":
         if args.mesh is not None:
             raise SceneError("--mesh applies to --surface mesh, not --surface body")

@@ -208,20 +208,38 @@ def footprint_normal(
 
 
 def vertical_footprint_normal(mesh: trimesh.Trimesh, point_m: np.ndarray, intersector=None) -> np.ndarray:
-    """The ``"footprint"`` ground truth: :func:`footprint_normal` of vertical rays over the linear
-    probe's 40 x 10 mm face (:data:`FOOTPRINT_HALF_M`, long side along x) centred on ``point_m``.
+    """The ``"footprint"`` ground truth: the mean normal under a vertical linear probe's face.
 
     On skin rougher than the face is wide (a scanned mesh's noise, a body's small triangles) the
-    one triangle under the point may lean far off the surface the face rests on, and this mean
-    is nearer it; on flat facets as wide as the face's short side the face lies flush on one
-    facet, the ray's (``tests/sim/test_scenes.py``, the README's "The default method").
+    one triangle under the point may lean far off the surface the face rests on, and this mean is
+    nearer it; on a convex surface of flat facets the face lies flush on one facet, the ray's
+    (``tests/sim/test_scenes.py``, the README's "The default method").
+
+    Args:
+        mesh: the surface, skin facing ``+z``.
+        point_m: ``(3,)`` the contact point on it, the footprint's centre.
+        intersector: a prebuilt trimesh ray intersector on ``mesh`` (reused on hot paths).
+
+    Returns:
+        ``(3,)`` unit :func:`footprint_normal` of 7 x 7 vertical rays over the linear probe's
+        40 x 10 mm face (:data:`FOOTPRINT_HALF_M`, the long side along x).
     """
     axes = (np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
     return footprint_normal(mesh, point_m, np.array([0.0, 0.0, -1.0]), FOOTPRINT_HALF_M, axes, intersector=intersector)
 
 
-def ground_truth_description(ground_truth: str, ray: np.ndarray, footprint: np.ndarray) -> dict:
-    """A scene's ``describe()`` fields for its two ground truths and the one in use."""
+def ground_truth_description(ground_truth: str, ray: np.ndarray, footprint: np.ndarray) -> dict[str, object]:
+    """A mesh or body scene's ``describe()`` fields for its ground truths.
+
+    Args:
+        ground_truth: the one the angular error is measured against, ``"ray"`` or ``"footprint"``.
+        ray: ``(3,)`` unit normal of the triangle under the contact point.
+        footprint: ``(3,)`` unit :func:`vertical_footprint_normal`.
+
+    Returns:
+        ``ground_truth``, ``ray_normal``, ``footprint_normal`` (rounded to 1e-8) and
+        ``ray_vs_footprint_deg``, the angle between them.
+    """
     cos = float(np.clip(np.dot(ray, footprint), -1.0, 1.0))
     return {
         "ground_truth": ground_truth,

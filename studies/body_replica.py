@@ -30,10 +30,11 @@ import numpy as np
 
 from rusopt_mobo import RusoptError, SearchSpace
 from sim.bodies import load_body
-from sim.body_scene import BodyScene, GROUND_TRUTHS
+from sim.body_scene import BodyScene
 from sim.cli import OneLineArgumentParser, nonnegative_float, positive_int, run_cli, seed_int
 from sim.control import ControlConfig
 from sim.errors import SimError
+from sim.ground_truth import GROUND_TRUTHS
 from sim.phenotypes import NAMED_BODIES
 from sim.probes import get_probe
 from sim.regions import REGIONS

@@ -148,7 +148,9 @@ def _print_record(record: dict, scene_name: str, args: Namespace) -> None:
     f = record["forces_at_best_n"]
     print(f"{record['method']} on {scene_name} ({args.probe} probe, {record['rotation']} in [{record['limits_deg'][0]:g}, {record['limits_deg'][1]:g}] deg)")
     print(f"  returned pose: in-plane {a['in_plane']:+.2f} deg, out-plane {a['out_plane']:+.2f} deg")
-    print(f"  angular error: {record['angular_error_deg']:.2f} deg after {record['evaluations']} readings ({record['failed_evaluations']} failed, stopped: {record['stopped']})")
+    truth = record["scene"].get("ground_truth", "ray")
+    against = "" if truth == "ray" else f" (against the {truth} normal)"
+    print(f"  angular error: {record['angular_error_deg']:.2f} deg{against} after {record['evaluations']} readings ({record['failed_evaluations']} failed, stopped: {record['stopped']})")
     if record["error_floor_deg"] > FLOOR_TOLERANCE_DEG:
         print(f"  the true normal is outside the searched space: no pose in it is closer than {record['error_floor_deg']:.2f} deg")
     lean = record["collision_normal_error_deg"]

@@ -144,5 +144,10 @@ def _print_tables(summary: dict, out: str) -> None:
     print(f"\n{r['total']} runs ({r['reused_from_store']} from the store, {r['ran']} run now, {r['failed']} failed) in {summary['wall_s']} s; outputs in {out}")
 
 
+def run(argv: list[str] | None = None) -> int:
+    """``main`` with every typed error mapped to one line on stderr and exit code 2."""
+    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError))
+
+
 if __name__ == "__main__":
-    sys.exit(run_cli(PROG, main, errors=(SimError, RusoptError, StudyError)))
+    sys.exit(run())

@@ -92,9 +92,9 @@ def _noisy_sphere(radius: float, noise_m: float, seed: int = 0) -> trimesh.Trime
 
 def test_which_ground_truth_the_collision_patch_is_nearer_depends_on_the_mesh():
     # Skin rougher than the face (0.4 mm of noise on 5.7 mm triangles): the face rests on the
-    # highest bumps, nearer the mean under it than the one triangle under the point. Facets as
-    # wide as the face's short side and wider (a 48-facet cylinder): it lies flush on one facet,
-    # the ray's (README, "The default method": the runs against either truth).
+    # highest bumps, nearer the mean under it than the one triangle under the point. On a convex
+    # surface of flat facets (a 48-facet cylinder) it lies flush on one facet, the ray's (README,
+    # "The default method": the runs against either truth).
     to_footprint, to_ray = [], []
     for seed in range(5):
         mesh = _noisy_sphere(0.15, 0.0004, seed)

@@ -214,11 +214,51 @@ def test_contact_wrench_of_hand_made_points_and_of_none():
            point((-0.01, 0.0, 0.0), 3.0, 0.0, (1.0, 0.0, 0.0), 0.2, (0.0, 1.0, 0.0)),
            point((0.0, 0.01, 0.0), 1.0, 0.3, (1.0, 0.0, 0.0), 0.0, (0.0, -1.0, 0.0))]
     r = rot_x(math.radians(30.0))
-    wrench, n = contact_wrench_from_points(pts, np.zeros(3), r)
+    sensor = np.array([0.002, -0.003, 0.05])
+    wrench, n = contact_wrench_from_points(pts, sensor, r)
     on_tissue = [[-0.5, 0.0, -2.0], [0.0, -0.2, -3.0], [0.3, 0.0, -1.0]]
     f_world = np.sum(on_tissue, axis=0)
-    t_world = sum(np.cross(p[5], f) for p, f in zip(pts, on_tissue))
+    t_world = sum(np.cross(np.subtract(p[5], sensor), f) for p, f in zip(pts, on_tissue))
     assert n == 3
     assert np.allclose(wrench.force_n, r.T @ f_world) and np.allclose(wrench.torque_nm, r.T @ t_world)
     none, n = contact_wrench_from_points((), np.zeros(3), r)
     assert n == 0 and not none.force_n.any() and not none.torque_nm.any()
+
+
+def test_contact_wrench_is_the_per_point_sum_bit_for_bit_on_real_contacts(monkeypatch):
+    # The per-point loop it replaced (np.cross on each point, sums in point order), on the contact
+    # points of real settled readings: the array form must not move a reading by one ulp.
+    from sim import sensing
+
+    def per_point(pts, sensor_pos_m, r_world):
+        f_world, t_world = np.zeros(3), np.zeros(3)
+        for c in pts:
+            normal, dir1, dir2 = (np.asarray(c[i], dtype=float) for i in (7, 11, 13))
+            swapped = float(np.cross(dir1, dir2) @ normal) < 0.0
+            friction = c[10] * dir1 + c[12] * dir2
+            f = -c[9] * normal + (friction if swapped else -friction)
+            f_world += f
+            t_world += np.cross(np.asarray(c[5], dtype=float) - sensor_pos_m, f)
+        return r_world.T @ f_world, r_world.T @ t_world
+
+    seen = []
+    real = sensing.contact_wrench_from_points
+
+    def recording(pts, sensor_pos_m, r_world):
+        seen.append((pts, np.array(sensor_pos_m), np.array(r_world)))
+        return real(pts, sensor_pos_m, r_world)
+
+    import sim.simulator
+
+    monkeypatch.setattr(sim.simulator, "contact_wrench_from_points", recording)
+    for scene in (TiltedPhantom(tilt_deg=(6.0, -4.0), tissue=TissueContact(friction=0.4)), RoughPhantom(seed=1)):
+        for probe in ("linear", "convex"):
+            sim_ = ProbeSimulator(scene, get_probe(probe))
+            sim_.measure(-9.0, 3.0)
+            sim_.measure(4.0, -7.0)
+    monkeypatch.undo()
+    assert sum(len(pts) > 1 for pts, _, _ in seen) > 0  # several contact points, not just one
+    for pts, sensor_pos, r in seen:
+        wrench, _ = real(pts, sensor_pos, r)
+        force, torque = per_point(pts, sensor_pos, r)
+        assert np.array_equal(wrench.force_n, force) and np.array_equal(wrench.torque_nm, torque)

@@ -142,28 +142,32 @@ BAD_INPUT = {
 SUBPROCESS_CASES = ("limits-reversed", "unknown-surface", "missing-mesh-file")
 
 
-def run_in_process(capsys, *args) -> subprocess.CompletedProcess:
-    """``studies.normalize.run(args)`` in this process, as a CompletedProcess."""
+def run_in_process(capfd, *args) -> subprocess.CompletedProcess:
+    """``studies.normalize.run(args)`` in this process, as a CompletedProcess.
+
+    ``capfd``, not ``capsys``: it also captures what C code (PyBullet) writes to the file
+    descriptors, which once leaked into ``--json`` output (``sim/engine.py``).
+    """
     from studies.normalize import run
 
     try:
         code = run([str(a) for a in args])
     except SystemExit as exc:
         code = exc.code
-    out = capsys.readouterr()
+    out = capfd.readouterr()
     return subprocess.CompletedProcess(args, code, out.out, out.err)
 
 
 @pytest.fixture
-def normalize(capsys):
+def normalize(capfd):
     """``python -m studies.normalize ARGS`` in this process, through the same entry point, as a
     CompletedProcess: what a test checks of one run needs no interpreter start and torch import."""
-    return lambda *args: run_in_process(capsys, *args)
+    return lambda *args: run_in_process(capfd, *args)
 
 
 @pytest.mark.parametrize("args, expected", BAD_INPUT.values(), ids=BAD_INPUT.keys())
-def test_bad_input_exits_2_with_one_line(capsys, args, expected):
-    message = one_line_error(run_in_process(capsys, *args))
+def test_bad_input_exits_2_with_one_line(capfd, args, expected):
+    message = one_line_error(run_in_process(capfd, *args))
     for text in expected:
         assert text in message, f"{text!r} not named in the error: {message!r}"
 
@@ -324,6 +328,7 @@ def test_footprint_ground_truth_is_what_the_error_is_measured_against(tmp_path, 
     args = ("--surface", "mesh", "--mesh", path, "--point", 0.12 * math.sin(t), 0.0, 0.12 * math.cos(t), "--budget", 4, "--json")
     ray = json_record(normalize(*args))
     foot = json_record(normalize(*args, "--ground-truth", "footprint"))
+
     def readings(record):
         return [(h["angles_deg"], h["force_n"]) for h in record["history"]]
 
@@ -333,6 +338,9 @@ def test_footprint_ground_truth_is_what_the_error_is_measured_against(tmp_path, 
     assert foot["scene"]["ray_vs_footprint_deg"] > 3.0
     assert foot["angular_error_deg"] == pytest.approx(angle_deg(foot["estimated_normal"], foot["true_normal"]), abs=1e-3)
     assert abs(foot["angular_error_deg"] - ray["angular_error_deg"]) > 0.1
+    summary = normalize(*args[:-1], "--ground-truth", "footprint").stdout
+    assert f"angular error: {foot['angular_error_deg']:.2f} deg (against the footprint normal) after 4 readings" in summary, summary
+    assert "against the" not in normalize(*args[:-1]).stdout
 
 
 def test_summary_without_json_is_human_readable_on_stdout():

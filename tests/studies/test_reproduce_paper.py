@@ -25,20 +25,16 @@ def _run(args, **kw) -> subprocess.CompletedProcess:
     return subprocess.run(PROG + args, capture_output=True, text=True, env=ENV, timeout=900, **kw)
 
 
-def _run_in_process(capsys, args) -> subprocess.CompletedProcess:
-    """The CLI in this process, through the ``run_cli`` its ``__main__`` calls, as a
+def _run_in_process(capfd, args) -> subprocess.CompletedProcess:
+    """The CLI in this process, through the ``run`` its ``__main__`` calls, as a
     CompletedProcess (a subprocess per bad flag would spend its time importing torch)."""
-    from rusopt_mobo import RusoptError
-    from sim.cli import run_cli
-    from sim.errors import SimError
-    from studies.errors import StudyError
-    from studies.reproduce_paper import PROG as NAME, main
+    from studies.reproduce_paper import run
 
     try:
-        code = run_cli(NAME, main, args, errors=(SimError, RusoptError, StudyError))
+        code = run(args)
     except SystemExit as exc:
         code = exc.code
-    out = capsys.readouterr()
+    out = capfd.readouterr()
     return subprocess.CompletedProcess(args, code, out.out, out.err)
 
 
@@ -61,8 +57,8 @@ BAD_FLAGS = {
 
 
 @pytest.mark.parametrize("args, needle", BAD_FLAGS.values(), ids=BAD_FLAGS.keys())
-def test_bad_flags(tmp_path, capsys, args, needle) -> None:
-    _one_line_exit_2(_run_in_process(capsys, args + ["--out", str(tmp_path / "o")]), needle)
+def test_bad_flags(tmp_path, capfd, args, needle) -> None:
+    _one_line_exit_2(_run_in_process(capfd, args + ["--out", str(tmp_path / "o")]), needle)
     assert not (tmp_path / "o" / "results.sqlite").exists()
 
 
@@ -72,17 +68,17 @@ def test_a_bad_flag_as_a_subprocess(tmp_path) -> None:
     _one_line_exit_2(_run(args + ["--out", str(tmp_path / "o")]), needle)
 
 
-def test_unwritable_out(tmp_path, capsys) -> None:
+def test_unwritable_out(tmp_path, capfd) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    _one_line_exit_2(_run_in_process(capsys, ["--out", str(blocker / "sub"), "--quick"]), "cannot be created")
+    _one_line_exit_2(_run_in_process(capfd, ["--out", str(blocker / "sub"), "--quick"]), "cannot be created")
 
 
-def test_store_of_another_protocol_version(tmp_path, capsys) -> None:
+def test_store_of_another_protocol_version(tmp_path, capfd) -> None:
     out = tmp_path / "o"
     out.mkdir()
     ResultStore(out / "results.sqlite", study="reproduce_paper", protocol_version=PROTOCOL_VERSION + "-old").close()
-    _one_line_exit_2(_run_in_process(capsys, ["--out", str(out), "--quick"]), "protocol version")
+    _one_line_exit_2(_run_in_process(capfd, ["--out", str(out), "--quick"]), "protocol version")
 
 
 @pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
