@@ -579,6 +579,35 @@ class MeshScene(_MeshSurface):
         """``(3,)`` outward unit normal the angular error is measured against (``ground_truth``)."""
         return (self._normal if self.ground_truth == "ray" else self._footprint_normal).copy()
 
+    def check_probe(self, probe: ProbeGeometry) -> None:
+        """The patch's reach check, and refuse a contact point where the probe's face would hang
+        over the mesh's edge (an open scan's border).
+
+        Over the edge the face meets the border's rim, not skin: on a wavy 300 mm sheet a run
+        with the linear face 10 mm over the edge ended 13.4 deg off, against 0.5 deg 30 mm further
+        in (README, "The default method"). Checked at the nominal pose: a vertical ray through
+        each point of the face (:meth:`~sim.probes.ProbeGeometry.face_samples`) must meet the
+        mesh.
+
+        Raises:
+            SceneError: naming the point, the probe and how many of its face's points have no
+                surface under them.
+        """
+        super().check_probe(probe)
+        samples = probe.face_samples()
+        top = float(self.mesh.bounds[1][2]) + 0.05
+        down = np.array([0.0, 0.0, -1.0])
+        missed = 0
+        for offset in samples @ self.nominal.T:
+            origin = np.array([self._contact[0] + offset[0], self._contact[1] + offset[1], top])
+            missed += len(ray_hits(self.ray_engine, origin, down)[0]) == 0
+        if missed:
+            raise SceneError(
+                f"contact point {np.round(self._contact, 4).tolist()} m: the {probe.name} probe's face would hang over the edge of "
+                f"{self.source!r} ({missed} of its {len(samples)} face points have no surface under them); "
+                "give a point farther inside the mesh"
+            )
+
     def describe(self) -> dict:
         d = super().describe()
         d["mesh"] = self.source

@@ -109,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
     default_tilt = (10.0 if space.rotation in ("in-plane", "both") else 0.0, 10.0 if space.rotation in ("out-plane", "both") else 0.0)
     scene = scene_from_args(args, default_tilt_deg=default_tilt)
     probe = probe_from_args(args)
+    scene.check_probe(probe)  # before the progress bar: a refusal is the one line on stderr
     method = get_method(args.method, dim=space.dim, rotation=space.rotation, lam=args.lam, epsilon=args.epsilon, xi=args.xi, probe=probe, recommend=args.recommend, acquisition=args.acquisition)
     try:
         with progress_bar(total=args.budget, desc=f"{method.name} on {scene.name}", disable=args.json) as bar:

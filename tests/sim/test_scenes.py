@@ -124,6 +124,27 @@ def test_footprint_ground_truth_on_a_plane_is_the_plane_and_a_bad_name_is_refuse
         MeshScene(mesh=plane, point_m=(0.0, 0.0, 0.0), ground_truth="smooth")
 
 
+def test_a_face_over_the_edge_of_an_open_mesh_is_refused_before_a_reading():
+    from sim.probes import get_probe
+    from sim.simulator import ProbeSimulator
+
+    sheet = trimesh.creation.box((0.3, 0.3, 0.01))
+    sheet.apply_translation((0.0, 0.0, -0.005))
+    sheet.update_faces(sheet.face_normals[:, 2] > 0.5)  # the top alone: an open scan's patch
+    sheet.remove_unreferenced_vertices()
+    linear, convex = get_probe("linear"), get_probe("convex")
+    near_edge = MeshScene(mesh=sheet, point_m=(0.14, 0.0, 0.0), source="sheet.stl")
+    # The linear face reaches 20 mm along x: 10 mm over; the convex tip's 10 mm stays on it.
+    with pytest.raises(SceneError, match=r"the linear probe's face would hang over the edge of 'sheet.stl' \(10 of its 45 face points"):
+        ProbeSimulator(near_edge, linear)
+    near_edge.check_probe(convex)
+    MeshScene(mesh=sheet, point_m=(0.125, 0.0, 0.0)).check_probe(linear)
+    # Along y the face is 10 mm wide: 3 mm from the edge is on it, 5 mm over is not.
+    MeshScene(mesh=sheet, point_m=(0.0, 0.145, 0.0)).check_probe(linear)
+    with pytest.raises(SceneError, match="hang over the edge"):
+        MeshScene(mesh=sheet, point_m=(0.0, 0.149, 0.0)).check_probe(linear)
+
+
 def test_mesh_scene_rejects_a_point_off_the_mesh():
     sphere = trimesh.creation.icosphere(radius=0.1)
     with pytest.raises(SceneError, match="from the mesh"):

@@ -198,6 +198,18 @@ def test_contact_point_off_the_mesh_exits_2_with_one_line(sphere_stl, normalize)
     assert "mesh" in message, message
 
 
+def test_a_face_over_the_meshs_edge_exits_2_with_one_line(tmp_path, normalize):
+    sheet = trimesh.creation.box((0.2, 0.2, 0.01))
+    sheet.update_faces(sheet.face_normals[:, 2] > 0.5)
+    sheet.remove_unreferenced_vertices()
+    path = tmp_path / "scan.stl"
+    sheet.export(path)
+    args = ("--surface", "mesh", "--mesh", path, "--point", 0.09, 0.0, 0.005, "--budget", 3)
+    message = one_line_error(normalize(*args))
+    assert "the linear probe's face would hang over the edge" in message and str(path) in message, message
+    assert json_record(normalize(*args, "--probe", "convex", "--json"))["evaluations"] == 3
+
+
 def test_contact_point_on_the_meshs_underside_exits_2_with_one_line(sphere_stl, normalize):
     bottom = SPHERE_CENTRE[2] - SPHERE_RADIUS
     message = one_line_error(normalize("--surface", "mesh", "--mesh", sphere_stl, "--point", "0", "0", str(bottom), "--budget", "3"))
