@@ -595,12 +595,12 @@ class MeshScene(_MeshSurface):
         """
         super().check_probe(probe)
         samples = probe.face_samples()
-        top = float(self.mesh.bounds[1][2]) + 0.05
+        origins = self._contact + samples @ self.nominal.T
+        origins[:, 2] = float(self.mesh.bounds[1][2]) + 0.05
         down = np.array([0.0, 0.0, -1.0])
-        missed = 0
-        for offset in samples @ self.nominal.T:
-            origin = np.array([self._contact[0] + offset[0], self._contact[1] + offset[1], top])
-            missed += len(ray_hits(self.ray_engine, origin, down)[0]) == 0
+        # One batch; only its misses are retried one by one, nudged (a ray along an edge).
+        hit = self.ray_engine.intersects_any(origins, np.tile(down, (len(origins), 1)))
+        missed = sum(len(ray_hits(self.ray_engine, o, down)[0]) == 0 for o in origins[~hit])
         if missed:
             raise SceneError(
                 f"contact point {np.round(self._contact, 4).tolist()} m: the {probe.name} probe's face would hang over the edge of "

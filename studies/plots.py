@@ -49,8 +49,8 @@ def plot_bo_run(
     acqf = None
     if acquisition is not None and result.model is not None:
         name, options = acquisition
-        # Seeded, as the loop builds it: a build may draw (an unseeded sampler's seed, qMES's max
-        # values), and the figure must not depend on the caller's generator.
+        # Under a fixed seed, as the loop builds each of its own: a build may draw (an unseeded
+        # sampler's seed, qMES's max values), and the figure must not depend on the caller's generator.
         with torch.random.fork_rng():
             torch.manual_seed(0)
             acqf = build_acquisition(name, result.model, result.train_X, result.train_Y, result.space.bounds_deg, **options)

@@ -58,7 +58,7 @@ def _polygonal_cylinder(radius: float, sections: int) -> trimesh.Trimesh:
     return cyl
 
 
-def test_footprint_ground_truth_is_the_smooth_normal_under_facets_coarser_than_the_face():
+def test_footprint_ground_truth_is_the_smooth_normal_under_facets_narrower_than_the_face():
     # 48 facets of 7.5 deg, 15.7 mm wide: the 40 mm face spans more than two of them. The ray
     # truth is the one facet under the point (up to half a facet's angle off the round cylinder);
     # the footprint's mean is the round cylinder's normal there.
