@@ -15,7 +15,7 @@ import numpy as np
 
 from imaging.anatomy import Anatomy
 from imaging.errors import AnatomyError
-from sim.ground_truth import ray_intersector
+from sim.rays import ray_intersector
 
 #: How far behind its element each line's ray starts, metres.
 START_BACK_M = 0.03

@@ -105,7 +105,7 @@ class Body:
     @functools.cached_property
     def ray_engine(self):
         """A trimesh ray intersector on :attr:`mesh`, built once (Embree takes a second on it)."""
-        from sim.ground_truth import ray_intersector
+        from sim.rays import ray_intersector
 
         return ray_intersector(self.mesh)
 

@@ -16,24 +16,13 @@ import numpy as np
 import trimesh
 
 from sim.errors import SceneError
+from sim.rays import ray_intersector
 
 #: Ground truths a mesh or body scene can measure the angular error against: ``"ray"`` (the
 #: paper's, the triangle under the contact point) or ``"footprint"`` (:func:`vertical_footprint_normal`).
 GROUND_TRUTHS = ("ray", "footprint")
 #: Linear probe footprint half sizes for the footprint ground truth (along, across), metres.
 FOOTPRINT_HALF_M = (0.020, 0.005)
-
-
-def ray_intersector(mesh: trimesh.Trimesh):
-    """trimesh's fastest available ray engine for ``mesh`` (Embree via embreex if importable)."""
-    try:
-        from trimesh.ray.ray_pyembree import RayMeshIntersector  # needs embreex
-
-        return RayMeshIntersector(mesh)
-    except Exception:  # embreex missing or failing to load: fall back to the pure-numpy engine
-        from trimesh.ray.ray_triangle import RayMeshIntersector
-
-        return RayMeshIntersector(mesh)
 
 
 def ray_cast_surface(

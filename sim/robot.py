@@ -57,7 +57,7 @@ from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingErro
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
-from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, travel_error, wrench_from_ft_state
+from sim.sensing import NoiseModel, Reading, mean_contact_wrench, mean_ft_wrench, travel_error
 from sim.simulator import APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG, X_CARRIAGE_MASS_KG
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
@@ -392,10 +392,10 @@ class ArmSimulator(ClientOwner):
                     settled = True
                     break
         com = np.zeros(3)  # the probe link's inertial frame is its sensor frame
-        true = Wrench.mean([wrench_from_ft_state(row[:6], row[6], com, weight) for row in raw_ft])
+        true = mean_ft_wrench(raw_ft, com, weight)
         pos, orn = c.getLinkState(rig, self.sensor_joint, computeForwardKinematics=True)[4:6]
         r_actual = np.asarray(c.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        contact = Wrench.mean([contact_wrench_from_points(pts, np.asarray(pos), r_actual)[0] for pts in raw_contacts])
+        contact = mean_contact_wrench(raw_contacts, np.asarray(pos), r_actual)
         last = raw_contacts[steps % w]
         penetration = max((-p[8] for p in last), default=0.0)
         if not (true.is_finite() and contact.is_finite()):

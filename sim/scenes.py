@@ -20,7 +20,8 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
-from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, ray_hits, ray_intersector, topmost_hit, vertical_footprint_normal
+from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, ray_hits, topmost_hit, vertical_footprint_normal
+from sim.rays import ray_intersector
 from sim.tissue import TissueContact
 
 if TYPE_CHECKING:

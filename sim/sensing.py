@@ -104,6 +104,25 @@ def wrench_from_ft_state(reaction, motor_force_n: float, probe_com_m: np.ndarray
     return Wrench(force_n=j_force + weight_n, torque_nm=j_torque + _cross(probe_com_m, weight_n))
 
 
+def mean_ft_wrench(raw_ft: np.ndarray, probe_com_m: np.ndarray, weight_n: np.ndarray) -> Wrench:
+    """:meth:`Wrench.mean` of :func:`wrench_from_ft_state` over a window of raw sensor states.
+
+    The same products and sums as the per-state form, on ``(w, 3)`` arrays, so bit for bit its
+    mean (a settled reading converts its whole window; tests/sim/test_sensing.py).
+
+    Args:
+        raw_ft: ``(w, 7)`` raw states: the 6 joint reaction components, then the lock motor's
+            axial force.
+        probe_com_m: ``(3,)`` probe centre of mass in the probe frame.
+        weight_n: ``(3,)`` the probe's weight in the probe frame.
+    """
+    raw_ft = np.asarray(raw_ft, dtype=float)
+    j_force = np.stack([raw_ft[:, 0], raw_ft[:, 1], raw_ft[:, 6]], axis=-1)
+    j_torque = raw_ft[:, 3:6] + _cross(probe_com_m, j_force)
+    force, torque = j_force + weight_n, j_torque + _cross(probe_com_m, weight_n)
+    return Wrench(force_n=np.mean(force, axis=0), torque_nm=np.mean(torque, axis=0))
+
+
 def contact_wrench(client, probe: int, link: int, sensor_pos_m: np.ndarray, r_world: np.ndarray) -> tuple[Wrench, int]:
     """Sum of the contact forces between probe and surface, as the wrench on the tissue.
 
@@ -125,6 +144,43 @@ def contact_wrench_from_points(pts, sensor_pos_m: np.ndarray, r_world: np.ndarra
     """:func:`contact_wrench` from an already fetched ``getContactPoints`` result."""
     if len(pts) == 0:
         return Wrench(force_n=np.zeros(3), torque_nm=np.zeros(3)), 0
+    position, f_on_tissue = _forces_on_tissue(pts)
+    f_world = f_on_tissue.sum(axis=0)
+    t_world = _cross(position - sensor_pos_m, f_on_tissue).sum(axis=0)
+    return Wrench(force_n=r_world.T @ f_world, torque_nm=r_world.T @ t_world), len(pts)
+
+
+def mean_contact_wrench(samples, sensor_pos_m: np.ndarray, r_world: np.ndarray) -> Wrench:
+    """:meth:`Wrench.mean` of :func:`contact_wrench_from_points` over a window of samples.
+
+    All the window's points go through one set of array operations; each sample's sums keep
+    point order and each is turned into the probe frame by the same matrix-vector product, so
+    the result is bit for bit the per-sample form's mean (tests/sim/test_sensing.py). A sample
+    without contact points counts as a zero wrench, as there.
+
+    Args:
+        samples: ``getContactPoints`` results, one per step of the window.
+        sensor_pos_m: ``(3,)`` sensor origin in the world (the moments are about it).
+        r_world: ``3 x 3`` probe orientation (columns: probe axes in the world).
+    """
+    forces, torques = np.zeros((len(samples), 3)), np.zeros((len(samples), 3))
+    points = [c for pts in samples for c in pts]
+    if points:
+        position, f_on_tissue = _forces_on_tissue(points)
+        moment = _cross(position - sensor_pos_m, f_on_tissue)
+        r_t, end = r_world.T, 0
+        for k, pts in enumerate(samples):
+            start, end = end, end + len(pts)
+            if start < end:
+                # A sample's rows summed as one (n, 3) array, as the per-sample form does: a
+                # segmented sum (np.add.reduceat) adds in another order and moves the last bit.
+                forces[k] = r_t @ f_on_tissue[start:end].sum(axis=0)
+                torques[k] = r_t @ moment[start:end].sum(axis=0)
+    return Wrench(force_n=np.mean(forces, axis=0), torque_nm=np.mean(torques, axis=0))
+
+
+def _forces_on_tissue(pts) -> tuple[np.ndarray, np.ndarray]:
+    """``(n, 3)`` positions and forces on the tissue of ``getContactPoints`` rows (world)."""
     # One array per field over the points, not a loop of 3-vector operations: a settled reading
     # converts every step of its window.
     position = np.array([c[5] for c in pts], dtype=float)
@@ -141,10 +197,7 @@ def contact_wrench_from_points(pts, sensor_pos_m: np.ndarray, r_world: np.ndarra
     # tests/sim/test_sensing.py and tests/sim/test_robot.py.
     swapped = np.einsum("ij,ij->i", _cross(dir1, dir2), normal_on_b)[:, None] < 0.0
     friction = force1 * dir1 + force2 * dir2
-    f_on_tissue = -normal_force * normal_on_b + np.where(swapped, friction, -friction)
-    f_world = f_on_tissue.sum(axis=0)
-    t_world = _cross(position - sensor_pos_m, f_on_tissue).sum(axis=0)
-    return Wrench(force_n=r_world.T @ f_world, torque_nm=r_world.T @ t_world), len(pts)
+    return position, -normal_force * normal_on_b + np.where(swapped, friction, -friction)
 
 
 def travel_error(pts, control: ControlConfig, where: str) -> MeasurementError:

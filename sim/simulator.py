@@ -26,7 +26,7 @@ from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
-from sim.sensing import NoiseModel, Reading, Wrench, contact_wrench_from_points, ft_sensor_wrench, travel_error, wrench_from_ft_state
+from sim.sensing import NoiseModel, Reading, Wrench, ft_sensor_wrench, mean_contact_wrench, mean_ft_wrench, travel_error
 
 WRIST_MASS_KG = 0.3
 CARRIAGE_MASS_KG = 0.3  # the tangential position loop's moving mass (besides the wrist and probe)
@@ -123,12 +123,16 @@ class ProbeSimulator(ClientOwner):
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the carriage's (q, dq) per axis, reset above
         joints = (*_LATERAL, _PRISMATIC, _SENSOR)
+        # The client's calls looked up once: each attribute of a BulletClient is a new partial.
+        set_axial, set_lateral, step, joint_states, contact_points = (
+            c.setJointMotorControl2, c.setJointMotorControlArray, c.stepSimulation, c.getJointStates, c.getContactPoints
+        )
         for steps in range(1, cfg.max_steps + 1):
-            c.setJointMotorControl2(rig, _PRISMATIC, pybullet.TORQUE_CONTROL, force=f_ff - cfg.damping_n_s_per_m * v)
-            c.setJointMotorControlArray(rig, _LATERAL, pybullet.TORQUE_CONTROL, forces=[-k_lat * q - c_lat * dq for q, dq in lateral])
-            c.stepSimulation()
+            set_axial(rig, _PRISMATIC, pybullet.TORQUE_CONTROL, force=f_ff - cfg.damping_n_s_per_m * v)
+            set_lateral(rig, _LATERAL, pybullet.TORQUE_CONTROL, forces=[-k_lat * q - c_lat * dq for q, dq in lateral])
+            step()
             # One state query a step: the carriage, the axial joint and the sensor.
-            x_state, y_state, (qpos, v, *_), (_, _, reaction, motor) = c.getJointStates(rig, joints)
+            x_state, y_state, (qpos, v, *_), (_, _, reaction, motor) = joint_states(rig, joints)
             if not math.isfinite(qpos):
                 raise NonFiniteReadingError(f"the engine returned a non-finite probe state at angles ({in_plane_deg}, {out_plane_deg}) deg")
             if qpos > cfg.max_travel_m:
@@ -139,21 +143,19 @@ class ProbeSimulator(ClientOwner):
             lateral_qs[k] = lateral[0][0], lateral[1][0]  # the state the step's loop force was computed from
             lateral = [x_state[:2], y_state[:2]]
             raw_ft[k, :6], raw_ft[k, 6] = reaction, motor
-            raw_contacts[k] = c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR)
+            raw_contacts[k] = contact_points(bodyA=rig, linkIndexA=_SENSOR)
             if steps >= w:
                 fz = raw_ft[:, 6].mean() + weight[2]
                 # The probe's inertia is in the sensor's reading: the carriage must be at rest too.
                 if cfg.settled(qs, lateral_qs, fz):
                     settled = True
                     break
-        ft_samples = [wrench_from_ft_state(row[:6], row[6], self._probe_com, weight) for row in raw_ft]
         qmean = float(qs.mean()) if steps >= w else float(qpos)
         lateral_mean = lateral_qs.mean(axis=0) if steps >= w else np.array([q for q, _ in lateral])
         sensor_pos = base + r @ np.array([lateral_mean[0], lateral_mean[1], qmean])
-        ct_samples = [contact_wrench_from_points(pts, sensor_pos, r) for pts in raw_contacts]
         n_points = len(raw_contacts[steps % w])
-        true = Wrench.mean(ft_samples)
-        contact = Wrench.mean([wr for wr, _ in ct_samples])
+        true = mean_ft_wrench(raw_ft, self._probe_com, weight)
+        contact = mean_contact_wrench(raw_contacts, sensor_pos, r)
         penetration = max((-p[8] for p in raw_contacts[steps % w]), default=0.0)
         if not (true.is_finite() and contact.is_finite()):
             raise NonFiniteReadingError(f"non-finite wrench at angles ({in_plane_deg}, {out_plane_deg}) deg")

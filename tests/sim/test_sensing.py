@@ -225,40 +225,75 @@ def test_contact_wrench_of_hand_made_points_and_of_none():
     assert n == 0 and not none.force_n.any() and not none.torque_nm.any()
 
 
-def test_contact_wrench_is_the_per_point_sum_bit_for_bit_on_real_contacts(monkeypatch):
-    # The per-point loop it replaced (np.cross on each point, sums in point order), on the contact
-    # points of real settled readings: the array form must not move a reading by one ulp.
+def _per_point(pts, sensor_pos_m, r_world):
+    # The per-point loop the array form replaced (np.cross on each point, sums in point order).
+    f_world, t_world = np.zeros(3), np.zeros(3)
+    for c in pts:
+        normal, dir1, dir2 = (np.asarray(c[i], dtype=float) for i in (7, 11, 13))
+        swapped = float(np.cross(dir1, dir2) @ normal) < 0.0
+        friction = c[10] * dir1 + c[12] * dir2
+        f = -c[9] * normal + (friction if swapped else -friction)
+        f_world += f
+        t_world += np.cross(np.asarray(c[5], dtype=float) - sensor_pos_m, f)
+    return r_world.T @ f_world, r_world.T @ t_world
+
+
+@pytest.fixture(scope="module")
+def real_windows():
+    """The raw settle windows of real readings: (contact samples, sensor position, rotation) and
+    (raw F/T states, probe COM, weight), on a tilted phantom with friction and the rough one."""
+    import sim.simulator
     from sim import sensing
 
-    def per_point(pts, sensor_pos_m, r_world):
-        f_world, t_world = np.zeros(3), np.zeros(3)
-        for c in pts:
-            normal, dir1, dir2 = (np.asarray(c[i], dtype=float) for i in (7, 11, 13))
-            swapped = float(np.cross(dir1, dir2) @ normal) < 0.0
-            friction = c[10] * dir1 + c[12] * dir2
-            f = -c[9] * normal + (friction if swapped else -friction)
-            f_world += f
-            t_world += np.cross(np.asarray(c[5], dtype=float) - sensor_pos_m, f)
-        return r_world.T @ f_world, r_world.T @ t_world
+    contacts, fts = [], []
+    mean_contact, mean_ft = sensing.mean_contact_wrench, sensing.mean_ft_wrench
 
-    seen = []
-    real = sensing.contact_wrench_from_points
+    def record_contacts(samples, sensor_pos_m, r_world):
+        contacts.append((list(samples), np.array(sensor_pos_m), np.array(r_world)))
+        return mean_contact(samples, sensor_pos_m, r_world)
 
-    def recording(pts, sensor_pos_m, r_world):
-        seen.append((pts, np.array(sensor_pos_m), np.array(r_world)))
-        return real(pts, sensor_pos_m, r_world)
+    def record_ft(raw_ft, com, weight):
+        fts.append((np.array(raw_ft), np.array(com), np.array(weight)))
+        return mean_ft(raw_ft, com, weight)
 
-    import sim.simulator
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sim.simulator, "mean_contact_wrench", record_contacts)
+        mp.setattr(sim.simulator, "mean_ft_wrench", record_ft)
+        for scene in (TiltedPhantom(tilt_deg=(6.0, -4.0), tissue=TissueContact(friction=0.4)), RoughPhantom(seed=1)):
+            for probe in ("linear", "convex"):
+                with ProbeSimulator(scene, get_probe(probe)) as sim_:
+                    sim_.measure(-9.0, 3.0)
+                    sim_.measure(4.0, -7.0)
+    return contacts, fts
 
-    monkeypatch.setattr(sim.simulator, "contact_wrench_from_points", recording)
-    for scene in (TiltedPhantom(tilt_deg=(6.0, -4.0), tissue=TissueContact(friction=0.4)), RoughPhantom(seed=1)):
-        for probe in ("linear", "convex"):
-            sim_ = ProbeSimulator(scene, get_probe(probe))
-            sim_.measure(-9.0, 3.0)
-            sim_.measure(4.0, -7.0)
-    monkeypatch.undo()
-    assert sum(len(pts) > 1 for pts, _, _ in seen) > 0  # several contact points, not just one
-    for pts, sensor_pos, r in seen:
-        wrench, _ = real(pts, sensor_pos, r)
-        force, torque = per_point(pts, sensor_pos, r)
+
+def test_contact_wrench_is_the_per_point_sum_bit_for_bit_on_real_contacts(real_windows):
+    # The array form must not move a reading by one ulp.
+    from sim.sensing import contact_wrench_from_points
+
+    contacts, _ = real_windows
+    samples = [(pts, pos, r) for window, pos, r in contacts for pts in window]
+    assert sum(len(pts) > 1 for pts, _, _ in samples) > 0  # several contact points, not just one
+    for pts, sensor_pos, r in samples:
+        wrench, _ = contact_wrench_from_points(pts, sensor_pos, r)
+        force, torque = _per_point(pts, sensor_pos, r)
         assert np.array_equal(wrench.force_n, force) and np.array_equal(wrench.torque_nm, torque)
+
+
+def test_window_wrenches_are_the_per_sample_means_bit_for_bit(real_windows):
+    # A reading converts its settle window in one pass; it must be the mean of the per-sample
+    # conversions exactly, on both read-outs, including a window with samples out of contact.
+    from sim.sensing import Wrench, contact_wrench_from_points, mean_contact_wrench, mean_ft_wrench, wrench_from_ft_state
+
+    contacts, fts = real_windows
+    assert len(contacts) == len(fts) == 8
+    gappy = (contacts[0][0][:3] + [()] + contacts[0][0][3:5] + [()] * 2, *contacts[0][1:])
+    for window, pos, r in [*contacts, gappy, ([()] * 4, contacts[0][1], contacts[0][2])]:
+        want = Wrench.mean([contact_wrench_from_points(pts, pos, r)[0] for pts in window])
+        got = mean_contact_wrench(window, pos, r)
+        assert np.array_equal(got.force_n, want.force_n) and np.array_equal(got.torque_nm, want.torque_nm)
+    for raw, com, weight in fts:
+        assert np.ptp(raw[:, 6]) > 0  # the window's states differ
+        want = Wrench.mean([wrench_from_ft_state(row[:6], row[6], com, weight) for row in raw])
+        got = mean_ft_wrench(raw, com, weight)
+        assert np.array_equal(got.force_n, want.force_n) and np.array_equal(got.torque_nm, want.torque_nm)
