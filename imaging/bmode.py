@@ -52,6 +52,16 @@ from imaging.tissues import get_tissue
 from imaging.transducer import Transducer
 
 
+def envelope(iq: np.ndarray) -> np.ndarray:
+    """The magnitude of ``(..., 2)`` float32 I/Q samples, the same whatever their address.
+
+    Not ``cv2.magnitude``: its SIMD path depends on where the arrays lie in memory, so the same
+    image came out one ulp apart from run to run. Products, a sum and a square root are each
+    correctly rounded, so every SIMD path gives the same bits.
+    """
+    re, im = iq[..., 0], iq[..., 1]
+    return np.sqrt(re * re + im * im)
+
 @dataclass(frozen=True)
 class BModeSettings:
     """Parameters of the image formation (model parameters, not measured).
@@ -233,7 +243,7 @@ class BModeRenderer:
         iq = cv2.GaussianBlur(iq, (0, 0), sigmaX=max(self._sigma_px[1], 1e-3), sigmaY=max(self._sigma_px[0], 1e-3))
         # The blur lowers the speckle's amplitude by sqrt(4 pi sx sy); undo that, so tissue speckle has unit RMS.
         iq *= np.float32(math.sqrt(4 * math.pi * max(self._sigma_px[0], 0.5) * max(self._sigma_px[1], 0.5)))
-        env = cv2.magnitude(np.ascontiguousarray(iq[..., 0]), np.ascontiguousarray(iq[..., 1]))
+        env = envelope(iq)
         env *= np.exp(2.0 * self._tgc_alpha * self._depths).astype(np.float32)[:, None]
         # Log compression: 20 log10(env) mapped from [ref - DR, ref] dB to [0, 1].
         logenv = cv2.log(np.maximum(env, np.float32(1e-12)))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from imaging.bmode import BModeRenderer
+from imaging.bmode import BModeRenderer, envelope
 from imaging.pose import ProbePose
 from imaging.transducer import transducer_for
 from sim.probes import LINEAR
@@ -22,6 +22,29 @@ def _render(scene=None, angles=(0.0, 0.0), seed=0, indentation=1e-3):
 def _rows(depth_lo_m, depth_hi_m, n=256, depth=0.06):
     z = (np.arange(n) + 0.5) * depth / n
     return (z >= depth_lo_m) & (z < depth_hi_m)
+
+
+def _at_offset(a: np.ndarray, offset: int) -> np.ndarray:
+    # A copy of ``a`` starting ``offset`` floats past a 64-byte boundary: each offset in 0-15
+    # is another alignment for a SIMD loop.
+    buf = np.empty(a.size + 32, dtype=a.dtype)
+    start = (-buf.ctypes.data // a.itemsize) % 16 + offset
+    out = buf[start : start + a.size].reshape(a.shape)
+    out[:] = a
+    return out
+
+
+def test_the_envelope_does_not_depend_on_where_the_samples_lie_in_memory():
+    # The same I/Q samples at 16 alignments give the same bits. cv2.magnitude did not: on 200
+    # such short lines it differed between alignments on most of them, and the same render came
+    # out one ulp apart from run to run.
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        iq = rng.normal(size=(64, 2)).astype(np.float32)
+        first = envelope(_at_offset(iq, 0))
+        for offset in range(1, 16):
+            assert np.array_equal(envelope(_at_offset(iq, offset)), first)
+        assert np.allclose(first, np.hypot(iq[:, 0].astype(float), iq[:, 1].astype(float)), rtol=3e-7, atol=0)
 
 
 def test_same_seed_same_image_other_seed_other_speckle():
