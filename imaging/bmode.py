@@ -53,14 +53,21 @@ from imaging.transducer import Transducer
 
 
 def envelope(iq: np.ndarray) -> np.ndarray:
-    """The magnitude of ``(..., 2)`` float32 I/Q samples, the same whatever their address.
+    """The magnitude of I/Q samples, the same bits wherever they lie in memory.
 
     Not ``cv2.magnitude``: its SIMD path depends on where the arrays lie in memory, so the same
     image came out one ulp apart from run to run. Products, a sum and a square root are each
     correctly rounded, so every SIMD path gives the same bits.
+
+    Args:
+        iq: ``(..., 2)`` float32 samples, in-phase then quadrature on the last axis.
+
+    Returns:
+        ``(...)`` float32 envelope ``sqrt(I^2 + Q^2)``.
     """
     re, im = iq[..., 0], iq[..., 1]
     return np.sqrt(re * re + im * im)
+
 
 @dataclass(frozen=True)
 class BModeSettings:

@@ -10,41 +10,69 @@ so every hit, and every reading, is bit for bit what the stock engine gives (tes
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+from typing import Any
+
 import numpy as np
+import rtree
 import trimesh
 from trimesh.ray import ray_triangle
 
 
-def ray_intersector(mesh: trimesh.Trimesh):
-    """trimesh's fastest available ray engine for ``mesh``: Embree (via embreex) if importable,
-    else :class:`BulkRayIntersector`."""
+def ray_intersector(mesh: trimesh.Trimesh) -> Any:
+    """trimesh's fastest available ray engine for ``mesh``.
+
+    Returns:
+        Embree's (``trimesh.ray.ray_pyembree``, via embreex) if importable; else a
+        :class:`BulkRayIntersector`, or trimesh's stock numpy engine when the libspatialindex
+        that rtree is bound to lacks the bulk query. All answer ``intersects_id``,
+        ``intersects_location`` and ``intersects_first`` alike.
+    """
     try:
         from trimesh.ray.ray_pyembree import RayMeshIntersector  # needs embreex
 
         return RayMeshIntersector(mesh)
     except Exception:  # embreex missing or failing to load: fall back to the numpy engine
+        pass
+    # rtree binds the bulk query only if its libspatialindex has it (a system library can be
+    # older than the one in rtree's wheel).
+    if hasattr(rtree.core.rt, "Index_Intersects_id_v"):
         return BulkRayIntersector(mesh)
+    return ray_triangle.RayMeshIntersector(mesh)
 
 
 class _BulkCandidates:
-    """An r-tree stand-in for :func:`trimesh.ray.ray_triangle.ray_triangle_id`, which asks it for
-    ``bounds`` and then for each ray's box by ``intersection``: the boxes of one call's rays are
-    queried in bulk up front and served by value; any other box goes to the real tree."""
+    """An r-tree stand-in for :func:`trimesh.ray.ray_triangle.ray_triangle_id`.
 
-    def __init__(self, tree, ray_origins: np.ndarray, ray_directions: np.ndarray) -> None:
+    That function asks its tree for ``bounds`` and then for each ray's box by ``intersection``:
+    the boxes of one call's rays are queried in bulk up front and served by value; any other box
+    (a trimesh that builds them otherwise, a non-finite ray) goes to the real tree.
+
+    Args:
+        tree: the mesh's r-tree of triangle bounds (``mesh.triangles_tree``).
+        ray_origins: ``(n, 3)`` float64 ray origins.
+        ray_directions: ``(n, 3)`` float64 ray directions.
+    """
+
+    def __init__(self, tree: rtree.index.Index, ray_origins: np.ndarray, ray_directions: np.ndarray) -> None:
         self._tree = tree
         self.bounds = tree.bounds
-        #: Boxes asked for that were not queried up front (a trimesh that builds them otherwise).
+        #: Boxes asked for that were not queried up front.
         self.misses = 0
         self._by_box: dict[bytes, np.ndarray] = {}
         if len(ray_origins) == 0:
             return
         boxes = ray_triangle.ray_bounds(ray_origins=ray_origins, ray_directions=ray_directions, bounds=tree.bounds)
+        if not np.isfinite(boxes).all():
+            # The bulk query takes a NaN box silently; the tree refuses it, as the stock engine does.
+            return
         ids, counts = tree.intersection_v(boxes[:, :3], boxes[:, 3:])
-        ends = np.cumsum(counts.astype(np.int64))
-        self._by_box = {box.tobytes(): ids[end - n : end] for box, n, end in zip(boxes, counts.astype(np.int64), ends)}
+        counts = counts.astype(np.int64)
+        ends = np.cumsum(counts)
+        self._by_box = {box.tobytes(): ids[end - n : end] for box, n, end in zip(boxes, counts, ends)}
 
-    def intersection(self, bounds):
+    def intersection(self, bounds: np.ndarray) -> Iterable[int]:
+        """Ids of the triangles whose bounds meet the box ``bounds`` (minima, then maxima)."""
         ids = self._by_box.get(np.asarray(bounds, dtype=np.float64).tobytes())
         if ids is None:
             self.misses += 1
@@ -58,8 +86,16 @@ class BulkRayIntersector(ray_triangle.RayMeshIntersector):
     #: The broad phase of the last call (its ``misses`` tell whether the bulk query served it).
     last_candidates: _BulkCandidates | None = None
 
-    def intersects_id(self, ray_origins, ray_directions, return_locations=False, multiple_hits=True, **kwargs):
-        """As :meth:`trimesh.ray.ray_triangle.RayMeshIntersector.intersects_id`."""
+    def intersects_id(
+        self,
+        ray_origins: np.ndarray,
+        ray_directions: np.ndarray,
+        return_locations: bool = False,
+        multiple_hits: bool = True,
+        **kwargs,
+    ) -> tuple[np.ndarray, ...]:
+        """As :meth:`trimesh.ray.ray_triangle.RayMeshIntersector.intersects_id`: triangle and ray
+        indices of the hits, and their locations if ``return_locations``."""
         ray_origins = np.asanyarray(ray_origins, dtype=np.float64)
         ray_directions = np.asanyarray(ray_directions, dtype=np.float64)
         candidates = _BulkCandidates(self.mesh.triangles_tree, ray_origins, ray_directions)

@@ -19,6 +19,7 @@ contacts); a test checks it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -115,6 +116,9 @@ def mean_ft_wrench(raw_ft: np.ndarray, probe_com_m: np.ndarray, weight_n: np.nda
             axial force.
         probe_com_m: ``(3,)`` probe centre of mass in the probe frame.
         weight_n: ``(3,)`` the probe's weight in the probe frame.
+
+    Returns:
+        The window-mean tissue wrench (probe frame, moment about the sensor origin).
     """
     raw_ft = np.asarray(raw_ft, dtype=float)
     j_force = np.stack([raw_ft[:, 0], raw_ft[:, 1], raw_ft[:, 6]], axis=-1)
@@ -150,7 +154,7 @@ def contact_wrench_from_points(pts, sensor_pos_m: np.ndarray, r_world: np.ndarra
     return Wrench(force_n=r_world.T @ f_world, torque_nm=r_world.T @ t_world), len(pts)
 
 
-def mean_contact_wrench(samples, sensor_pos_m: np.ndarray, r_world: np.ndarray) -> Wrench:
+def mean_contact_wrench(samples: Sequence[Sequence[tuple]], sensor_pos_m: np.ndarray, r_world: np.ndarray) -> Wrench:
     """:meth:`Wrench.mean` of :func:`contact_wrench_from_points` over a window of samples.
 
     All the window's points go through one set of array operations; each sample's sums keep
@@ -162,6 +166,10 @@ def mean_contact_wrench(samples, sensor_pos_m: np.ndarray, r_world: np.ndarray) 
         samples: ``getContactPoints`` results, one per step of the window.
         sensor_pos_m: ``(3,)`` sensor origin in the world (the moments are about it).
         r_world: ``3 x 3`` probe orientation (columns: probe axes in the world).
+
+    Returns:
+        The window-mean wrench the probe exerts on the tissue (probe frame, moment about the
+        sensor origin).
     """
     forces, torques = np.zeros((len(samples), 3)), np.zeros((len(samples), 3))
     points = [c for pts in samples for c in pts]
@@ -179,7 +187,7 @@ def mean_contact_wrench(samples, sensor_pos_m: np.ndarray, r_world: np.ndarray) 
     return Wrench(force_n=np.mean(forces, axis=0), torque_nm=np.mean(torques, axis=0))
 
 
-def _forces_on_tissue(pts) -> tuple[np.ndarray, np.ndarray]:
+def _forces_on_tissue(pts: Sequence[tuple]) -> tuple[np.ndarray, np.ndarray]:
     """``(n, 3)`` positions and forces on the tissue of ``getContactPoints`` rows (world)."""
     # One array per field over the points, not a loop of 3-vector operations: a settled reading
     # converts every step of its window.

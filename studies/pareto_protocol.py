@@ -36,7 +36,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-PROTOCOL_VERSION = "3"  # 2: the 2-D acquisition maximiser refines to 2e-3 of the range. 3: the simulator holds the tangential position by a stiff position loop (friction along the slip)
+PROTOCOL_VERSION = "4"  # 2: the 2-D acquisition maximiser refines to 2e-3 of the range. 3: the simulator holds the tangential position by a stiff position loop (friction along the slip). 4: the B-mode envelope by correctly rounded NumPy operations (cv2.magnitude's bits depended on memory alignment)
 
 METHODS: tuple[str, ...] = ("qlognehvi", "qlognparego", "scalarized", "sobol")
 r"""The compared methods; see the module docstring."""

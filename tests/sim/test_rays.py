@@ -3,12 +3,16 @@ bit for bit, on ray bundles like the probe's approach and the ground truth's."""
 
 from __future__ import annotations
 
+import sys
+import types
+
 import numpy as np
 import pytest
+import rtree
 import trimesh
 from trimesh.ray.ray_triangle import RayMeshIntersector
 
-from sim.rays import BulkRayIntersector, ray_intersector
+from sim.rays import BulkRayIntersector, _BulkCandidates, ray_intersector
 from sim.scenes import RoughPhantom
 
 
@@ -69,8 +73,6 @@ def test_no_rays_and_rays_that_miss():
 def test_a_box_not_queried_up_front_falls_back_to_the_tree():
     # A trimesh that builds its ray boxes otherwise than the bulk query did still gets the tree's
     # answer (only slower); the miss is counted.
-    from sim.rays import _BulkCandidates
-
     mesh = RoughPhantom(seed=2).surface_mesh
     origins, directions = np.array([[0.0, 0.0, 0.1]]), np.array([[0.0, 0.0, -1.0]])
     candidates = _BulkCandidates(mesh.triangles_tree, origins, directions)
@@ -79,9 +81,28 @@ def test_a_box_not_queried_up_front_falls_back_to_the_tree():
     assert candidates.misses == 1
 
 
-def test_without_embree_the_engine_is_the_bulk_one(monkeypatch):
-    import sys
+def test_a_non_finite_ray_is_refused_as_the_stock_engine_refuses_it():
+    # The bulk query would take a NaN box silently (no hits for that ray, the others' hits back);
+    # the tree refuses it, so a bad ray stays a loud error, not a missed surface.
+    mesh = trimesh.creation.box(extents=(0.3, 0.3, 0.1))
+    origins = np.array([[0.0, 0.0, 0.2], [np.nan, 0.0, 0.2]])
+    directions = np.array([[0.0, 0.0, -1.0], [0.0, 0.0, -1.0]])
+    with pytest.raises(rtree.exceptions.RTreeError) as stock:
+        RayMeshIntersector(mesh).intersects_location(origins, directions)
+    with pytest.raises(rtree.exceptions.RTreeError) as bulk:
+        BulkRayIntersector(mesh).intersects_location(origins, directions)
+    assert str(bulk.value) == str(stock.value)
 
+
+def test_without_embree_the_engine_is_the_bulk_one(monkeypatch):
     monkeypatch.setitem(sys.modules, "trimesh.ray.ray_pyembree", None)  # import fails, as without embreex
     engine = ray_intersector(trimesh.creation.box())
     assert isinstance(engine, BulkRayIntersector) and isinstance(engine, RayMeshIntersector)
+
+
+def test_without_the_bulk_query_the_engine_is_trimeshs_own(monkeypatch):
+    # rtree's library handle has no bulk query when its libspatialindex lacks it.
+    monkeypatch.setitem(sys.modules, "trimesh.ray.ray_pyembree", None)
+    monkeypatch.setattr(rtree.core, "rt", types.SimpleNamespace(Index_Intersects_id=rtree.core.rt.Index_Intersects_id))
+    engine = ray_intersector(trimesh.creation.box())
+    assert type(engine) is RayMeshIntersector

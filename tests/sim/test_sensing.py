@@ -17,9 +17,18 @@ import pytest
 from sim.probes import get_probe
 from sim.control import ControlConfig
 from sim.errors import ConfigError
-from sim.frames import probe_rotation
+from sim.frames import probe_rotation, rot_x
 from sim.scenes import PlanarPhantom, RoughPhantom, TiltedPhantom
-from sim.sensing import NOISELESS, NoiseModel
+from sim.sensing import (
+    NOISELESS,
+    NoiseModel,
+    Wrench,
+    _cross,
+    contact_wrench_from_points,
+    mean_contact_wrench,
+    mean_ft_wrench,
+    wrench_from_ft_state,
+)
 from sim.simulator import ProbeSimulator
 from sim.tissue import TissueContact
 
@@ -179,8 +188,6 @@ def test_noise_is_seeded():
 
 def test_noise_model_statistics():
     rng = np.random.default_rng(0)
-    from sim.sensing import Wrench
-
     model = NoiseModel(force_sd_n=0.1, force_bias_n=(0.2, 0.0, -0.1))
     w = Wrench(force_n=np.zeros(3), torque_nm=np.zeros(3))
     samples = np.array([model.apply(w, rng).force_n for _ in range(4000)])
@@ -189,7 +196,6 @@ def test_noise_model_statistics():
 
 
 def test_the_readings_cross_product_is_numpys_bit_for_bit():
-    from sim.sensing import _cross
 
     rng = np.random.default_rng(0)
     for shape in ((3,), (7, 3), (2, 5, 3)):
@@ -200,9 +206,6 @@ def test_the_readings_cross_product_is_numpys_bit_for_bit():
 def test_contact_wrench_of_hand_made_points_and_of_none():
     # Two points of a pybullet getContactPoints result (only the fields read): a normal force and
     # a friction force each, at either side of the sensor, the probe frame turned about x.
-    from sim.frames import rot_x
-    from sim.sensing import contact_wrench_from_points
-
     def point(position, normal_force, f1, dir1, f2, dir2):
         row = [0] * 14
         row[5], row[7], row[9], row[10], row[11], row[12], row[13] = position, (0.0, 0.0, 1.0), normal_force, f1, dir1, f2, dir2
@@ -243,18 +246,16 @@ def real_windows():
     """The raw settle windows of real readings: (contact samples, sensor position, rotation) and
     (raw F/T states, probe COM, weight), on a tilted phantom with friction and the rough one."""
     import sim.simulator
-    from sim import sensing
 
     contacts, fts = [], []
-    mean_contact, mean_ft = sensing.mean_contact_wrench, sensing.mean_ft_wrench
 
     def record_contacts(samples, sensor_pos_m, r_world):
         contacts.append((list(samples), np.array(sensor_pos_m), np.array(r_world)))
-        return mean_contact(samples, sensor_pos_m, r_world)
+        return mean_contact_wrench(samples, sensor_pos_m, r_world)
 
     def record_ft(raw_ft, com, weight):
         fts.append((np.array(raw_ft), np.array(com), np.array(weight)))
-        return mean_ft(raw_ft, com, weight)
+        return mean_ft_wrench(raw_ft, com, weight)
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(sim.simulator, "mean_contact_wrench", record_contacts)
@@ -269,8 +270,6 @@ def real_windows():
 
 def test_contact_wrench_is_the_per_point_sum_bit_for_bit_on_real_contacts(real_windows):
     # The array form must not move a reading by one ulp.
-    from sim.sensing import contact_wrench_from_points
-
     contacts, _ = real_windows
     samples = [(pts, pos, r) for window, pos, r in contacts for pts in window]
     assert sum(len(pts) > 1 for pts, _, _ in samples) > 0  # several contact points, not just one
@@ -283,8 +282,6 @@ def test_contact_wrench_is_the_per_point_sum_bit_for_bit_on_real_contacts(real_w
 def test_window_wrenches_are_the_per_sample_means_bit_for_bit(real_windows):
     # A reading converts its settle window in one pass; it must be the mean of the per-sample
     # conversions exactly, on both read-outs, including a window with samples out of contact.
-    from sim.sensing import Wrench, contact_wrench_from_points, mean_contact_wrench, mean_ft_wrench, wrench_from_ft_state
-
     contacts, fts = real_windows
     assert len(contacts) == len(fts) == 8
     gappy = (contacts[0][0][:3] + [()] + contacts[0][0][3:5] + [()] * 2, *contacts[0][1:])
