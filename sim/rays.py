@@ -83,9 +83,6 @@ class _BulkCandidates:
 class BulkRayIntersector(ray_triangle.RayMeshIntersector):
     """trimesh's numpy ray engine with one bulk r-tree query per call (module docstring)."""
 
-    #: The broad phase of the last call (its ``misses`` tell whether the bulk query served it).
-    last_candidates: _BulkCandidates | None = None
-
     def intersects_id(
         self,
         ray_origins: np.ndarray,
@@ -98,13 +95,11 @@ class BulkRayIntersector(ray_triangle.RayMeshIntersector):
         indices of the hits, and their locations if ``return_locations``."""
         ray_origins = np.asanyarray(ray_origins, dtype=np.float64)
         ray_directions = np.asanyarray(ray_directions, dtype=np.float64)
-        candidates = _BulkCandidates(self.mesh.triangles_tree, ray_origins, ray_directions)
-        self.last_candidates = candidates
         index_tri, index_ray, locations = ray_triangle.ray_triangle_id(
             triangles=self.mesh.triangles,
             ray_origins=ray_origins,
             ray_directions=ray_directions,
-            tree=candidates,
+            tree=_BulkCandidates(self.mesh.triangles_tree, ray_origins, ray_directions),
             multiple_hits=multiple_hits,
             triangles_normal=self.mesh.face_normals,
         )

@@ -99,17 +99,16 @@ def wrench_from_ft_state(reaction, motor_force_n: float, probe_com_m: np.ndarray
         probe_com_m: ``(3,)`` probe centre of mass in the probe frame.
         weight_n: ``(3,)`` the probe's weight in the probe frame.
     """
-    reaction = np.asarray(reaction, dtype=float)
-    j_force = np.array([reaction[0], reaction[1], motor_force_n])
-    j_torque = reaction[3:] + _cross(probe_com_m, j_force)  # about the COM -> about the sensor
-    return Wrench(force_n=j_force + weight_n, torque_nm=j_torque + _cross(probe_com_m, weight_n))
+    raw = np.append(np.asarray(reaction, dtype=float), float(motor_force_n))[None, :]
+    force, torque = _tissue_wrenches(raw, probe_com_m, weight_n)
+    return Wrench(force_n=force[0], torque_nm=torque[0])
 
 
 def mean_ft_wrench(raw_ft: np.ndarray, probe_com_m: np.ndarray, weight_n: np.ndarray) -> Wrench:
     """:meth:`Wrench.mean` of :func:`wrench_from_ft_state` over a window of raw sensor states.
 
-    The same products and sums as the per-state form, on ``(w, 3)`` arrays, so bit for bit its
-    mean (a settled reading converts its whole window; tests/sim/test_sensing.py).
+    One set of array operations over the window (a settled reading converts all of it), the same
+    as the per-state form's, so bit for bit its mean (tests/sim/test_sensing.py).
 
     Args:
         raw_ft: ``(w, 7)`` raw states: the 6 joint reaction components, then the lock motor's
@@ -120,11 +119,15 @@ def mean_ft_wrench(raw_ft: np.ndarray, probe_com_m: np.ndarray, weight_n: np.nda
     Returns:
         The window-mean tissue wrench (probe frame, moment about the sensor origin).
     """
-    raw_ft = np.asarray(raw_ft, dtype=float)
-    j_force = np.stack([raw_ft[:, 0], raw_ft[:, 1], raw_ft[:, 6]], axis=-1)
-    j_torque = raw_ft[:, 3:6] + _cross(probe_com_m, j_force)
-    force, torque = j_force + weight_n, j_torque + _cross(probe_com_m, weight_n)
+    force, torque = _tissue_wrenches(np.asarray(raw_ft, dtype=float), probe_com_m, weight_n)
     return Wrench(force_n=np.mean(force, axis=0), torque_nm=np.mean(torque, axis=0))
+
+
+def _tissue_wrenches(raw_ft: np.ndarray, probe_com_m: np.ndarray, weight_n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(n, 3)`` forces and moments on the tissue of ``(n, 7)`` raw sensor states (probe frame)."""
+    j_force = np.stack([raw_ft[:, 0], raw_ft[:, 1], raw_ft[:, 6]], axis=-1)
+    j_torque = raw_ft[:, 3:6] + _cross(probe_com_m, j_force)  # about the COM -> about the sensor
+    return j_force + weight_n, j_torque + _cross(probe_com_m, weight_n)
 
 
 def contact_wrench(client, probe: int, link: int, sensor_pos_m: np.ndarray, r_world: np.ndarray) -> tuple[Wrench, int]:

@@ -41,7 +41,17 @@ def _bundle(rng: np.random.Generator, n: int, parallel: bool) -> tuple[np.ndarra
 
 @pytest.mark.parametrize("parallel", [True, False])
 @pytest.mark.parametrize("name", ["rough phantom", "box", "noisy sphere"])
-def test_the_bulk_engine_gives_the_stock_engines_hits_bit_for_bit(name, parallel):
+def test_the_bulk_engine_gives_the_stock_engines_hits_bit_for_bit(name, parallel, monkeypatch):
+    import sim.rays
+
+    made = []
+
+    class Recording(_BulkCandidates):
+        def __init__(self, *args):
+            super().__init__(*args)
+            made.append(self)
+
+    monkeypatch.setattr(sim.rays, "_BulkCandidates", Recording)
     mesh = _meshes()[name]
     stock, bulk = RayMeshIntersector(mesh), BulkRayIntersector(mesh)
     rng = np.random.default_rng(11)
@@ -51,7 +61,7 @@ def test_the_bulk_engine_gives_the_stock_engines_hits_bit_for_bit(name, parallel
         for multiple_hits in (False, True):
             want = stock.intersects_location(origins, directions, multiple_hits=multiple_hits)
             got = bulk.intersects_location(origins, directions, multiple_hits=multiple_hits)
-            assert bulk.last_candidates.misses == 0  # every box was served by the one bulk query
+            assert made[-1].misses == 0  # every box was served by the one bulk query
             for w, g in zip(want, got):
                 assert np.array_equal(w, g)  # the same hits, in the same order, to the bit
             hits += len(want[0])
