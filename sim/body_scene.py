@@ -213,6 +213,11 @@ class BodyScene(_MeshSurface):
         boxes = (tuple(np.asarray(b, dtype=float) for b in table_mesh(self.body).bounds),) if self.with_table else ()
         return BodyObstacle(skin=self.body.mesh, boxes=boxes)
 
+    def collision_hulls(self) -> list[trimesh.Trimesh | None]:
+        """The patch with ``collision="patch"`` (the table is not checked); nothing for the whole
+        concave mesh or V-HACD's pieces."""
+        return super().collision_hulls() if self.collision == "patch" else []
+
     def _collision_shapes(self, client):
         shapes = []
         if self.collision == "patch":

@@ -43,6 +43,11 @@ class SettleError(MeasurementError):
     """The force controller did not settle within its step budget."""
 
 
+class ContactArtifactError(MeasurementError):
+    """The engine reported a contact whose normal is far off the collision surface it lies on (a
+    narrow-phase failure, :mod:`sim.contact_normals`): the reading is not a measurement."""
+
+
 class BodyError(SceneError):
     """A bad body request: unknown body, region or phenotype key, a phenotype value out of range,
     a body model that cannot be generated or loaded (anny or smplx missing, no model files)."""

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from sim.contact_normals import check_contact_normals, contact_planes
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.clearance import LinkSamples
@@ -273,6 +274,7 @@ class ArmSimulator(ClientOwner):
         scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
+            self._contact_planes = contact_planes(scene.collision_hulls(), self.surface_ids)
             self._samples = probe.face_samples()
             offset = np.asarray(arm.base_offset_m if base_offset_m is None else base_offset_m, dtype=float)
             if offset.shape != (3,) or not np.all(np.isfinite(offset)) or np.linalg.norm(offset[:2]) < 0.2:
@@ -340,8 +342,8 @@ class ArmSimulator(ClientOwner):
 
         Raises:
             ReachabilityError: the arm cannot reach the pose or lost it while pressing.
-            ContactLostError, PenetrationError, SettleError, NonFiniteReadingError: as the free
-                probe's.
+            ContactLostError, PenetrationError, SettleError, NonFiniteReadingError,
+                ContactArtifactError: as the free probe's.
         """
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id
@@ -402,6 +404,7 @@ class ArmSimulator(ClientOwner):
             raise NonFiniteReadingError(f"non-finite wrench {where}")
         if len(last) == 0:
             raise ContactLostError(f"the probe lost contact with the surface {where}")
+        check_contact_normals(raw_contacts, self._contact_planes, where)
         if penetration > cfg.max_penetration_m:
             raise PenetrationError(f"the probe went {penetration * 1e3:.1f} mm into the surface {where}; allowed: {cfg.max_penetration_m * 1e3:.0f} mm")
         if not settled:

@@ -110,6 +110,15 @@ class Scene(ABC):
     def _collision_shapes(self, client) -> list[tuple[int, tuple, tuple]]:
         """``[(collision shape id, base position, base orientation), ...]`` in ``client``."""
 
+    def collision_hulls(self) -> list[trimesh.Trimesh | None]:
+        """The convex collision geometry of the bodies :meth:`build` creates, in their order, world
+        coordinates: what :mod:`sim.contact_normals` checks the engine's contact normals against.
+
+        ``None`` (or a list shorter than the bodies) leaves a body unchecked: one that is not a
+        single convex piece known here. The default checks nothing.
+        """
+        return []
+
     @cached_property
     def ray_engine(self):
         """A trimesh ray intersector on :attr:`surface_mesh` (Embree when installed), built once."""
@@ -189,6 +198,10 @@ class PlanarPhantom(Scene):
         shape = client.createCollisionShape(client.GEOM_BOX, halfExtents=(sx / 2, sy / 2, sz / 2))
         centre = self._rotation @ np.array([0.0, 0.0, -sz / 2])
         return [(shape, tuple(centre), quaternion_xyzw(self._rotation))]
+
+    def collision_hulls(self) -> list[trimesh.Trimesh | None]:
+        """The block, exactly the box :meth:`_collision_shapes` builds."""
+        return [self._mesh]
 
     def describe(self) -> dict:
         d = super().describe()
@@ -314,6 +327,10 @@ class _MeshSurface(Scene):
         top = verts[near]
         pts = np.vstack([top, top + PRISM_THICKNESS_M * n])
         return trimesh.convex.convex_hull(pts)
+
+    def collision_hulls(self) -> list[trimesh.Trimesh | None]:
+        """The collision patch (:attr:`patch_hull`), the one body :meth:`_collision_shapes` builds."""
+        return [self.patch_hull]
 
     def arm_obstacle(self) -> BodyObstacle:
         """The whole mesh, oriented outward and refined (:func:`sim.clearance.surface_obstacle`):

@@ -20,6 +20,7 @@ import time
 import numpy as np
 import trimesh
 
+from sim.contact_normals import check_contact_normals, contact_planes
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
@@ -69,6 +70,7 @@ class ProbeSimulator(ClientOwner):
         scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
+            self._contact_planes = contact_planes(scene.collision_hulls(), self.surface_ids)
             self._samples = probe.face_samples()
             self.rig_id = self._build_rig()
             self._probe_com = np.array([0.0, 0.0, probe.sensor_offset_m - probe.body_height_m / 2])
@@ -94,6 +96,7 @@ class ProbeSimulator(ClientOwner):
             PenetrationError: the probe went through the surface.
             SettleError: the controller did not settle within ``max_steps``.
             NonFiniteReadingError: the engine produced NaN or infinity.
+            ContactArtifactError: a contact's normal far off the surface (:mod:`sim.contact_normals`).
         """
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id
@@ -161,6 +164,7 @@ class ProbeSimulator(ClientOwner):
             raise NonFiniteReadingError(f"non-finite wrench at angles ({in_plane_deg}, {out_plane_deg}) deg")
         if n_points == 0:
             raise ContactLostError(f"the probe lost contact with the surface at angles ({in_plane_deg}, {out_plane_deg}) deg")
+        check_contact_normals(raw_contacts, self._contact_planes, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
         if penetration > cfg.max_penetration_m:
             raise PenetrationError(
                 f"the probe went {penetration * 1e3:.1f} mm into the surface at angles ({in_plane_deg}, {out_plane_deg}) deg; "

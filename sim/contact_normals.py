@@ -1,0 +1,102 @@
+"""A check of the engine's contact normals against the collision surface they lie on.
+
+Bullet's convex-convex narrow phase (GJK with EPA for the penetration) sometimes fails at the
+soft contact's millimetre penetration and reports a contact point whose normal is nowhere near
+the surface: measured with the convex probe's tip on the apex vertex of an icosphere patch
+(radius 0.3 m, the tip tilted -0.1 to -0.7 deg in-plane), a contact with a horizontal normal
+(1, 0, 0) stays in the manifold and the settled reading is a 3.7 N lateral force, 37 deg off the
+probe axis, where the true lateral force is below 0.2 N. Over the phantoms, meshes and bodies of
+``tests/sim/test_contact_normals.py`` the contact normals of every other reading lie within
+4.3 deg of the surface's (its nearest supporting face), and the failures 76-90 deg off, so a
+normal more than :data:`MAX_CONTACT_NORMAL_DEG` off the surface marks the reading as failed
+(:class:`~sim.errors.ContactArtifactError`) instead of returning a wrong number. Readings whose
+contacts pass are untouched.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+import scipy.optimize
+import trimesh
+
+from sim.errors import ContactArtifactError
+
+#: Largest angle, degrees, between a contact's normal and the collision surface's normal there
+#: (well above the 4.3 deg of any sound reading measured, well below the failures' 76-90 deg).
+MAX_CONTACT_NORMAL_DEG = 20.0
+#: Faces whose planes pass within this of the contact's surface point support it, metres (its
+#: witness point lies on the surface plus the engine's collision margin, 1 mm).
+_SUPPORT_TOL_M = 2e-4
+
+
+class ContactPlanes:
+    """The face planes of one convex collision body, world coordinates.
+
+    Args:
+        hull: the body's convex geometry (:meth:`sim.scenes.Scene.collision_hulls`).
+    """
+
+    def __init__(self, hull: trimesh.Trimesh) -> None:
+        self.normals = np.asarray(hull.face_normals, dtype=float)
+        self.offsets = np.einsum("ij,ij->i", self.normals, np.asarray(hull.triangles[:, 0], dtype=float))
+
+    def normal_error_deg(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Angle between each contact normal and the normal cone of the surface at its point: the
+        normals of the faces supporting the point (those whose planes pass within
+        ``_SUPPORT_TOL_M`` of the outermost one) and, at an edge or a vertex, every direction
+        between them.
+
+        Args:
+            points: ``(k, 3)`` contact points on the body (PyBullet's ``positionOnB``).
+            normals: ``(k, 3)`` unit contact normals pointing out of the body (``contactNormalOnB``).
+
+        Returns:
+            ``(k,)`` angles, degrees.
+        """
+        heights = points @ self.normals.T - self.offsets  # (k, F): height above each face plane
+        support = heights > heights.max(axis=1, keepdims=True) - _SUPPORT_TOL_M
+        cosines = np.where(support, normals @ self.normals.T, -1.0).max(axis=1)
+        angles = np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)))
+        # At an edge or a vertex any normal in the cone of its faces' normals is sound: measure
+        # the angle to that cone (non-negative least squares), only where the nearest face is far.
+        for i in np.nonzero(angles > MAX_CONTACT_NORMAL_DEG)[0]:
+            weights, _ = scipy.optimize.nnls(self.normals[support[i]].T, normals[i])
+            direction = self.normals[support[i]].T @ weights
+            norm = np.linalg.norm(direction)
+            if norm > 0.0:
+                angles[i] = np.degrees(np.arccos(np.clip(direction @ normals[i] / norm, -1.0, 1.0)))
+        return angles
+
+
+def contact_planes(hulls: Sequence[trimesh.Trimesh | None], body_ids: Sequence[int]) -> dict[int, ContactPlanes]:
+    """The planes of each checked body, by PyBullet body id (``hulls`` aligned with ``body_ids``)."""
+    return {body: ContactPlanes(hull) for body, hull in zip(body_ids, hulls) if hull is not None}
+
+
+def check_contact_normals(window: Iterable[Sequence[tuple]], planes: dict[int, ContactPlanes], where: str) -> None:
+    """Refuse a settle window in which a contact's normal is far off the surface it lies on.
+
+    Args:
+        window: the contact points of each step (``getContactPoints`` tuples, the probe as A).
+        planes: the checked bodies' planes, by body id (:func:`contact_planes`).
+        where: the pose, for the message (``"at angles (a, b) deg"``).
+
+    Raises:
+        ContactArtifactError: naming the angle, the pose and the largest angle allowed.
+    """
+    by_body: dict[int, list[tuple]] = {}
+    for contacts in window:
+        for point in contacts:
+            if point[2] in planes:
+                by_body.setdefault(point[2], []).append(point)
+    worst = 0.0
+    for body, points in by_body.items():
+        angles = planes[body].normal_error_deg(np.array([p[6] for p in points]), np.array([p[7] for p in points]))
+        worst = max(worst, float(angles.max()))
+    if worst > MAX_CONTACT_NORMAL_DEG:
+        raise ContactArtifactError(
+            f"the engine reported a contact whose normal is {worst:.0f} deg off the surface {where} "
+            f"(a narrow-phase failure; allowed: {MAX_CONTACT_NORMAL_DEG:g} deg): the reading is not used"
+        )

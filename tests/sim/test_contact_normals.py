@@ -1,0 +1,92 @@
+"""The contact-normal check (sim/contact_normals.py): the cone test itself, and the narrow-phase
+failure it catches, where the settled reading was a large lateral force the surface cannot give."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import trimesh
+
+from sim.cli import run_cli
+from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, ContactPlanes, check_contact_normals, contact_planes
+from sim.errors import ContactArtifactError
+from sim.measure import PROG, main
+from sim.probes import get_probe
+from sim.scenes import MeshScene, PlanarPhantom
+from sim.sensing import NoiseModel
+from sim.simulator import ProbeSimulator
+from sim.tissue import DEFAULT_FRICTION
+
+
+def test_a_normal_is_measured_against_the_cone_of_the_faces_at_its_point():
+    planes = ContactPlanes(trimesh.creation.box(extents=(1.0, 1.0, 1.0)))
+    points = np.array([[0.1, 0.2, 0.5], [0.1, 0.2, 0.5], [0.5, 0.0, 0.5], [0.5, 0.0, 0.5], [0.5, 0.5, 0.5]])
+    s = math.sqrt(0.5)
+    normals = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [s, 0.0, s], [0.0, 1.0, 0.0], [1.0, 1.0, 1.0] / np.sqrt(3.0)])
+    # Top face: its normal is sound, a horizontal one is not; on the x-z edge any normal between
+    # +x and +z is sound, +y is not; at the corner the diagonal is.
+    np.testing.assert_allclose(planes.normal_error_deg(points, normals), [0.0, 90.0, 0.0, 90.0, 0.0], atol=1e-6)
+
+
+def test_the_check_refuses_a_window_with_one_bad_contact_and_ignores_unchecked_bodies():
+    box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    planes = contact_planes([box, None], [7, 8])
+    good = (0, 0, 7, -1, -1, (0.0, 0.0, 0.5), (0.0, 0.0, 0.5), (0.0, 0.0, 1.0), -0.001, 5.0)
+    bad = good[:7] + ((1.0, 0.0, 0.0),) + good[8:]
+    check_contact_normals([(good,), (good, good)], planes, "here")
+    check_contact_normals([(bad[:2] + (8,) + bad[3:],)], planes, "here")  # body 8 is not checked
+    with pytest.raises(ContactArtifactError, match=r"90 deg off the surface here"):
+        check_contact_normals([(good,), (good, bad)], planes, "here")
+
+
+@pytest.fixture(scope="module")
+def apex_simulator():
+    """The convex probe on the apex vertex of an icosphere (radius 0.3 m), noise free."""
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.3)
+    scene = MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3), source="icosphere")
+    with ProbeSimulator(scene, get_probe("convex"), noise=NoiseModel(force_sd_n=0.0)) as sim:
+        yield sim
+
+
+def test_the_apex_failure_is_refused_not_read(apex_simulator):
+    # Bullet's narrow phase leaves a contact with a horizontal normal in the manifold here, and
+    # the settled reading was fx = -3.7 N at fz = 5 N (37 deg off the axis).
+    with pytest.raises(ContactArtifactError, match=r"8\d deg off the surface at angles \(-0.5, 0.0\) deg"):
+        apex_simulator.measure(-0.5, 0.0)
+
+
+def test_every_reading_left_on_the_apex_is_inside_the_friction_cone(apex_simulator):
+    # Statics: the contact normal is within ~1.3 deg of the axis at this small tilt (the patch's
+    # facets), so the lateral force is bounded by the tilt plus the friction cone.
+    refused = 0
+    for tilt in np.arange(-3.0, 3.01, 0.25):
+        try:
+            reading = apex_simulator.measure(float(tilt), 0.0)
+        except ContactArtifactError:
+            refused += 1
+            continue
+        fx, fy, fz = reading.true_force_n
+        bound = math.tan(math.radians(abs(tilt) + 1.5) + math.atan(DEFAULT_FRICTION))
+        assert math.hypot(fx, fy) / fz <= bound, (tilt, reading.true_force_n)
+    assert 0 < refused < 6
+
+
+def test_no_reading_on_the_phantoms_is_refused():
+    for probe in ("linear", "convex"):
+        with ProbeSimulator(PlanarPhantom(tilt_deg=(7.0, -4.0)), get_probe(probe)) as sim:
+            for a in (-15.0, -0.5, 0.0, 7.0, 15.0):
+                assert sim.measure(a, -4.0).contact
+
+
+def test_the_cli_refuses_the_reading_in_one_line(tmp_path, capsys):
+    path = tmp_path / "sphere.stl"
+    trimesh.creation.icosphere(subdivisions=5, radius=0.3).export(path)
+    argv = ["--surface", "mesh", "--mesh", str(path), "--point", "0", "0", "0.3", "--probe", "convex", "--angles-deg", "-0.5", "0", "--json"]
+    with pytest.raises(SystemExit) as info:
+        run_cli(PROG, main, argv)
+    assert info.value.code == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith(f"{PROG}: error: ")
+    assert f"allowed: {MAX_CONTACT_NORMAL_DEG:g} deg" in err
