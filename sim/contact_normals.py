@@ -1,16 +1,21 @@
 """A check of the engine's contact normals against the collision surface they lie on.
 
-Bullet's convex-convex narrow phase (GJK with EPA for the penetration) sometimes fails at the
-soft contact's millimetre penetration and reports a contact point whose normal is nowhere near
-the surface: measured with the convex probe's tip on the apex vertex of an icosphere patch
-(radius 0.3 m, the tip tilted -0.1 to -0.7 deg in-plane), a contact with a horizontal normal
-(1, 0, 0) stays in the manifold and the settled reading is a 3.7 N lateral force, 37 deg off the
-probe axis, where the true lateral force is below 0.2 N. Over the phantoms, meshes and bodies of
-``tests/sim/test_contact_normals.py`` the contact normals of every other reading lie within
-4.3 deg of the surface's (its nearest supporting face), and the failures 76-90 deg off, so a
-normal more than :data:`MAX_CONTACT_NORMAL_DEG` off the surface marks the reading as failed
-(:class:`~sim.errors.ContactArtifactError`) instead of returning a wrong number. Readings whose
-contacts pass are untouched.
+Bullet's convex-convex narrow phase (GJK with EPA for the penetration) sometimes leaves a contact
+point whose normal is nowhere near the surface in the persistent manifold during the approach:
+measured with the convex probe's tip on the apex vertex of an icosphere patch (radius 0.3 m, the
+tip tilted -0.1 to -0.7 deg in-plane), a contact with a horizontal normal (1, 0, 0) stayed through
+the settle, and the reading was a 3.7 N lateral force, 37 deg off the probe axis, where the true
+lateral force is below 0.2 N. Bullet keeps manifold points within its contact-breaking threshold
+(2 cm, process-wide), far more than these millimetre contacts move; the stale point goes when the
+manifold is flushed, and is not regenerated at the settled pose.
+
+So the simulators check the window when the probe settles: a contact normal more than
+:data:`MAX_CONTACT_NORMAL_DEG` off the surface's normal cone at its point makes them flush the
+manifold where the probe is, once, and settle again; if a bad contact is still there, the reading
+fails with :class:`~sim.errors.ContactArtifactError` instead of returning a wrong number. Over the
+phantoms, meshes and bodies measured (``tests/sim/test_contact_normals.py`` has the apex case)
+every sound reading's normals lie within 4.3 deg of the surface's, the stale ones 76-90 deg off.
+A reading whose window passes is computed exactly as without the check.
 """
 
 from __future__ import annotations
@@ -75,6 +80,26 @@ def contact_planes(hulls: Sequence[trimesh.Trimesh | None], body_ids: Sequence[i
     return {body: ContactPlanes(hull) for body, hull in zip(body_ids, hulls) if hull is not None}
 
 
+def worst_normal_error_deg(window: Iterable[Sequence[tuple]], planes: dict[int, ContactPlanes]) -> float:
+    """The largest angle between a contact normal of the window and the surface it lies on, degrees
+    (0 with no checked contact).
+
+    Args:
+        window: the contact points of each step (``getContactPoints`` tuples, the probe as A).
+        planes: the checked bodies' planes, by body id (:func:`contact_planes`).
+    """
+    by_body: dict[int, list[tuple]] = {}
+    for contacts in window:
+        for point in contacts:
+            if point[2] in planes:
+                by_body.setdefault(point[2], []).append(point)
+    worst = 0.0
+    for body, points in by_body.items():
+        angles = planes[body].normal_error_deg(np.array([p[6] for p in points]), np.array([p[7] for p in points]))
+        worst = max(worst, float(angles.max()))
+    return worst
+
+
 def check_contact_normals(window: Iterable[Sequence[tuple]], planes: dict[int, ContactPlanes], where: str) -> None:
     """Refuse a settle window in which a contact's normal is far off the surface it lies on.
 
@@ -86,15 +111,7 @@ def check_contact_normals(window: Iterable[Sequence[tuple]], planes: dict[int, C
     Raises:
         ContactArtifactError: naming the angle, the pose and the largest angle allowed.
     """
-    by_body: dict[int, list[tuple]] = {}
-    for contacts in window:
-        for point in contacts:
-            if point[2] in planes:
-                by_body.setdefault(point[2], []).append(point)
-    worst = 0.0
-    for body, points in by_body.items():
-        angles = planes[body].normal_error_deg(np.array([p[6] for p in points]), np.array([p[7] for p in points]))
-        worst = max(worst, float(angles.max()))
+    worst = worst_normal_error_deg(window, planes)
     if worst > MAX_CONTACT_NORMAL_DEG:
         raise ContactArtifactError(
             f"the engine reported a contact whose normal is {worst:.0f} deg off the surface {where} "

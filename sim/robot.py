@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from sim.contact_normals import check_contact_normals, contact_planes
+from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.clearance import LinkSamples
@@ -325,6 +325,14 @@ class ArmSimulator(ClientOwner):
                     self._place_base(offset)
             self.reset(seed)
 
+    def _flush_contacts(self) -> None:
+        """Empty Bullet's contact manifolds of the arm: move it far away, run the collision
+        detection, and put its base back (joint states are kept)."""
+        c = self._client
+        c.resetBasePositionAndOrientation(self.rig_id, (0.0, 0.0, 100.0), self.base_orientation)
+        c.performCollisionDetection()
+        c.resetBasePositionAndOrientation(self.rig_id, self.base_position.tolist(), self.base_orientation)
+
     # -- Gymnasium-style API -------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> None:
         """Re-seed the sensor noise; the next readings repeat exactly for the same seed."""
@@ -353,10 +361,8 @@ class ArmSimulator(ClientOwner):
         line0 = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + cfg.standoff_m)  # sensor at s = 0
         s = self._approach(r, line0)
         quat = quaternion_xyzw(r)
-        # Flush Bullet's contact manifolds (see ProbeSimulator.measure): move the arm far away and back.
-        c.resetBasePositionAndOrientation(rig, (0.0, 0.0, 100.0), self.base_orientation)
-        c.performCollisionDetection()
-        c.resetBasePositionAndOrientation(rig, self.base_position.tolist(), self.base_orientation)
+        # Flush Bullet's contact manifolds (see ProbeSimulator.measure).
+        self._flush_contacts()
         for j in (*self.lateral_joints, self.sensor_joint):
             c.resetJointState(rig, j, 0.0, 0.0)
         q = self._solve_ik(line0 + axis * s, quat, r, where, teleport=True)
@@ -368,7 +374,7 @@ class ArmSimulator(ClientOwner):
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the stage's (q, dq) per axis, reset above
         joints = (*self.lateral_joints, self.sensor_joint)
-        steps, settled = 0, False
+        steps, settled, flushed_at = 0, False, None
         for steps in range(1, cfg.max_steps + 1):
             self._servo(q)
             c.setJointMotorControlArray(rig, self.lateral_joints, pybullet.TORQUE_CONTROL, forces=[-k_lat * x - c_lat * dx for x, dx in lateral])
@@ -388,9 +394,14 @@ class ArmSimulator(ClientOwner):
             lateral = [x_state[:2], y_state[:2]]
             raw_ft[k, :6], raw_ft[k, 6] = reaction, motor
             raw_contacts[k] = c.getContactPoints(bodyA=rig, linkIndexA=self.sensor_joint)
-            if steps >= w:
+            if steps >= w and (flushed_at is None or steps >= flushed_at + w):
                 fz_mean = raw_ft[:, 6].mean() + weight[2]
                 if cfg.settled(ss, lateral_qs, fz_mean):
+                    # A stale contact far off the surface is dropped once (see ProbeSimulator.measure).
+                    if flushed_at is None and worst_normal_error_deg(raw_contacts, self._contact_planes) > MAX_CONTACT_NORMAL_DEG:
+                        self._flush_contacts()
+                        flushed_at = steps
+                        continue
                     settled = True
                     break
         com = np.zeros(3)  # the probe link's inertial frame is its sensor frame

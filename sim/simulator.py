@@ -20,7 +20,7 @@ import time
 import numpy as np
 import trimesh
 
-from sim.contact_normals import check_contact_normals, contact_planes
+from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
@@ -104,10 +104,8 @@ class ProbeSimulator(ClientOwner):
         axis = r[:, 2]
         base = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + cfg.standoff_m)
         # Flush Bullet's persistent contact manifolds (and their warm-start impulses and friction
-        # anchors) by moving the rig far away first, so a reading never depends on the last one.
-        c.resetBasePositionAndOrientation(rig, (0.0, 0.0, 100.0), (0.0, 0.0, 0.0, 1.0))
-        c.performCollisionDetection()
-        c.resetBasePositionAndOrientation(rig, base.tolist(), quaternion_xyzw(r))
+        # anchors) first, so a reading never depends on the last one.
+        self._flush_contacts(base, r)
         for j in (*_LATERAL, _SENSOR):
             c.resetJointState(rig, j, 0.0, 0.0)
         c.resetJointState(rig, _PRISMATIC, self._approach(r, base), 0.0)
@@ -121,7 +119,7 @@ class ProbeSimulator(ClientOwner):
         weight = r.T @ (self.probe.mass_kg * GRAVITY)  # probe weight in the probe frame
         qs, raw_ft, raw_contacts = np.zeros(w), np.zeros((w, 7)), [()] * w
         lateral_qs = np.zeros((w, 2))
-        steps, settled = 0, False
+        steps, settled, flushed_at = 0, False, None
         v = 0.0  # the approach leaves the probe at rest
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the carriage's (q, dq) per axis, reset above
@@ -147,10 +145,17 @@ class ProbeSimulator(ClientOwner):
             lateral = [x_state[:2], y_state[:2]]
             raw_ft[k, :6], raw_ft[k, 6] = reaction, motor
             raw_contacts[k] = contact_points(bodyA=rig, linkIndexA=_SENSOR)
-            if steps >= w:
+            if steps >= w and (flushed_at is None or steps >= flushed_at + w):
                 fz = raw_ft[:, 6].mean() + weight[2]
                 # The probe's inertia is in the sensor's reading: the carriage must be at rest too.
                 if cfg.settled(qs, lateral_qs, fz):
+                    # A stale contact far off the surface (sim.contact_normals: left in the manifold
+                    # by the approach) is dropped once, by flushing the manifold where the probe
+                    # is; the probe settles again and the window refills after it.
+                    if flushed_at is None and worst_normal_error_deg(raw_contacts, self._contact_planes) > MAX_CONTACT_NORMAL_DEG:
+                        self._flush_contacts(base, r)
+                        flushed_at = steps
+                        continue
                     settled = True
                     break
         qmean = float(qs.mean()) if steps >= w else float(qpos)
@@ -193,6 +198,14 @@ class ProbeSimulator(ClientOwner):
         """The joint sensor's noise-free wrench in the current state (probe held at the angles)."""
         r = probe_rotation(in_plane_deg, out_plane_deg, self.scene.nominal)
         return ft_sensor_wrench(self._client, self.rig_id, _SENSOR, self.probe.mass_kg, self._probe_com, r, GRAVITY)
+
+    def _flush_contacts(self, base: np.ndarray, r: np.ndarray) -> None:
+        """Empty Bullet's contact manifolds of the rig: move it far away, run the collision
+        detection, and put its base back at ``base`` turned by ``r`` (joint states are kept)."""
+        c = self._client
+        c.resetBasePositionAndOrientation(self.rig_id, (0.0, 0.0, 100.0), (0.0, 0.0, 0.0, 1.0))
+        c.performCollisionDetection()
+        c.resetBasePositionAndOrientation(self.rig_id, base.tolist(), quaternion_xyzw(r))
 
     def _approach(self, r: np.ndarray, base: np.ndarray) -> float:
         """Axial joint position at which the probe nearly touches the surface.

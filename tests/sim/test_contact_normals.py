@@ -50,27 +50,31 @@ def apex_simulator():
         yield sim
 
 
-def test_the_apex_failure_is_refused_not_read(apex_simulator):
-    # Bullet's narrow phase leaves a contact with a horizontal normal in the manifold here, and
-    # the settled reading was fx = -3.7 N at fz = 5 N (37 deg off the axis).
+def _within_statics(reading, tilt_deg: float) -> bool:
+    # The contact normal is within ~1.3 deg of the axis here (the patch's facets at the apex), so
+    # the lateral force is bounded by the tilt and that lean plus the friction cone.
+    fx, fy, fz = reading.true_force_n
+    return math.hypot(fx, fy) / fz <= math.tan(math.radians(abs(tilt_deg) + 1.5) + math.atan(DEFAULT_FRICTION))
+
+
+def test_a_stale_contact_that_survives_is_refused_not_read(apex_simulator, monkeypatch):
+    # Bullet's narrow phase leaves a contact with a horizontal normal in the manifold here; without
+    # the flush the settled reading was fx = -3.7 N at fz = 5 N (37 deg off the axis).
+    monkeypatch.setattr("sim.simulator.worst_normal_error_deg", lambda window, planes: 0.0)  # no flush
     with pytest.raises(ContactArtifactError, match=r"8\d deg off the surface at angles \(-0.5, 0.0\) deg"):
         apex_simulator.measure(-0.5, 0.0)
 
 
-def test_every_reading_left_on_the_apex_is_inside_the_friction_cone(apex_simulator):
-    # Statics: the contact normal is within ~1.3 deg of the axis at this small tilt (the patch's
-    # facets), so the lateral force is bounded by the tilt plus the friction cone.
-    refused = 0
+def test_the_stale_contact_is_flushed_and_the_reading_is_sound(apex_simulator):
+    reading = apex_simulator.measure(-0.5, 0.0)
+    assert _within_statics(reading, -0.5), reading.true_force_n
+    assert reading.settle_steps > apex_simulator.control.settle_window * 2  # settled twice
+
+
+def test_every_reading_on_the_apex_is_inside_the_friction_cone(apex_simulator):
     for tilt in np.arange(-3.0, 3.01, 0.25):
-        try:
-            reading = apex_simulator.measure(float(tilt), 0.0)
-        except ContactArtifactError:
-            refused += 1
-            continue
-        fx, fy, fz = reading.true_force_n
-        bound = math.tan(math.radians(abs(tilt) + 1.5) + math.atan(DEFAULT_FRICTION))
-        assert math.hypot(fx, fy) / fz <= bound, (tilt, reading.true_force_n)
-    assert 0 < refused < 6
+        reading = apex_simulator.measure(float(tilt), 0.0)
+        assert _within_statics(reading, float(tilt)), (tilt, reading.true_force_n)
 
 
 def test_no_reading_on_the_phantoms_is_refused():
@@ -80,7 +84,8 @@ def test_no_reading_on_the_phantoms_is_refused():
                 assert sim.measure(a, -4.0).contact
 
 
-def test_the_cli_refuses_the_reading_in_one_line(tmp_path, capsys):
+def test_the_cli_refuses_the_reading_in_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("sim.simulator.worst_normal_error_deg", lambda window, planes: 0.0)  # no flush
     path = tmp_path / "sphere.stl"
     trimesh.creation.icosphere(subdivisions=5, radius=0.3).export(path)
     argv = ["--surface", "mesh", "--mesh", str(path), "--point", "0", "0", "0.3", "--probe", "convex", "--angles-deg", "-0.5", "0", "--json"]
