@@ -7,14 +7,16 @@ tip tilted -0.1 to -0.7 deg in-plane), a contact with a horizontal normal (1, 0,
 the settle, and the reading was a 3.7 N lateral force, 37 deg off the probe axis, where the true
 lateral force is below 0.2 N. Bullet keeps manifold points within its contact-breaking threshold
 (2 cm, process-wide), far more than these millimetre contacts move; the stale point goes when the
-manifold is flushed, and is not regenerated at the settled pose.
+manifold is flushed, and at most poses is not made again at the settled pose.
 
 So the simulators check the window when the probe settles: a contact normal more than
 :data:`MAX_CONTACT_NORMAL_DEG` off the surface's normal cone at its point makes them flush the
 manifold where the probe is, once, and settle again; if a bad contact is still there, the reading
 fails with :class:`~sim.errors.ContactArtifactError` instead of returning a wrong number. Over the
-phantoms, meshes and bodies measured (``tests/sim/test_contact_normals.py`` has the apex case)
-every sound reading's normals lie within 4.3 deg of the surface's, the stale ones 76-90 deg off.
+phantoms, meshes and bodies measured (2976 readings, whole settle windows; README, "How it
+works"; ``tests/sim/test_contact_normals.py`` has the apex case) every sound reading's normals lie
+within 4.26 deg of the surface's, the bad ones 70-90 deg off; two readings kept a bad contact
+after the flush and failed.
 A reading whose window passes is computed exactly as without the check.
 """
 
