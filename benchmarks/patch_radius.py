@@ -14,10 +14,12 @@ rim, and the force points anywhere). Also printed: the facet's lean at the conta
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
 from sim.bodies import body_scene
+from sim.errors import MeasurementError
 from sim.frames import angle_between_deg, probe_rotation
 from sim.ground_truth import ray_cast_surface
 from sim.probes import get_probe
@@ -29,13 +31,21 @@ POSES_DEG = ((-45.0, 0.0), (-30.0, 0.0), (0.0, 0.0), (30.0, 0.0), (45.0, 0.0), (
 
 
 def off_skin_normal_deg(scene, sim: ProbeSimulator, in_deg: float, out_deg: float) -> float:
-    """Angle between the frictionless force at a pose and the skin's normal under its contacts."""
-    reading = sim.measure(in_deg, out_deg)
+    """Angle between the frictionless force at a pose and the skin's normal under its contacts;
+    NaN where the reading fails (a ``MeasurementError``: printed as ``fail``)."""
+    try:
+        reading = sim.measure(in_deg, out_deg)
+    except MeasurementError:
+        return math.nan
     pts = sim.client.getContactPoints(bodyA=sim.rig_id, linkIndexA=PROBE_LINK)
     centre = np.mean([p[6] for p in pts], axis=0)  # positionOnB: on the collision patch
     normal = ray_cast_surface(scene.surface_mesh, centre, np.array([0.0, 0.0, -1.0]), intersector=scene.ray_engine)[1]
     force_world = probe_rotation(in_deg, out_deg, scene.nominal) @ reading.true_force_n
     return angle_between_deg(force_world, -normal)
+
+
+def _cell(value: float) -> str:
+    return " fail" if math.isnan(value) else f"{value:5.1f}"
 
 
 def main() -> None:
@@ -57,7 +67,7 @@ def main() -> None:
                         row.append([off_skin_normal_deg(scene, s, a, b) for a, b in POSES_DEG])
                 print(
                     f"{radius:4.0f} mm {name} {region:10s} facet lean {lean:5.2f} | linear "
-                    + " ".join(f"{v:5.1f}" for v in row[0]) + " | convex " + " ".join(f"{v:5.1f}" for v in row[1]),
+                    + " ".join(_cell(v) for v in row[0]) + " | convex " + " ".join(_cell(v) for v in row[1]),
                     flush=True,
                 )
 

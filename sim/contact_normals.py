@@ -33,21 +33,28 @@ from sim.errors import ContactArtifactError
 #: Largest angle, degrees, between a contact's normal and the collision surface's normal there
 #: (well above the 4.3 deg of any sound reading measured, well below the failures' 76-90 deg).
 MAX_CONTACT_NORMAL_DEG = 20.0
-#: Faces whose planes pass within this of the contact's surface point support it, metres (its
-#: witness point lies on the surface plus the engine's collision margin, 1 mm).
+#: Faces whose planes pass within this of the contact's point on the hull support it, metres.
 _SUPPORT_TOL_M = 2e-4
 
 
 class ContactPlanes:
     """The face planes of one convex collision body, world coordinates.
 
+    Bullet collides a convex hull as the hull grown by its collision margin (a rounded shell; 1 mm
+    for PyBullet's mesh shapes), so a contact's point on the body lies ``margin`` out along the
+    contact normal from the hull; at an edge that offset would leave only one face supporting it.
+    The point on the hull is taken as ``point - margin * normal`` (exact for a sound contact).
+
     Args:
         hull: the body's convex geometry (:meth:`sim.scenes.Scene.collision_hulls`).
+        margin_m: the body's collision margin as Bullet grows it, metres (0 for a box, whose
+            margin lies inside its faces).
     """
 
-    def __init__(self, hull: trimesh.Trimesh) -> None:
+    def __init__(self, hull: trimesh.Trimesh, margin_m: float = 0.0) -> None:
         self.normals = np.asarray(hull.face_normals, dtype=float)
         self.offsets = np.einsum("ij,ij->i", self.normals, np.asarray(hull.triangles[:, 0], dtype=float))
+        self.margin_m = float(margin_m)
 
     def normal_error_deg(self, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """Angle between each contact normal and the normal cone of the surface at its point: the
@@ -62,7 +69,8 @@ class ContactPlanes:
         Returns:
             ``(k,)`` angles, degrees.
         """
-        heights = points @ self.normals.T - self.offsets  # (k, F): height above each face plane
+        on_hull = points - self.margin_m * normals
+        heights = on_hull @ self.normals.T - self.offsets  # (k, F): height above each face plane
         support = heights > heights.max(axis=1, keepdims=True) - _SUPPORT_TOL_M
         cosines = np.where(support, normals @ self.normals.T, -1.0).max(axis=1)
         angles = np.degrees(np.arccos(np.clip(cosines, -1.0, 1.0)))
@@ -77,9 +85,20 @@ class ContactPlanes:
         return angles
 
 
-def contact_planes(hulls: Sequence[trimesh.Trimesh | None], body_ids: Sequence[int]) -> dict[int, ContactPlanes]:
-    """The planes of each checked body, by PyBullet body id (``hulls`` aligned with ``body_ids``)."""
-    return {body: ContactPlanes(hull) for body, hull in zip(body_ids, hulls) if hull is not None}
+def contact_planes(client, hulls: Sequence[trimesh.Trimesh | None], body_ids: Sequence[int]) -> dict[int, ContactPlanes]:
+    """The planes of each checked body, by PyBullet body id (``hulls`` aligned with ``body_ids``).
+
+    A mesh body's collision margin is read from the engine (``getDynamicsInfo``); a box's lies
+    inside its faces and counts as 0.
+    """
+    out = {}
+    for body, hull in zip(body_ids, hulls):
+        if hull is None:
+            continue
+        shape = client.getCollisionShapeData(body, -1)[0][2]
+        margin = client.getDynamicsInfo(body, -1)[11] if shape == client.GEOM_MESH else 0.0
+        out[body] = ContactPlanes(hull, margin)
+    return out
 
 
 def worst_normal_error_deg(window: Iterable[Sequence[tuple]], planes: dict[int, ContactPlanes]) -> float:

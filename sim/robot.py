@@ -274,7 +274,7 @@ class ArmSimulator(ClientOwner):
         scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
-            self._contact_planes = contact_planes(scene.collision_hulls(), self.surface_ids)
+            self._contact_planes = contact_planes(c, scene.collision_hulls(), self.surface_ids)
             self._samples = probe.face_samples()
             offset = np.asarray(arm.base_offset_m if base_offset_m is None else base_offset_m, dtype=float)
             if offset.shape != (3,) or not np.all(np.isfinite(offset)) or np.linalg.norm(offset[:2]) < 0.2:
@@ -415,11 +415,12 @@ class ArmSimulator(ClientOwner):
             raise NonFiniteReadingError(f"non-finite wrench {where}")
         if len(last) == 0:
             raise ContactLostError(f"the probe lost contact with the surface {where}")
-        check_contact_normals(raw_contacts, self._contact_planes, where)
         if penetration > cfg.max_penetration_m:
             raise PenetrationError(f"the probe went {penetration * 1e3:.1f} mm into the surface {where}; allowed: {cfg.max_penetration_m * 1e3:.0f} mm")
         if not settled:
             raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps {where}")
+        # A bad contact the flush did not clear (sim.contact_normals): not a measurement.
+        check_contact_normals(raw_contacts, self._contact_planes, where)
         self._check_pose(np.asarray(pos), r_actual, line0 + axis * s, r, where, after="while pressing")
         self._check_clearance(f"{where} while pressing")
         noisy = self.noise.apply(true, self._rng)

@@ -108,7 +108,8 @@ class Scene(ABC):
 
     @abstractmethod
     def _collision_shapes(self, client) -> list[tuple[int, tuple, tuple]]:
-        """``[(collision shape id, base position, base orientation), ...]`` in ``client``."""
+        """``[(collision shape id, base position, base orientation), ...]`` in ``client``; a
+        subclass that changes them changes :meth:`collision_hulls` to match."""
 
     def collision_hulls(self) -> list[trimesh.Trimesh | None]:
         """The convex collision geometry of the bodies :meth:`build` creates, in their order, world

@@ -70,7 +70,7 @@ class ProbeSimulator(ClientOwner):
         scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
-            self._contact_planes = contact_planes(scene.collision_hulls(), self.surface_ids)
+            self._contact_planes = contact_planes(c, scene.collision_hulls(), self.surface_ids)
             self._samples = probe.face_samples()
             self.rig_id = self._build_rig()
             self._probe_com = np.array([0.0, 0.0, probe.sensor_offset_m - probe.body_height_m / 2])
@@ -169,7 +169,6 @@ class ProbeSimulator(ClientOwner):
             raise NonFiniteReadingError(f"non-finite wrench at angles ({in_plane_deg}, {out_plane_deg}) deg")
         if n_points == 0:
             raise ContactLostError(f"the probe lost contact with the surface at angles ({in_plane_deg}, {out_plane_deg}) deg")
-        check_contact_normals(raw_contacts, self._contact_planes, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
         if penetration > cfg.max_penetration_m:
             raise PenetrationError(
                 f"the probe went {penetration * 1e3:.1f} mm into the surface at angles ({in_plane_deg}, {out_plane_deg}) deg; "
@@ -177,6 +176,8 @@ class ProbeSimulator(ClientOwner):
             )
         if not settled:
             raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps at angles ({in_plane_deg}, {out_plane_deg}) deg")
+        # A bad contact the flush did not clear (sim.contact_normals): not a measurement.
+        check_contact_normals(raw_contacts, self._contact_planes, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
         noisy = self.noise.apply(true, self._rng)
         return Reading(
             force_n=noisy.force_n,

@@ -10,12 +10,13 @@ import pytest
 import trimesh
 
 from sim.cli import run_cli
-from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, ContactPlanes, check_contact_normals, contact_planes
+from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, ContactPlanes, check_contact_normals
 from sim.errors import ContactArtifactError
 from sim.measure import PROG, main
 from sim.probes import get_probe
-from sim.scenes import MeshScene, PlanarPhantom
+from sim.scenes import MeshScene, PlanarPhantom, RoughPhantom
 from sim.sensing import NoiseModel
+import sim.simulator as simulator_module
 from sim.simulator import ProbeSimulator
 from sim.tissue import DEFAULT_FRICTION
 
@@ -32,7 +33,7 @@ def test_a_normal_is_measured_against_the_cone_of_the_faces_at_its_point():
 
 def test_the_check_refuses_a_window_with_one_bad_contact_and_ignores_unchecked_bodies():
     box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
-    planes = contact_planes([box, None], [7, 8])
+    planes = {7: ContactPlanes(box)}  # body 8: not checked (contact_planes leaves a None hull out)
     good = (0, 0, 7, -1, -1, (0.0, 0.0, 0.5), (0.0, 0.0, 0.5), (0.0, 0.0, 1.0), -0.001, 5.0)
     bad = good[:7] + ((1.0, 0.0, 0.0),) + good[8:]
     check_contact_normals([(good,), (good, good)], planes, "here")
@@ -65,10 +66,42 @@ def test_a_stale_contact_that_survives_is_refused_not_read(apex_simulator, monke
         apex_simulator.measure(-0.5, 0.0)
 
 
-def test_the_stale_contact_is_flushed_and_the_reading_is_sound(apex_simulator):
+def _count_flushes(monkeypatch, cls) -> list[int]:
+    calls = [0]
+    flush = cls._flush_contacts
+
+    def counted(self, *args):
+        calls[0] += 1
+        return flush(self, *args)
+
+    monkeypatch.setattr(cls, "_flush_contacts", counted)
+    return calls
+
+
+def test_the_stale_contact_is_flushed_and_the_reading_is_sound(apex_simulator, monkeypatch):
+    calls = _count_flushes(monkeypatch, ProbeSimulator)
     reading = apex_simulator.measure(-0.5, 0.0)
+    assert calls[0] == 2  # before the approach, as every reading, and once at the first settle
     assert _within_statics(reading, -0.5), reading.true_force_n
-    assert reading.settle_steps > apex_simulator.control.settle_window * 2  # settled twice
+    calls[0] = 0
+    apex_simulator.measure(0.5, 0.0)
+    assert calls[0] == 1  # a sound window: no second flush
+
+
+def test_the_arm_flushes_the_stale_contact_too(monkeypatch):
+    from sim.robot import ArmSimulator, get_arm
+
+    calls = _count_flushes(monkeypatch, ArmSimulator)
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.3)
+    scene = MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3), source="icosphere")
+    flushed = 0
+    with ArmSimulator(scene, get_probe("convex"), get_arm("iiwa"), noise=NoiseModel(force_sd_n=0.0)) as arm:
+        for tilt in np.arange(-1.0, 1.01, 0.25):
+            calls[0] = 0
+            reading = arm.measure(float(tilt), 0.0)
+            flushed += calls[0] > 1
+            assert _within_statics(reading, float(tilt)), (tilt, reading.true_force_n)
+    assert flushed > 0
 
 
 def test_every_reading_on_the_apex_is_inside_the_friction_cone(apex_simulator):
@@ -77,11 +110,38 @@ def test_every_reading_on_the_apex_is_inside_the_friction_cone(apex_simulator):
         assert _within_statics(reading, float(tilt)), (tilt, reading.true_force_n)
 
 
-def test_no_reading_on_the_phantoms_is_refused():
+def test_sound_windows_lie_on_the_surface_they_touch(monkeypatch):
+    # A misplaced hull (a wrong tilt, a body's id mapped to another hull) reads degrees off here.
+    worst = []
+    measure = simulator_module.worst_normal_error_deg
+
+    def spy(window, planes):
+        worst.append(measure(window, planes))
+        return worst[-1]
+
+    monkeypatch.setattr(simulator_module, "worst_normal_error_deg", spy)
+    for scene in (PlanarPhantom(tilt_deg=(7.0, -4.0)), RoughPhantom(seed=2)):
+        for probe in ("linear", "convex"):
+            with ProbeSimulator(scene, get_probe(probe)) as sim:
+                for a in (-15.0, -0.5, 0.0, 7.0, 15.0):
+                    worst.clear()
+                    assert sim.measure(a, -4.0).contact
+                    assert len(worst) == 1 and worst[0] < 1.0, (scene.name, probe, a, worst)
+
+
+def test_a_sharp_ridge_is_read_not_refused():
+    # A 90-deg roof: the face rests on its edge, whose normals span 45 deg each side, and Bullet's
+    # witness points lie on the 1 mm margin's rounding; none of that is a failure.
+    verts = np.array([[-0.1, -0.2, -0.1], [0, -0.2, 0], [0.1, -0.2, -0.1], [-0.1, 0.2, -0.1], [0, 0.2, 0], [0.1, 0.2, -0.1]])
+    roof = trimesh.Trimesh(verts, np.array([[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4]]))
+    roof.fix_normals()
+    scene = MeshScene(mesh=roof, point_m=(0.0, 0.0, 0.0), source="roof")
     for probe in ("linear", "convex"):
-        with ProbeSimulator(PlanarPhantom(tilt_deg=(7.0, -4.0)), get_probe(probe)) as sim:
-            for a in (-15.0, -0.5, 0.0, 7.0, 15.0):
-                assert sim.measure(a, -4.0).contact
+        with ProbeSimulator(scene, get_probe(probe), noise=NoiseModel(force_sd_n=0.0)) as sim:
+            for tilt in (5.0, 10.0, 20.0, 30.0):
+                reading = sim.measure(tilt, 0.0)
+                fx, _, fz = reading.true_force_n
+                assert abs(fx) / fz < 0.05, (probe, tilt, reading.true_force_n)  # the edge pushes along the axis
 
 
 def test_the_cli_refuses_the_reading_in_one_line(tmp_path, capsys, monkeypatch):
@@ -95,3 +155,15 @@ def test_the_cli_refuses_the_reading_in_one_line(tmp_path, capsys, monkeypatch):
     out, err = capsys.readouterr()
     assert out == "" and err.count("\n") == 1 and err.startswith(f"{PROG}: error: ")
     assert f"allowed: {MAX_CONTACT_NORMAL_DEG:g} deg" in err
+
+
+def test_a_body_checks_its_patch_and_not_its_table(bodies):
+    from sim.body_scene import BodyScene
+
+    scene = BodyScene(body=bodies["H1"], region="right-lower-quadrant")
+    with ProbeSimulator(scene, get_probe("linear")) as sim:
+        assert len(sim.surface_ids) == 2 and list(sim._contact_planes) == sim.surface_ids[:1]  # the patch, not the table
+        planes = sim._contact_planes[sim.surface_ids[0]]
+        assert planes.margin_m == pytest.approx(0.001)  # PyBullet's mesh margin, read from the engine
+        assert sim.measure(3.0, -2.0).contact
+    assert BodyScene(body=bodies["H1"], region="right-lower-quadrant", collision="trimesh").collision_hulls() == []
