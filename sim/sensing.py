@@ -294,7 +294,8 @@ class Reading:
         contact_torque_nm: ``(3,)`` summed-contact read-out of the moment (noise free).
         contact: whether the probe touches the surface.
         contact_points: number of PyBullet contact points.
-        settle_steps: simulation steps the controller needed to settle.
+        settle_steps: simulation steps the controller needed to settle (both settles when a stale
+            contact was flushed, :mod:`sim.contact_normals`).
         penetration_m: deepest contact penetration (positive into the surface), metres.
         ms: wall time of the measurement, milliseconds.
         angles_deg: ``(in_plane, out_plane)`` the probe was held at.
