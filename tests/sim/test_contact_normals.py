@@ -51,6 +51,26 @@ def apex_simulator():
         yield sim
 
 
+@pytest.fixture(scope="module")
+def stale_apex(apex_simulator):
+    """Skip unless this Bullet build leaves the stale contact at the apex, (-0.5, 0) deg (the tests
+    that use it check the handling of that failure, not the failure itself)."""
+    first = []
+    measure = simulator_module.worst_normal_error_deg
+
+    def record(window, planes):
+        first.append(measure(window, planes))
+        return first[-1]
+
+    simulator_module.worst_normal_error_deg = record
+    try:
+        apex_simulator.measure(-0.5, 0.0)
+    finally:
+        simulator_module.worst_normal_error_deg = measure
+    if first[0] <= MAX_CONTACT_NORMAL_DEG:
+        pytest.skip("this Bullet build leaves no stale contact at the icosphere's apex")
+
+
 def _within_statics(reading, tilt_deg: float) -> bool:
     # The contact normal is within ~1.3 deg of the axis here (the patch's facets at the apex), so
     # the lateral force is bounded by the tilt and that lean plus the friction cone.
@@ -58,7 +78,7 @@ def _within_statics(reading, tilt_deg: float) -> bool:
     return math.hypot(fx, fy) / fz <= math.tan(math.radians(abs(tilt_deg) + 1.5) + math.atan(DEFAULT_FRICTION))
 
 
-def test_a_stale_contact_that_survives_is_refused_not_read(apex_simulator, monkeypatch):
+def test_a_stale_contact_that_survives_is_refused_not_read(apex_simulator, stale_apex, monkeypatch):
     # Bullet's narrow phase leaves a contact with a horizontal normal in the manifold here; without
     # the flush the settled reading was fx = -3.7 N at fz = 5 N (37 deg off the axis).
     monkeypatch.setattr("sim.simulator.worst_normal_error_deg", lambda window, planes: 0.0)  # no flush
@@ -78,7 +98,7 @@ def _count_flushes(monkeypatch, cls) -> list[int]:
     return calls
 
 
-def test_the_stale_contact_is_flushed_and_the_reading_is_sound(apex_simulator, monkeypatch):
+def test_the_stale_contact_is_flushed_and_the_reading_is_sound(apex_simulator, stale_apex, monkeypatch):
     calls = _count_flushes(monkeypatch, ProbeSimulator)
     reading = apex_simulator.measure(-0.5, 0.0)
     assert calls[0] == 2  # before the approach, as every reading, and once at the first settle
@@ -88,7 +108,7 @@ def test_the_stale_contact_is_flushed_and_the_reading_is_sound(apex_simulator, m
     assert calls[0] == 1  # a sound window: no second flush
 
 
-def test_the_arm_flushes_the_stale_contact_too(monkeypatch):
+def test_the_arm_flushes_the_stale_contact_too(stale_apex, monkeypatch):
     from sim.robot import ArmSimulator, get_arm
 
     calls = _count_flushes(monkeypatch, ArmSimulator)
@@ -144,7 +164,7 @@ def test_a_sharp_ridge_is_read_not_refused():
                 assert abs(fx) / fz < 0.05, (probe, tilt, reading.true_force_n)  # the edge pushes along the axis
 
 
-def test_the_cli_refuses_the_reading_in_one_line(tmp_path, capsys, monkeypatch):
+def test_the_cli_refuses_the_reading_in_one_line(stale_apex, tmp_path, capsys, monkeypatch):
     monkeypatch.setattr("sim.simulator.worst_normal_error_deg", lambda window, planes: 0.0)  # no flush
     path = tmp_path / "sphere.stl"
     trimesh.creation.icosphere(subdivisions=5, radius=0.3).export(path)
