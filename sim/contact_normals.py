@@ -16,8 +16,8 @@ fails with :class:`~sim.errors.ContactArtifactError` instead of returning a wron
 phantoms, meshes and bodies measured (2976 readings, whole settle windows; README, "How it
 works"; ``tests/sim/test_contact_normals.py`` has the apex case) every sound reading's normals lie
 within 4.26 deg of the surface's, the bad ones 70-90 deg off; two readings kept a bad contact
-after the flush and failed.
-A reading whose window passes is computed exactly as without the check.
+after the flush and failed. A reading whose window passes is computed exactly as without the
+check.
 """
 
 from __future__ import annotations
@@ -30,8 +30,9 @@ import trimesh
 
 from sim.errors import ContactArtifactError
 
-#: Largest angle, degrees, between a contact's normal and the collision surface's normal there
-#: (well above the 4.3 deg of any sound reading measured, well below the failures' 76-90 deg).
+#: Largest angle, degrees, between a contact's normal and the collision surface's normal cone
+#: there (well above the 4.26 deg of any sound reading measured at the default patch, well below
+#: the failures' 70-90 deg).
 MAX_CONTACT_NORMAL_DEG = 20.0
 #: Faces whose planes pass within this of the contact's point on the hull support it, metres.
 _SUPPORT_TOL_M = 2e-4
