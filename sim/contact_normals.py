@@ -34,6 +34,9 @@ from sim.errors import ContactArtifactError
 #: there (well above the 4.26 deg of any sound reading measured at the default patch, well below
 #: the failures' 70-90 deg).
 MAX_CONTACT_NORMAL_DEG = 20.0
+#: How many times a settled window with a bad contact is flushed and settled again before the
+#: reading is refused (read at each settle, so a test can set it to 0).
+MAX_FLUSHES = 1
 #: Faces whose planes pass within this of the contact's point on the hull support it, metres.
 _SUPPORT_TOL_M = 2e-4
 
@@ -122,20 +125,19 @@ def worst_normal_error_deg(window: Iterable[Sequence[tuple]], planes: dict[int, 
     return worst
 
 
-def check_contact_normals(window: Iterable[Sequence[tuple]], planes: dict[int, ContactPlanes], where: str) -> None:
-    """Refuse a settle window in which a contact's normal is far off the surface it lies on.
+def check_contact_normals(worst_deg: float, where: str) -> None:
+    """Refuse a settle window whose worst contact normal (:func:`worst_normal_error_deg`) is far
+    off the surface it lies on.
 
     Args:
-        window: the contact points of each step (``getContactPoints`` tuples, the probe as A).
-        planes: the checked bodies' planes, by body id (:func:`contact_planes`).
+        worst_deg: the window's largest angle to the surface's normal cone, degrees.
         where: the pose, for the message (``"at angles (a, b) deg"``).
 
     Raises:
         ContactArtifactError: naming the angle, the pose and the largest angle allowed.
     """
-    worst = worst_normal_error_deg(window, planes)
-    if worst > MAX_CONTACT_NORMAL_DEG:
+    if worst_deg > MAX_CONTACT_NORMAL_DEG:
         raise ContactArtifactError(
-            f"the engine reported a contact whose normal is {worst:.0f} deg off the surface {where} "
+            f"the engine reported a contact whose normal is {worst_deg:.0f} deg off the surface {where} "
             f"(a narrow-phase failure; allowed: {MAX_CONTACT_NORMAL_DEG:g} deg): the reading is not used"
         )

@@ -50,6 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from sim import contact_normals
 from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
@@ -374,7 +375,7 @@ class ArmSimulator(ClientOwner):
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the stage's (q, dq) per axis, reset above
         joints = (*self.lateral_joints, self.sensor_joint)
-        steps, settled, flushed_at = 0, False, None
+        steps, settled, flushed_at, flushes, worst_deg = 0, False, None, 0, 0.0
         for steps in range(1, cfg.max_steps + 1):
             self._servo(q)
             c.setJointMotorControlArray(rig, self.lateral_joints, pybullet.TORQUE_CONTROL, forces=[-k_lat * x - c_lat * dx for x, dx in lateral])
@@ -398,9 +399,10 @@ class ArmSimulator(ClientOwner):
                 fz_mean = raw_ft[:, 6].mean() + weight[2]
                 if cfg.settled(ss, lateral_qs, fz_mean):
                     # A stale contact far off the surface is dropped once (see ProbeSimulator.measure).
-                    if flushed_at is None and worst_normal_error_deg(raw_contacts, self._contact_planes) > MAX_CONTACT_NORMAL_DEG:
+                    worst_deg = worst_normal_error_deg(raw_contacts, self._contact_planes)  # once a window
+                    if flushes < contact_normals.MAX_FLUSHES and worst_deg > MAX_CONTACT_NORMAL_DEG:
                         self._flush_contacts()
-                        flushed_at = steps
+                        flushed_at, flushes = steps, flushes + 1
                         continue
                     settled = True
                     break
@@ -420,7 +422,7 @@ class ArmSimulator(ClientOwner):
         if not settled:
             raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps {where}")
         # A bad contact the flush did not clear (sim.contact_normals): not a measurement.
-        check_contact_normals(raw_contacts, self._contact_planes, where)
+        check_contact_normals(worst_deg, where)
         self._check_pose(np.asarray(pos), r_actual, line0 + axis * s, r, where, after="while pressing")
         self._check_clearance(f"{where} while pressing")
         noisy = self.noise.apply(true, self._rng)

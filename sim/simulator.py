@@ -20,6 +20,7 @@ import time
 import numpy as np
 import trimesh
 
+from sim import contact_normals
 from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
@@ -119,7 +120,7 @@ class ProbeSimulator(ClientOwner):
         weight = r.T @ (self.probe.mass_kg * GRAVITY)  # probe weight in the probe frame
         qs, raw_ft, raw_contacts = np.zeros(w), np.zeros((w, 7)), [()] * w
         lateral_qs = np.zeros((w, 2))
-        steps, settled, flushed_at = 0, False, None
+        steps, settled, flushed_at, flushes, worst_deg = 0, False, None, 0, 0.0
         v = 0.0  # the approach leaves the probe at rest
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the carriage's (q, dq) per axis, reset above
@@ -152,9 +153,10 @@ class ProbeSimulator(ClientOwner):
                     # A stale contact far off the surface (sim.contact_normals: left in the manifold
                     # by the approach) is dropped once, by flushing the manifold where the probe
                     # is; the probe settles again and the window refills after it.
-                    if flushed_at is None and worst_normal_error_deg(raw_contacts, self._contact_planes) > MAX_CONTACT_NORMAL_DEG:
+                    worst_deg = worst_normal_error_deg(raw_contacts, self._contact_planes)  # once a window
+                    if flushes < contact_normals.MAX_FLUSHES and worst_deg > MAX_CONTACT_NORMAL_DEG:
                         self._flush_contacts(base, r)
-                        flushed_at = steps
+                        flushed_at, flushes = steps, flushes + 1
                         continue
                     settled = True
                     break
@@ -177,7 +179,7 @@ class ProbeSimulator(ClientOwner):
         if not settled:
             raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps at angles ({in_plane_deg}, {out_plane_deg}) deg")
         # A bad contact the flush did not clear (sim.contact_normals): not a measurement.
-        check_contact_normals(raw_contacts, self._contact_planes, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
+        check_contact_normals(worst_deg, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
         noisy = self.noise.apply(true, self._rng)
         return Reading(
             force_n=noisy.force_n,

@@ -10,7 +10,7 @@ import pytest
 import trimesh
 
 from sim.cli import run_cli
-from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, ContactPlanes, check_contact_normals
+from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, ContactPlanes, check_contact_normals, worst_normal_error_deg
 from sim.errors import ContactArtifactError
 from sim.measure import PROG, main
 from sim.probes import get_probe
@@ -36,10 +36,10 @@ def test_the_check_refuses_a_window_with_one_bad_contact_and_ignores_unchecked_b
     planes = {7: ContactPlanes(box)}  # body 8: not checked (contact_planes leaves a None hull out)
     good = (0, 0, 7, -1, -1, (0.0, 0.0, 0.5), (0.0, 0.0, 0.5), (0.0, 0.0, 1.0), -0.001, 5.0)
     bad = good[:7] + ((1.0, 0.0, 0.0),) + good[8:]
-    check_contact_normals([(good,), (good, good)], planes, "here")
-    check_contact_normals([(bad[:2] + (8,) + bad[3:],)], planes, "here")  # body 8 is not checked
+    check_contact_normals(worst_normal_error_deg([(good,), (good, good)], planes), "here")
+    check_contact_normals(worst_normal_error_deg([(bad[:2] + (8,) + bad[3:],)], planes), "here")  # body 8 is not checked
     with pytest.raises(ContactArtifactError, match=r"90 deg off the surface here"):
-        check_contact_normals([(good,), (good, bad)], planes, "here")
+        check_contact_normals(worst_normal_error_deg([(good,), (good, bad)], planes), "here")
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +81,7 @@ def _within_statics(reading, tilt_deg: float) -> bool:
 def test_a_stale_contact_that_survives_is_refused_not_read(apex_simulator, stale_apex, monkeypatch):
     # Bullet's narrow phase leaves a contact with a horizontal normal in the manifold here; without
     # the flush the settled reading was fx = -3.7 N at fz = 5 N (37 deg off the axis).
-    monkeypatch.setattr("sim.simulator.worst_normal_error_deg", lambda window, planes: 0.0)  # no flush
+    monkeypatch.setattr("sim.contact_normals.MAX_FLUSHES", 0)  # no flush
     with pytest.raises(ContactArtifactError, match=r"8\d deg off the surface at angles \(-0.5, 0.0\) deg"):
         apex_simulator.measure(-0.5, 0.0)
 
@@ -165,7 +165,7 @@ def test_a_sharp_ridge_is_read_not_refused():
 
 
 def test_the_cli_refuses_the_reading_in_one_line(stale_apex, tmp_path, capsys, monkeypatch):
-    monkeypatch.setattr("sim.simulator.worst_normal_error_deg", lambda window, planes: 0.0)  # no flush
+    monkeypatch.setattr("sim.contact_normals.MAX_FLUSHES", 0)  # no flush
     path = tmp_path / "sphere.stl"
     trimesh.creation.icosphere(subdivisions=5, radius=0.3).export(path)
     argv = ["--surface", "mesh", "--mesh", str(path), "--point", "0", "0", "0.3", "--probe", "convex", "--angles-deg", "-0.5", "0", "--json"]
