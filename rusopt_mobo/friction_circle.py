@@ -40,7 +40,9 @@ least squares of ``|p_i - c - K s_i| - r`` (scipy's trust-region solver, from th
 The recommendation then clips the centre into the bracket the readings' centres of pressure put
 the normal in (:mod:`rusopt_mobo.pressure_bracket`): which end of the face bears is geometry,
 which friction does not move, and it holds where the model above does not (a face bridging a dip
-or bearing at an end of the array in most readings, as on the anny bodies).
+or bearing at an end of the array in most readings, as on the anny bodies). It does so only
+where the readings carry the move past their own sign noise
+(:meth:`rusopt_mobo.pressure_bracket.PressureBracket.supported_clip`).
 
 :func:`friction_circle_recommendation` does this for a run's history, as
 ``run_bo(recommend="friction-circle")``. It needs no model of the objective: the acquisition that
@@ -272,8 +274,10 @@ def friction_circle_recommendation(
             :data:`FORCE_NORMAL_KEY` and, optionally, :data:`PRESSURE_CENTRE_KEY`).
         space: the search space; in 1-D the unsearched angle is pinned at 0.
         bracket: clip each searched angle of the centre into the readings' centre-of-pressure
-            bracket (:mod:`rusopt_mobo.pressure_bracket`; only with centres of pressure, and
-            only on a face axis where the face bore on an edge). ``False``: the centre as fitted.
+            bracket (:mod:`rusopt_mobo.pressure_bracket`; only with centres of pressure, only
+            on a face axis where the face bore on an edge, and only where more readings carry
+            the move than contradict the bracket: :meth:`PressureBracket.supported_clip`).
+            ``False``: the centre as fitted.
         flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, the
             only ones that bracket (a convex probe: ``("y",)``); ``None``: any that bore on an
             edge (:func:`rusopt_mobo.pressure_bracket.brackets_of_readings`).
@@ -289,7 +293,7 @@ def friction_circle_recommendation(
         # The same successful readings, in the same order, as the offsets.
         x = torch.stack([torch.as_tensor(e.x_deg, dtype=torch.double).reshape(-1) for e in history if e.failed is None])
         for name, b in brackets_of_readings(x, offsets, space.names, flat_face_axes=flat_face_axes).items():
-            centre[name] = b.clip(centre[name])
+            centre[name] = b.supported_clip(centre[name])
     x = torch.tensor([centre[name] for name in space.names], dtype=torch.double)
     bounds = space.bounds_deg
     return torch.minimum(torch.maximum(x, bounds[0]), bounds[1])

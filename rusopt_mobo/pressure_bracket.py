@@ -37,11 +37,21 @@ best's recorded tilted-phantom readings from 0.04 to 0.5 deg, and the reach test
 catch every such run: at the corners of a 2-D box (23 deg off the normal) the convex tip's
 offset reached 4.5 mm, and that run (the slow test's tilted phantom, seed 2) ended 0.51 deg off
 against 0.01.
+
+A clip must outweigh the noise (:meth:`PressureBracket.supported_clip`). The moment's noise over
+the axial force flips the sign of a small offset; the readings that contradict the bracket itself
+(``disagreements``) count how often that happened in the run. A move into the bracket is made
+only if the readings that place the normal beyond the fitted angle outnumber the contradicting
+ones by more than that count; a bracket no reading contradicts moves the angle as before. At the
+default sensor noise (0.01 N, 0.5 mN m: a centre-of-pressure SD of about 0.2 mm) few runs have
+contradictions, but at 20 times it (0.2 N, 4.5 mm, as wide as the linear face's half-width) the
+signs across the face are near chance, and a bracket one reading ahead of the fitted centre
+took a rough-phantom out-plane run from 0.48 to 14.59 deg.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -79,16 +89,42 @@ class PressureBracket:
             separate cleanly; where the best gaps are apart, thresholds between them contradict
             more).
         readings: how many readings counted (those with a non-zero offset).
+        angles_deg: the counted readings' angles, sorted (for :meth:`contradictions`).
+        says_below: for each of them, whether it puts the normal below its angle.
     """
 
     low: float
     high: float
     disagreements: int
     readings: int
+    angles_deg: tuple[float, ...] = field(default=(), repr=False, compare=False)
+    says_below: tuple[bool, ...] = field(default=(), repr=False, compare=False)
 
     def clip(self, angle_deg: float) -> float:
         """The angle moved into the bracket (unchanged if inside)."""
         return float(min(max(angle_deg, self.low), self.high))
+
+    def contradictions(self, angle_deg: float) -> int:
+        """How many of the counted readings a threshold at ``angle_deg`` contradicts.
+
+        A reading below the threshold that puts the normal below itself contradicts it, as does
+        one above it that puts the normal above; a reading at the threshold counts neither way.
+        """
+        a, below = np.asarray(self.angles_deg, dtype=float), np.asarray(self.says_below, dtype=bool)
+        return int(np.count_nonzero((a < angle_deg) & below) + np.count_nonzero((a > angle_deg) & ~below))
+
+    def supported_clip(self, angle_deg: float) -> float:
+        """:meth:`clip`, where the readings carry the move past the noise; else ``angle_deg``.
+
+        The move is carried if the threshold at ``angle_deg`` contradicts more readings than the
+        bracket's by more than the bracket's own ``disagreements`` (module docstring): with
+        clean signs (none) any move is, as :meth:`clip`.
+        """
+        target = self.clip(angle_deg)
+        if target == angle_deg:
+            return target
+        excess = self.contradictions(angle_deg) - self.disagreements
+        return target if excess > self.disagreements else float(angle_deg)
 
 
 def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[float] | Tensor, bearing_sign: float) -> PressureBracket:
@@ -136,7 +172,14 @@ def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[
     wrong = np.where(real, wrong, np.iinfo(np.int64).max)
     gaps = np.flatnonzero(wrong == wrong.min())
     edges = np.r_[-np.inf, angle, np.inf]
-    return PressureBracket(float(edges[gaps.min()]), float(edges[gaps.max() + 1]), int(wrong.min()), int(angle.size))
+    return PressureBracket(
+        float(edges[gaps.min()]),
+        float(edges[gaps.max() + 1]),
+        int(wrong.min()),
+        int(angle.size),
+        angles_deg=tuple(float(v) for v in angle),
+        says_below=tuple(bool(v) for v in below),
+    )
 
 
 def check_flat_face_axes(flat_face_axes: Sequence[str] | None) -> tuple[str, ...] | None:

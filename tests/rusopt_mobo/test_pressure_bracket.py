@@ -37,6 +37,55 @@ def test_one_contradicting_reading_is_outvoted() -> None:
     assert (b.low, b.high, b.disagreements) == (-1.0, 2.0, 1)
 
 
+def test_contradictions_count_the_readings_a_threshold_disagrees_with() -> None:
+    angles = [-9.0, -6.0, -3.0, -1.0, 2.0, 5.0, 8.0]
+    offsets = _flat_face_offsets(angles, 0.5, 1.0)
+    offsets[1] = -offsets[1]
+    b = pressure_bracket(angles, offsets, 1.0)
+    for t in (-10.0, -7.5, -4.0, 0.0, 3.0, 9.0):
+        # Below the threshold and saying "below" (offset > 0 with bearing sign +1), or above it
+        # and saying "above".
+        expected = sum((a < t and s > 0) or (a > t and s < 0) for a, s in zip(angles, offsets))
+        assert b.contradictions(t) == expected
+    assert b.contradictions(0.5) == b.disagreements == 1
+    assert b.contradictions(-6.0) == 2  # the reading at the threshold counts neither way
+
+
+def test_with_clean_signs_a_supported_clip_is_the_clip() -> None:
+    angles = [-12.0, -7.0, -2.5, 1.0, 4.0, 9.0]
+    b = pressure_bracket(angles, _flat_face_offsets(angles, -1.2, 1.0), 1.0)
+    assert b.disagreements == 0
+    for a in (-14.0, -5.0, -2.0, 0.0, 3.0, 12.0):
+        assert b.supported_clip(a) == b.clip(a)
+
+
+def test_a_clip_needs_more_readings_than_contradict_the_bracket() -> None:
+    angles = [-9.0, -6.0, -3.0, -1.0, 2.0, 5.0, 8.0]
+    offsets = _flat_face_offsets(angles, 0.5, 1.0)
+    offsets[1] = -offsets[1]  # one sign flipped by noise: the bracket (-1, 2) has 1 disagreement
+    b = pressure_bracket(angles, offsets, 1.0)
+    # From -7 the move is carried by -3 and -1 against the flipped -6: 2 - 1 = 1, not above 1.
+    assert b.contradictions(-7.0) == 2 and b.supported_clip(-7.0) == -7.0
+    # From -10, by -9 as well: 3 - 1 = 2 > 1.
+    assert b.supported_clip(-10.0) == b.clip(-10.0) == -1.0
+    assert b.supported_clip(0.0) == 0.0  # inside: unchanged either way
+
+
+def test_signs_near_chance_do_not_move_the_centre_to_the_bound() -> None:
+    # Out-plane angles and y offsets (mm) of a recorded run at 20 times the default sensor noise
+    # (rough phantom, seed 27; linear probe, limits [-5, 15]; normal at 0): the moment's noise is
+    # about the face's half-width across it, so a third of the readings at -5 deg say "past the
+    # normal". The fewest contradictions (5) fall in [14.59, 15], one fewer than at the friction
+    # circle's centre (0.48 deg), and clipping there returned 14.59 deg.
+    angles = [-5.0] * 8 + [-3.61, -3.44, -2.98, -1.16, 4.74, 5.82, 14.59] + [15.0] * 5
+    offsets = [1.28, -1.7, -1.68, 2.18, 3.93, -7.52, -7.39, -13.66, -0.48, -16.12, 0.46, -6.42, 3.33, -4.26, -2.49, 0.47, 6.66, 10.65, 5.27, 6.81]
+    b = pressure_bracket(angles, offsets, BEARING_SIGN["out_plane"])
+    assert (b.low, b.high, b.disagreements) == (14.59, 15.0, 5)
+    assert b.contradictions(0.48) == 6
+    assert b.clip(0.48) == 14.59
+    assert b.supported_clip(0.48) == 0.48
+
+
 def test_readings_all_on_one_side_bound_it_from_that_side_only() -> None:
     angles = [3.0, 5.0, 8.0]
     b = pressure_bracket(angles, _flat_face_offsets(angles, -4.0, 1.0), 1.0)

@@ -1,0 +1,247 @@
+"""``python -m studies.noise_sweep``: how the replica and the default method degrade with sensor noise.
+
+The paper adds eq. 6's ``lambda ||f||`` term to tame a noisy force sensor but reports no noise
+level. Here the wrist sensor's noise SD (:class:`sim.sensing.NoiseModel`: ``--noise-n`` sets the
+force SD per axis and the moment SD scales with it, 0.5 mN m per 0.01 N) is swept over the
+values given, the rest of the replica protocol held: limits ``--limits``, ``--budget`` readings,
+f_d 5 N, default friction, a 1-D search per rotation. The planar phantom, the tilted one (the
+protocol's seeded tilt on the searched axis, :func:`studies.paper_protocol.tilt_for_run`) and the
+rough one (height-field seed = run) are the paper's phantoms; run ``r`` of a cell has seed
+``--seed + r``, the same at every noise level, so the cells differ by the noise only.
+
+Writes ``noise_sweep.png`` (mean error vs noise SD per method and probe, one panel per surface
+and rotation), ``runs.csv``, ``summary.json`` and ``report.md`` in ``--out``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+
+import numpy as np
+
+from rusopt_mobo import RusoptError, SearchSpace
+from sim.cli import OneLineArgumentParser, finite_float, nonnegative_float, positive_int, run_cli, seed_int
+from sim.errors import MeasurementError, SimError
+from sim.probes import PROBES, get_probe
+from sim.scenes import PlanarPhantom, RoughPhantom, TiltedPhantom
+from sim.sensing import NoiseModel
+from sim.tissue import DEFAULT_FRICTION, TissueContact
+from studies.errors import StudyConfigError, StudyError
+from studies.methods import get_method
+from studies.normalization import run_normalization
+from studies.paper_protocol import tilt_for_run
+from studies.progress import progress_bar
+from studies.runtime import configure_torch
+from studies.study_cli import check_budget, prepare_out
+
+PROG = "python -m studies.noise_sweep"
+STUDY = "noise_sweep"
+METHODS = ("paper", "best")
+ROTATIONS = ("in-plane", "out-plane")
+SURFACES = ("planar", "tilted", "rough")
+#: The largest force noise SD the study takes, N (a tenth of the protocol's 5 N).
+MAX_NOISE_N = 0.5
+
+
+def noise_model(force_sd_n: float) -> NoiseModel:
+    """The sensor noise at force SD ``force_sd_n``, the moment SD scaled as ``--noise-n`` scales it."""
+    default = NoiseModel()
+    return NoiseModel(force_sd_n=force_sd_n, torque_sd_nm=force_sd_n * default.torque_sd_nm / default.force_sd_n)
+
+
+def _scene(surface: str, limits_deg: tuple[float, float], rotation: str, seed: int, run: int, friction: float):
+    tissue = TissueContact(friction=friction)
+    if surface == "planar":
+        return PlanarPhantom(tissue=tissue)
+    if surface == "tilted":
+        return TiltedPhantom(tilt_deg=tilt_for_run(limits_deg, rotation, seed), tissue=tissue)
+    return RoughPhantom(seed=run, tissue=tissue)
+
+
+def run_grid(
+    noises_n: list[float],
+    methods: list[str],
+    probes: list[str],
+    rotations: list[str],
+    surfaces: list[str],
+    *,
+    seeds: int,
+    base_seed: int,
+    budget: int,
+    limits_deg: tuple[float, float],
+    friction: float,
+    progress: bool = True,
+) -> list[dict]:
+    """One row per run: the method's angular error at one sensor noise level."""
+    configure_torch()
+    rows = []
+    total = len(noises_n) * len(methods) * len(probes) * len(rotations) * len(surfaces) * seeds
+    with progress_bar(total, "noise sweep", disable=not progress) as bar:
+        for method_name in methods:
+            for probe_name in probes:
+                probe = get_probe(probe_name)
+                for rotation in rotations:
+                    space = SearchSpace(rotation=rotation, limits_deg=limits_deg)
+                    method = get_method(method_name, dim=1, probe=probe, rotation=rotation)
+                    for surface in surfaces:
+                        for noise in noises_n:
+                            for r in range(seeds):
+                                seed = base_seed + r
+                                row = {"method": method_name, "probe": probe_name, "rotation": rotation, "surface": surface, "noise_n": noise, "seed": seed}
+                                scene = _scene(surface, limits_deg, rotation, seed, r, friction)
+                                try:
+                                    out = run_normalization(scene, probe, space, method, budget=budget, seed=seed, noise=noise_model(noise))
+                                    row.update(angular_error_deg=out["angular_error_deg"], failed_readings=out["failed_evaluations"], failed="")
+                                except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
+                                    row.update(angular_error_deg=None, failed_readings=None, failed=str(exc))
+                                rows.append(row)
+                                bar.update(1)
+    return rows
+
+
+def summarise(rows: list[dict]) -> list[dict]:
+    """Mean, SD and worst error per (method, probe, rotation, surface, noise)."""
+    keys = sorted({(r["method"], r["probe"], r["rotation"], r["surface"], r["noise_n"]) for r in rows})
+    out = []
+    for key in keys:
+        errs = [r["angular_error_deg"] for r in rows if (r["method"], r["probe"], r["rotation"], r["surface"], r["noise_n"]) == key]
+        ok = [e for e in errs if e is not None]
+        method, probe, rotation, surface, noise = key
+        out.append(
+            {
+                "method": method,
+                "probe": probe,
+                "rotation": rotation,
+                "surface": surface,
+                "noise_n": noise,
+                "runs": len(errs),
+                "failed": len(errs) - len(ok),
+                "mean_deg": float(np.mean(ok)) if ok else None,
+                "sd_deg": float(np.std(ok)) if ok else None,
+                "max_deg": float(np.max(ok)) if ok else None,
+            }
+        )
+    return out
+
+
+def plot(cells: list[dict], path: str, *, budget: int, limits_deg: tuple[float, float]) -> None:
+    """Mean error vs noise SD, one panel per (surface, rotation), a line per (method, probe)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    surfaces = [s for s in SURFACES if any(c["surface"] == s for c in cells)]
+    rotations = [r for r in ROTATIONS if any(c["rotation"] == r for c in cells)]
+    fig, axes = plt.subplots(len(rotations), len(surfaces), figsize=(4.6 * len(surfaces), 3.6 * len(rotations)), dpi=110, squeeze=False, sharey=True)
+    noises = sorted({c["noise_n"] for c in cells})
+    # A symlog axis keeps the noise-free level (0) on the plot beside the log-spaced ones.
+    positive = [n for n in noises if n > 0]
+    linthresh = min(positive) if positive else 1e-3
+    series = sorted({(c["method"], c["probe"]) for c in cells})
+    styles = {"paper": "o-", "best": "s--"}
+    for i, rotation in enumerate(rotations):
+        for j, surface in enumerate(surfaces):
+            ax = axes[i, j]
+            ax.axhline(3.5, color="tab:red", lw=0.8, alpha=0.6, label="the paper's level, 3.5 deg")
+            ax.axvline(NoiseModel().force_sd_n, color="grey", lw=0.8, ls=":", label="default noise, 0.01 N")
+            for k, (method, probe) in enumerate(series):
+                sel = sorted((c for c in cells if (c["method"], c["probe"], c["rotation"], c["surface"]) == (method, probe, rotation, surface) and c["mean_deg"] is not None), key=lambda c: c["noise_n"])
+                if sel:
+                    ax.errorbar([c["noise_n"] for c in sel], [c["mean_deg"] for c in sel], yerr=[c["sd_deg"] for c in sel], fmt=styles.get(method, "^-"), ms=4, lw=1, capsize=2, color=f"C{k}", label=f"{method}, {probe} probe")
+            ax.set_xscale("symlog", linthresh=linthresh)
+            ax.set_title(f"{surface}, {rotation}", fontsize=10)
+            ax.set_xlabel("force noise SD per axis (N)")
+            if j == 0:
+                ax.set_ylabel("angular error (deg)")
+    # One shared range set once: set_ylim on each panel would freeze it at the first panel's data.
+    top = max([c["mean_deg"] + c["sd_deg"] for c in cells if c["mean_deg"] is not None] + [3.5])
+    axes[0, 0].set_ylim(0.0, 1.05 * top)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
+    lo, hi = limits_deg
+    fig.suptitle(f"Sensor noise: 1-D search, limits [{lo:g}, {hi:g}], budget {budget}, mean ± SD over seeds", fontsize=11)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def build_parser() -> OneLineArgumentParser:
+    """The study's flags."""
+    p = OneLineArgumentParser(prog=PROG, description="Measure how sensor noise degrades the replica and the default method.")
+    p.add_argument("--noise-n", nargs="+", type=nonnegative_float, default=[0.0, 0.01, 0.03, 0.1, 0.2], metavar="SD", help=f"force noise SDs per axis, N, within [0, {MAX_NOISE_N:g}]; the moment SD scales with each (default: 0 0.01 0.03 0.1 0.2)")
+    p.add_argument("--method", nargs="+", choices=METHODS, default=list(METHODS), help="methods (default: paper best)")
+    p.add_argument("--probe", nargs="+", choices=PROBES, default=list(PROBES), help="probes (default: both)")
+    p.add_argument("--rotation", nargs="+", choices=ROTATIONS, default=list(ROTATIONS), help="searched rotations, one at a time (default: both)")
+    p.add_argument("--surface", nargs="+", choices=SURFACES, default=list(SURFACES), help="phantoms (default: all three)")
+    p.add_argument("--seeds", type=positive_int, default=5, help="runs per cell (default: 5)")
+    p.add_argument("--seed", type=seed_int, default=0, help="run r has seed SEED + r (default: 0)")
+    p.add_argument("--budget", type=positive_int, default=30, help="readings per run (default: 30, the replica protocol's)")
+    p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
+    p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
+    p.add_argument("--out", default=os.path.join("results", "noise_sweep"), help="output directory (default: results/noise_sweep)")
+    p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the grid and write the outputs (see the module docstring); returns the exit code."""
+    args = build_parser().parse_args(argv)
+    bad = [n for n in args.noise_n if n > MAX_NOISE_N]
+    if bad:
+        raise StudyConfigError(f"--noise-n must be within [0, {MAX_NOISE_N:g}] N, got {bad[0]:g}")
+    lo, hi = args.limits
+    if not lo < hi:
+        raise StudyConfigError(f"--limits LO HI needs LO < HI, got {lo:g} {hi:g}")
+    if lo < -45.0 or hi > 45.0:
+        raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
+    TissueContact(friction=args.friction)  # refused with one line before any output is made
+    for name in args.method:
+        check_budget(args.budget, name)
+    out_dir = prepare_out(args.out, STUDY)
+    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
+    rows = run_grid(
+        sorted(set(args.noise_n)),
+        args.method,
+        args.probe,
+        args.rotation,
+        args.surface,
+        seeds=args.seeds,
+        base_seed=args.seed,
+        budget=args.budget,
+        limits_deg=(lo, hi),
+        friction=args.friction,
+        progress=not args.json,
+    )
+    with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    cells = summarise(rows)
+    plot(cells, os.path.join(out_dir, "noise_sweep.png"), budget=args.budget, limits_deg=(lo, hi))
+    summary = {"study": STUDY, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
+    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=2)
+    with open(os.path.join(out_dir, "report.md"), "w") as fh:
+        fh.write("# Sensor noise\n\n" + __doc__.split("\n\n", 1)[1].strip() + "\n\n")
+        fh.write("| method | probe | rotation | surface | noise SD (N) | mean ± SD (deg) | worst (deg) | failed |\n|---|---|---|---|---|---|---|---|\n")
+        for c in cells:
+            mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
+            worst = "n/a" if c["max_deg"] is None else f"{c['max_deg']:.2f}"
+            fh.write(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['surface']} | {c['noise_n']:g} | {mean} | {worst} | {c['failed']} |\n")
+        fh.write("\n![noise sweep](noise_sweep.png)\n")
+    if args.json:
+        print(json.dumps(summary))
+    return 0
+
+
+def cli(argv: list[str] | None = None) -> int:
+    """:func:`main` with every typed error as one line on stderr and exit code 2."""
+    return run_cli(PROG, main, argv, errors=(SimError, StudyError, RusoptError))
+
+
+if __name__ == "__main__":
+    sys.exit(cli())
