@@ -248,7 +248,8 @@ class NoiseModel:
     window. Defaults: 0.01 N and 0.5 mN m, a six-axis wrist sensor of the ATI Mini40/Mini45 class
     (resolution 1/200-1/80 N) sampled at 1 kHz: raw noise of a few hundredths of a newton,
     averaged over about 100 samples. ``--noise-n`` sets the force SD (the torque SD scales with
-    it); the README shows how the paper's replica degrades as it grows.
+    it); ``python -m studies.noise_sweep`` measures how the replica and the default method degrade
+    as it grows (README, "Sensor noise").
 
     Attributes:
         force_sd_n: standard deviation of each force axis, N.
