@@ -7,12 +7,12 @@ returned pose, so every rule sees the same readings and only the last step diffe
 
 * ``none``: the circle's centre as fitted (``recommend="friction-circle-unbracketed"``);
 * ``clip``: clipped into the bracket whatever its support (the rule before session 25);
+* ``count``: moved only if the centre contradicts more readings than the bracket by more than the
+  bracket's own count of contradictions (no noise model);
 * ``supported``: :meth:`rusopt_mobo.pressure_bracket.PressureBracket.supported_clip`, the rule
-  ``best`` uses (moved only if the centre contradicts more readings than the bracket by more
-  than the bracket's own count);
-* ``likelihood``: moved only if, with each sign weighted by ``log((1 - p) / p)`` (``p`` the
-  probability the sensor's noise flipped it, from the centre of pressure's SD), the bracket is
-  at least 20 times likelier than the centre's side;
+  ``best`` uses: moved only if, each sign weighed by ``log((1 - p) / p)`` with ``p`` the
+  probability the sensor's noise flipped it (from the centre of pressure's SD in the reading's
+  info), the bracket is at least 20 times likelier than the centre's side;
 * ``abstain-2sd``: every offset within 2 SDs of the tip counts as zero, then ``clip``.
 
 Prints mean / worst angular error per group. ``--quick``: one seed, linear probe, no bodies.
@@ -21,16 +21,14 @@ Prints mean / worst angular error per group. ``--quick``: one seed, linear probe
 from __future__ import annotations
 
 import argparse
-import math
 from collections import defaultdict
 
 import numpy as np
 import torch
-from scipy.stats import norm
 
 from rusopt_mobo import SearchSpace
-from rusopt_mobo.friction_circle import fit_friction_circle, force_normals_of, pinned_angles, pressure_centres_of
-from rusopt_mobo.pressure_bracket import BEARING_SIGN, FACE_AXIS, brackets_of_readings
+from rusopt_mobo.friction_circle import fit_friction_circle, force_normals_of, pinned_angles, pressure_centre_sds_of, pressure_centres_of
+from rusopt_mobo.pressure_bracket import brackets_of_readings
 from sim.errors import MeasurementError
 from sim.probes import get_probe
 from sim.scenes import PlanarPhantom, RoughPhantom, TiltedPhantom
@@ -41,7 +39,7 @@ from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
 
-RULES = ("none", "clip", "supported", "likelihood", "abstain-2sd")
+RULES = ("none", "clip", "count", "supported", "abstain-2sd")
 LIMITS = (-15.0, 15.0)
 
 
@@ -55,18 +53,6 @@ def _phantom(surface: str, rotation: str, seed: int):
     return TiltedPhantom(tilt_deg=tilt_for_run(LIMITS, rotation, seed))
 
 
-def offset_sds_mm(history, noise, probe) -> np.ndarray:
-    """``n x 2`` SDs (mm) of the successful readings' centres of pressure from the sensor's noise:
-    the tip moment carries the moment's noise and the lever times the force's, over ``f_z``."""
-    rows = []
-    for e in history:
-        if e.failed is None:
-            fz = e.info["force_n"][2]
-            sd_m2 = noise.torque_sd_nm**2 + (probe.sensor_offset_m * noise.force_sd_n) ** 2
-            rows.append([1e3 * math.sqrt(sd_m2 + (c * 1e-3 * noise.force_sd_n) ** 2) / fz for c in e.info["centre_of_pressure_mm"]])
-    return np.array(rows)
-
-
 def recommend(run: dict, rule: str) -> dict[str, float]:
     """The run's returned angles under ``rule`` (in the bounds)."""
     hist, space = run["history"], run["space"]
@@ -76,32 +62,22 @@ def recommend(run: dict, rule: str) -> dict[str, float]:
     centre = {n: float(circle.centre[("in_plane", "out_plane").index(n)]) for n in space.names}
     if rule != "none":
         x = torch.stack([torch.as_tensor(e.x_deg, dtype=torch.double).reshape(-1) for e in ok])
-        sds = offset_sds_mm(hist, run["noise"], run["probe"])
+        sds = pressure_centre_sds_of(hist)
+        flat = ("x", "y") if run["probe"].name == "linear" else ("y",)
         votes = offsets
         if rule == "abstain-2sd":
-            votes = torch.where(offsets.abs() >= 2.0 * torch.as_tensor(sds), offsets, torch.zeros_like(offsets))
-        flat = ("x", "y") if run["probe"].name == "linear" else ("y",)
-        brackets = brackets_of_readings(x, offsets, space.names, flat_face_axes=flat)
-        for name in brackets:
-            k, i = FACE_AXIS[name], space.names.index(name)
-            b = brackets_of_readings(x, votes, space.names, flat_face_axes=flat)[name] if rule == "abstain-2sd" else brackets[name]
+            votes = torch.where(offsets.abs() >= 2.0 * sds, offsets, torch.zeros_like(offsets))
+        # The reach test reads the offsets as measured: which axes bracket does not change.
+        axes = brackets_of_readings(x, offsets, space.names, flat_face_axes=flat)
+        weighed = brackets_of_readings(x, offsets, space.names, flat_face_axes=flat, offset_sds_mm=sds)
+        for name in axes:
             if rule == "supported":
-                centre[name] = b.supported_clip(centre[name])
+                centre[name] = weighed[name].supported_clip(centre[name])
                 continue
+            b = brackets_of_readings(x, votes, space.names, flat_face_axes=flat, min_edge_reach_mm=0.0)[name] if rule == "abstain-2sd" else axes[name]
             target = b.clip(centre[name])
-            if rule == "likelihood" and target != centre[name]:
-                s, a, sd = offsets[:, k].numpy(), x[:, i].numpy(), sds[:, k]
-                keep = s != 0
-                below = BEARING_SIGN[name] * s[keep] > 0
-                p = np.clip(norm.sf(np.abs(s[keep]) / np.maximum(sd[keep], 1e-12)), 1e-12, 0.5)
-                w = np.log((1.0 - p) / p)
-
-                def weight(t: float) -> float:
-                    return float(np.sum(w * ((a[keep] < t) & below)) + np.sum(w * ((a[keep] > t) & ~below)))
-
-                inside = target + (1e-9 if target == b.low else -1e-9)
-                if weight(centre[name]) - weight(inside) < math.log(20.0):
-                    target = centre[name]
+            if rule == "count" and target != centre[name] and b.contradictions(centre[name]) - b.disagreements <= b.disagreements:
+                target = centre[name]
             centre[name] = target
     lo, hi = space.bounds_deg
     out = {"in_plane": 0.0, "out_plane": 0.0}

@@ -63,6 +63,7 @@ from rusopt_mobo.residuals import NegativeExpectedSquaredResidualNorm, residual_
 from rusopt_mobo.friction_circle import (
     FORCE_NORMAL_KEY,
     PRESSURE_CENTRE_KEY,
+    PRESSURE_CENTRE_SD_KEY,
     FrictionCircle,
     fit_friction_circle,
     friction_circle_recommendation,
@@ -97,6 +98,7 @@ __all__ = [
     "residual_recommendation",
     "FORCE_NORMAL_KEY",
     "PRESSURE_CENTRE_KEY",
+    "PRESSURE_CENTRE_SD_KEY",
     "FrictionCircle",
     "fit_friction_circle",
     "friction_circle_recommendation",

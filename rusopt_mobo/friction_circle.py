@@ -41,7 +41,8 @@ The recommendation then clips the centre into the bracket the readings' centres 
 the normal in (:mod:`rusopt_mobo.pressure_bracket`): which end of the face bears is geometry,
 which friction does not move, and it holds where the model above does not (a face bridging a dip
 or bearing at an end of the array in most readings, as on the anny bodies). It does so only
-where the readings carry the move past their own sign noise
+where the signs, weighed by their noise (:data:`PRESSURE_CENTRE_SD_KEY`), make the bracket
+likelier than the centre's side
 (:meth:`rusopt_mobo.pressure_bracket.PressureBracket.supported_clip`).
 
 :func:`friction_circle_recommendation` does this for a run's history, as
@@ -71,6 +72,11 @@ PRESSURE_CENTRE_KEY = "centre_of_pressure_mm"
 r"""The key of an evaluation's info that holds where the force acts on the face: the centre of
 pressure ``(x, y)`` in the probe frame, millimetres from the tip (optional: without it the fit
 takes the surface as flat)."""
+
+PRESSURE_CENTRE_SD_KEY = "centre_of_pressure_sd_mm"
+r"""The key of an evaluation's info that holds the standard deviation of its centre of pressure
+from the sensor's noise, ``(x, y)`` millimetres (optional: it weighs the signs of the bracket,
+:meth:`rusopt_mobo.pressure_bracket.PressureBracket.supported_clip`)."""
 
 RADIUS_PENALTY = 0.25
 r"""Weight of the squared radius against the sum of squared distances to the circle (both in
@@ -186,6 +192,20 @@ def pressure_centres_of(history: Sequence[Any]) -> Tensor | None:
     return _info_rows(history, PRESSURE_CENTRE_KEY, required=False)
 
 
+def pressure_centre_sds_of(history: Sequence[Any]) -> Tensor | None:
+    r"""The ``n x 2`` standard deviations (mm) of the successful evaluations' centres of pressure,
+    or ``None`` if none reports one.
+
+    Raises:
+        InvalidArgumentError: if some successful evaluations report one and others do not, or one
+            is not two finite values >= 0.
+    """
+    sds = _info_rows(history, PRESSURE_CENTRE_SD_KEY, required=False)
+    if sds is not None and bool((sds < 0).any()):
+        raise InvalidArgumentError(f"{PRESSURE_CENTRE_SD_KEY} must be >= 0; got {sds[(sds < 0).any(dim=-1)][0].tolist()}")
+    return sds
+
+
 def fit_friction_circle(
     points_deg: Tensor,
     offsets_mm: Tensor | None = None,
@@ -275,8 +295,9 @@ def friction_circle_recommendation(
         space: the search space; in 1-D the unsearched angle is pinned at 0.
         bracket: clip each searched angle of the centre into the readings' centre-of-pressure
             bracket (:mod:`rusopt_mobo.pressure_bracket`; only with centres of pressure, only
-            on a face axis where the face bore on an edge, and only where more readings carry
-            the move than contradict the bracket: :meth:`PressureBracket.supported_clip`).
+            on a face axis where the face bore on an edge, and only where the signs, weighed by
+            the noise their info's :data:`PRESSURE_CENTRE_SD_KEY` gives, make the bracket
+            likelier: :meth:`PressureBracket.supported_clip`).
             ``False``: the centre as fitted.
         flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, the
             only ones that bracket (a convex probe: ``("y",)``); ``None``: any that bore on an
@@ -292,7 +313,8 @@ def friction_circle_recommendation(
     if bracket and offsets is not None:
         # The same successful readings, in the same order, as the offsets.
         x = torch.stack([torch.as_tensor(e.x_deg, dtype=torch.double).reshape(-1) for e in history if e.failed is None])
-        for name, b in brackets_of_readings(x, offsets, space.names, flat_face_axes=flat_face_axes).items():
+        sds = pressure_centre_sds_of(history)
+        for name, b in brackets_of_readings(x, offsets, space.names, flat_face_axes=flat_face_axes, offset_sds_mm=sds).items():
             centre[name] = b.supported_clip(centre[name])
     x = torch.tensor([centre[name] for name in space.names], dtype=torch.double)
     bounds = space.bounds_deg

@@ -39,14 +39,17 @@ offset reached 4.5 mm, and that run (the slow test's tilted phantom, seed 2) end
 against 0.01.
 
 A clip must outweigh the noise (:meth:`PressureBracket.supported_clip`). The moment's noise over
-the axial force flips the sign of a small offset; the readings that contradict the bracket itself
-(``disagreements``) count how often that happened in the run. A move into the bracket is made
-only if the readings that place the normal beyond the fitted angle outnumber the contradicting
-ones by more than that count; a bracket no reading contradicts moves the angle as before. At the
-default sensor noise (0.01 N, 0.5 mN m: a centre-of-pressure SD of about 0.2 mm) few runs have
-contradictions, but at 20 times it (0.2 N, 4.5 mm, as wide as the linear face's half-width) the
-signs across the face are near chance, and a bracket one reading ahead of the fitted centre
-took a rough-phantom out-plane run from 0.48 to 14.59 deg.
+the axial force flips the sign of a small offset. Given each offset's standard deviation
+(``offset_sds_mm``: ``studies.force_objective`` reports it from the sensor's noise model), a
+reading's sign is flipped with probability ``p = Phi(-|s| / sd)``, and it weighs ``log((1 - p) /
+p)``; the centre is moved into the bracket only if the signs it contradicts outweigh those the
+bracket contradicts by :data:`MIN_LIKELIHOOD_RATIO` (the bracket at least 20 times likelier).
+Without SDs every sign weighs the most (:data:`MAX_SIGN_WEIGHT`) and any move into the bracket
+is made, as before. At the default sensor noise (0.01 N, 0.5 mN m: an SD of about 0.2 mm) that
+changes little; at 20 times it (4.5 mm, the linear face's half-width across it) the signs across
+the face are near chance, and a bracket one reading ahead of the fitted centre took a
+rough-phantom out-plane run from 0.48 to 14.59 deg. ``benchmarks/bracket_rules.py`` replays this
+rule, the unconditional clip and two others over the same readings (README, "Sensor noise").
 """
 
 from __future__ import annotations
@@ -56,6 +59,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 import torch
+from scipy.special import log_ndtr
 from torch import Tensor
 
 from rusopt_mobo.errors import InvalidArgumentError
@@ -70,6 +74,14 @@ r"""The face axes: ``x`` along the array, ``y`` across it (the probe frame)."""
 FACE_AXIS: Mapping[str, int] = {"in_plane": 0, "out_plane": 1}
 r"""The face axis (``0``: ``x``, along the array; ``1``: ``y``, across it) an angle turns the
 face about the other of."""
+
+MIN_LIKELIHOOD_RATIO = 20.0
+r"""How much likelier than the fitted centre's side the bracket must be, under the signs' noise,
+for :meth:`PressureBracket.supported_clip` to move the centre into it."""
+
+MAX_SIGN_WEIGHT = float(np.log((1.0 - 1e-12) / 1e-12))
+r"""The log-odds weight of a sign the noise cannot flip (no SD given, or an SD of 0): a flip
+probability of 1e-12."""
 
 MIN_EDGE_REACH_MM = 4.0
 r"""A face axis brackets only if some reading's centre of pressure is at least this far from the
@@ -91,6 +103,8 @@ class PressureBracket:
         readings: how many readings counted (those with a non-zero offset).
         angles_deg: the counted readings' angles, sorted (for :meth:`contradictions`).
         says_below: for each of them, whether it puts the normal below its angle.
+        weights: for each of them, the log-odds that its sign is right (module docstring;
+            :data:`MAX_SIGN_WEIGHT` without an SD).
     """
 
     low: float
@@ -99,6 +113,7 @@ class PressureBracket:
     readings: int
     angles_deg: tuple[float, ...] = field(default=(), repr=False, compare=False)
     says_below: tuple[bool, ...] = field(default=(), repr=False, compare=False)
+    weights: tuple[float, ...] = field(default=(), repr=False, compare=False)
 
     def clip(self, angle_deg: float) -> float:
         """The angle moved into the bracket (unchanged if inside)."""
@@ -110,24 +125,40 @@ class PressureBracket:
         A reading below the threshold that puts the normal below itself contradicts it, as does
         one above it that puts the normal above; a reading at the threshold counts neither way.
         """
-        a, below = np.asarray(self.angles_deg, dtype=float), np.asarray(self.says_below, dtype=bool)
-        return int(np.count_nonzero((a < angle_deg) & below) + np.count_nonzero((a > angle_deg) & ~below))
+        return int(np.count_nonzero(self._contradicted(angle_deg)))
 
-    def supported_clip(self, angle_deg: float) -> float:
-        """:meth:`clip`, where the readings carry the move past the noise; else ``angle_deg``.
+    def weight_against(self, angle_deg: float) -> float:
+        """The summed :attr:`weights` of the readings a threshold at ``angle_deg`` contradicts."""
+        w = np.asarray(self.weights, dtype=float) if self.weights else np.full(len(self.angles_deg), MAX_SIGN_WEIGHT)
+        return float(np.sum(w[self._contradicted(angle_deg)]))
 
-        The move is carried if the threshold at ``angle_deg`` contradicts more readings than the
-        bracket's by more than the bracket's own ``disagreements`` (module docstring): with
-        clean signs (none) any move is, as :meth:`clip`.
+    def supported_clip(self, angle_deg: float, min_ratio: float = MIN_LIKELIHOOD_RATIO) -> float:
+        """:meth:`clip`, where the signs make the bracket ``min_ratio`` times likelier; else ``angle_deg``.
+
+        The signs' log-likelihood of a threshold is minus :meth:`weight_against` (module
+        docstring); the bracket's is read just inside the end the angle is moved to. With
+        every weight :data:`MAX_SIGN_WEIGHT` (no SDs) any move into the bracket is made.
         """
         target = self.clip(angle_deg)
         if target == angle_deg:
             return target
-        excess = self.contradictions(angle_deg) - self.disagreements
-        return target if excess > self.disagreements else float(angle_deg)
+        span = self.high - self.low
+        step = 1e-9 * (span if np.isfinite(span) and span > 0 else 1.0)
+        inside = target + step if target == self.low else target - step
+        gain = self.weight_against(angle_deg) - self.weight_against(inside)
+        return target if gain >= float(np.log(min_ratio)) else float(angle_deg)
+
+    def _contradicted(self, angle_deg: float) -> np.ndarray:
+        a, below = np.asarray(self.angles_deg, dtype=float), np.asarray(self.says_below, dtype=bool)
+        return ((a < angle_deg) & below) | ((a > angle_deg) & ~below)
 
 
-def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[float] | Tensor, bearing_sign: float) -> PressureBracket:
+def pressure_bracket(
+    angles_deg: Sequence[float] | Tensor,
+    offsets_mm: Sequence[float] | Tensor,
+    bearing_sign: float,
+    offset_sds_mm: Sequence[float] | Tensor | None = None,
+) -> PressureBracket:
     r"""The thresholds on one angle that fewest readings' centre-of-pressure signs contradict.
 
     A reading at angle ``a`` whose offset ``s`` has ``bearing_sign * s > 0`` says the normal is
@@ -140,6 +171,8 @@ def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[
         angles_deg: ``n`` angles of the readings on the bracketed axis, degrees.
         offsets_mm: ``n`` centre-of-pressure offsets along that angle's face axis, millimetres.
         bearing_sign: :data:`BEARING_SIGN` of the angle, ``+1`` or ``-1``.
+        offset_sds_mm: optionally, ``n`` standard deviations of the offsets from the sensor's
+            noise (mm, >= 0), for the signs' weights (:meth:`PressureBracket.supported_clip`).
 
     Returns:
         The :class:`PressureBracket`; ``(-inf, inf)`` when no reading has a non-zero offset.
@@ -156,10 +189,17 @@ def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[
         raise InvalidArgumentError("angles_deg and offsets_mm must be finite")
     if bearing_sign not in (1.0, -1.0):
         raise InvalidArgumentError(f"bearing_sign must be +1 or -1; got {bearing_sign}")
+    if offset_sds_mm is None:
+        sd = np.zeros_like(s)
+    else:
+        sd = torch.as_tensor(offset_sds_mm, dtype=torch.double).reshape(-1).numpy()
+        if sd.shape != s.shape or not np.isfinite(sd).all() or (sd < 0).any():
+            raise InvalidArgumentError(f"offset_sds_mm must be {s.size} finite values >= 0, one per offset; got {sd.size}")
     says_below = bearing_sign * s
     keep = says_below != 0.0
     order = np.argsort(a[keep], kind="stable")
     angle, below = a[keep][order], says_below[keep][order] > 0.0
+    weight = _sign_weights(np.abs(s[keep][order]), sd[keep][order])
     if angle.size == 0:
         return PressureBracket(-np.inf, np.inf, 0, 0)
     # A threshold in gap k has the first k sorted readings below it: each of those that says the
@@ -179,7 +219,16 @@ def pressure_bracket(angles_deg: Sequence[float] | Tensor, offsets_mm: Sequence[
         int(angle.size),
         angles_deg=tuple(float(v) for v in angle),
         says_below=tuple(bool(v) for v in below),
+        weights=tuple(float(v) for v in weight),
     )
+
+
+def _sign_weights(size_mm: np.ndarray, sd_mm: np.ndarray) -> np.ndarray:
+    """Log-odds that each sign is right, ``log((1 - p) / p)`` with ``p = Phi(-|s| / sd)``."""
+    with np.errstate(divide="ignore"):
+        z = np.where(sd_mm > 0, size_mm / np.where(sd_mm > 0, sd_mm, 1.0), np.inf)
+    log_p = log_ndtr(-z)
+    return np.minimum(np.log1p(-np.exp(log_p)) - log_p, MAX_SIGN_WEIGHT)
 
 
 def check_flat_face_axes(flat_face_axes: Sequence[str] | None) -> tuple[str, ...] | None:
@@ -201,6 +250,7 @@ def pressure_brackets(
     offsets_key: str,
     min_edge_reach_mm: float = MIN_EDGE_REACH_MM,
     flat_face_axes: Sequence[str] | None = None,
+    sds_key: str | None = None,
 ) -> dict[str, PressureBracket]:
     r"""The bracket of each searched angle from a run's readings (none where the face never bears on an edge).
 
@@ -211,6 +261,9 @@ def pressure_brackets(
             record's ``x_deg``.
         offsets_key: the info key of the centre of pressure ``(x, y)``, millimetres.
         min_edge_reach_mm, flat_face_axes: as in :func:`brackets_of_readings`.
+        sds_key: the info key of the offsets' standard deviations ``(x, y)``, millimetres, if
+            the readings report them (``offset_sds_mm`` of :func:`brackets_of_readings`); a
+            reading without one weighs the most.
 
     Returns:
         ``{name: PressureBracket}`` (:func:`brackets_of_readings`); empty without offsets.
@@ -232,7 +285,12 @@ def pressure_brackets(
             )
     x = torch.stack([torch.as_tensor(r[1], dtype=torch.double).reshape(-1) for r in rows])
     s = torch.stack([torch.as_tensor(r[2], dtype=torch.double).reshape(-1) for r in rows])
-    return brackets_of_readings(x, s, names, min_edge_reach_mm, flat_face_axes)
+    sds = None
+    if sds_key is not None:
+        given = [(e.info or {}).get(sds_key) for e in history if e.failed is None and offsets_key in (e.info or {})]
+        if any(v is not None for v in given):  # a reading without one weighs the most (SD 0)
+            sds = torch.stack([torch.as_tensor((0.0, 0.0) if v is None else v, dtype=torch.double).reshape(-1) for v in given])
+    return brackets_of_readings(x, s, names, min_edge_reach_mm, flat_face_axes, offset_sds_mm=sds)
 
 
 def brackets_of_readings(
@@ -241,6 +299,7 @@ def brackets_of_readings(
     names: Sequence[str],
     min_edge_reach_mm: float = MIN_EDGE_REACH_MM,
     flat_face_axes: Sequence[str] | None = None,
+    offset_sds_mm: Tensor | None = None,
 ) -> dict[str, PressureBracket]:
     r"""The bracket of each searched angle from readings' poses and centres of pressure.
 
@@ -252,6 +311,8 @@ def brackets_of_readings(
         flat_face_axes: the face axes (``"x"``, ``"y"``) along which the face is flat, if the
             caller knows the probe (a convex probe: ``("y",)``); only those bracket. ``None``:
             every axis may, the reach test alone decides.
+        offset_sds_mm: optionally, ``n x 2`` standard deviations of the offsets from the
+            sensor's noise (mm), which weigh each sign (:meth:`PressureBracket.supported_clip`).
 
     Returns:
         ``{name: PressureBracket}`` for the angles whose face axis is flat and some reading
@@ -269,13 +330,16 @@ def brackets_of_readings(
     s = torch.as_tensor(offsets_mm, dtype=torch.double)
     if x.dim() != 2 or x.shape[-1] != len(names) or s.shape != (x.shape[0], 2):
         raise InvalidArgumentError(f"need n x {len(names)} angles and n x 2 offsets; got {tuple(x.shape)} and {tuple(s.shape)}")
+    sds = None if offset_sds_mm is None else torch.as_tensor(offset_sds_mm, dtype=torch.double)
+    if sds is not None and sds.shape != s.shape:
+        raise InvalidArgumentError(f"offset_sds_mm must be n x 2 like the offsets {tuple(s.shape)}; got {tuple(sds.shape)}")
     out = {}
     for i, name in enumerate(names):
         if flat is not None and FACE_AXES[FACE_AXIS[name]] not in flat:
             continue
         along = s[:, FACE_AXIS[name]]
         if along.numel() and float(along.abs().max()) >= min_edge_reach_mm:
-            out[name] = pressure_bracket(x[:, i], along, BEARING_SIGN[name])
+            out[name] = pressure_bracket(x[:, i], along, BEARING_SIGN[name], None if sds is None else sds[:, FACE_AXIS[name]])
     return out
 
 

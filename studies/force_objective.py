@@ -17,12 +17,12 @@ import torch
 from torch import Tensor
 
 from rusopt_mobo import EvaluationFailed, SearchSpace
-from rusopt_mobo.friction_circle import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY
+from rusopt_mobo.friction_circle import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY, PRESSURE_CENTRE_SD_KEY
 from rusopt_mobo.objectives import centre_of_pressure_m
 from rusopt_mobo.residuals import RESIDUALS_KEY
 from sim.errors import MeasurementError
 from sim.probes import ProbeGeometry
-from sim.sensing import Reading
+from sim.sensing import NoiseModel, Reading
 from sim.simulator import ProbeSimulator
 from studies.errors import StudyConfigError
 from studies.force_model import normal_from_force_deg
@@ -35,6 +35,25 @@ def tip_torque_nm(reading: Reading, probe: ProbeGeometry) -> np.ndarray:
     """
     r = np.array([0.0, 0.0, probe.sensor_offset_m])
     return np.asarray(reading.torque_nm) - np.cross(r, reading.force_n)
+
+
+def centre_of_pressure_sd_mm(wrench: Tensor, noise: NoiseModel, probe: ProbeGeometry) -> list[float]:
+    """Standard deviation of a reading's centre of pressure from the sensor's noise, ``(x, y)`` mm.
+
+    The tip moment is ``m_sensor - r x f`` (:func:`tip_torque_nm`), so each of its face-plane
+    components carries the moment's noise and the lever times a lateral force's,
+    ``sd_m^2 = sd_t^2 + (L sd_f)^2``; the centre ``m / f_z`` adds the axial force's, to first
+    order ``sd_c^2 = (sd_m^2 + c^2 sd_f^2) / f_z^2``.
+
+    Args:
+        wrench: ``[force, moment about the tip]`` of the reading (``f_z > 0``).
+        noise: the sensor's noise model.
+        probe: the probe (its ``sensor_offset_m``, the lever ``L``).
+    """
+    fz = float(wrench[2])
+    centre = centre_of_pressure_m(wrench).numpy()
+    sd_m2 = noise.torque_sd_nm**2 + (probe.sensor_offset_m * noise.force_sd_n) ** 2
+    return [1e3 * float(np.sqrt(sd_m2 + (c * noise.force_sd_n) ** 2) / fz) for c in centre]
 
 
 class SimulatedForceObjective:
@@ -52,8 +71,10 @@ class SimulatedForceObjective:
 
     Every evaluation's info carries the measured force and moment and the reading's force
     normal under ``"force_normal_deg"`` (the in-plane and out-plane angles whose axis points
-    along the force) and its centre of pressure on the face under ``"centre_of_pressure_mm"``,
-    for ``recommend="friction-circle"``. A reading whose force does not press (``f_z <= 0``)
+    along the force), its centre of pressure on the face under ``"centre_of_pressure_mm"`` and
+    that centre's standard deviation from the sensor's noise under
+    ``"centre_of_pressure_sd_mm"`` (:func:`centre_of_pressure_sd_mm`), for
+    ``recommend="friction-circle"``. A reading whose force does not press (``f_z <= 0``)
     fails.
     """
 
@@ -101,6 +122,7 @@ class SimulatedForceObjective:
             "settle_steps": reading.settle_steps,
             FORCE_NORMAL_KEY: [float(v) for v in normal],
             PRESSURE_CENTRE_KEY: [1e3 * float(v) for v in centre_of_pressure_m(wrench)],
+            PRESSURE_CENTRE_SD_KEY: centre_of_pressure_sd_mm(wrench, self.simulator.noise, self.simulator.probe),
         }
         if self.residuals is not None:
             info[RESIDUALS_KEY] = [float(v) for v in self.residuals(x)]

@@ -15,7 +15,6 @@ and rotation), ``runs.csv``, ``summary.json`` and ``report.md`` in ``--out``.
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import sys
@@ -35,7 +34,7 @@ from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, prepare_out
+from studies.study_cli import check_budget, check_limits, prepare_out, write_grid_outputs
 
 PROG = "python -m studies.noise_sweep"
 STUDY = "noise_sweep"
@@ -193,11 +192,7 @@ def main(argv: list[str] | None = None) -> int:
     bad = [n for n in args.noise_n if n > MAX_NOISE_N]
     if bad:
         raise StudyConfigError(f"--noise-n must be within [0, {MAX_NOISE_N:g}] N, got {bad[0]:g}")
-    lo, hi = args.limits
-    if not lo < hi:
-        raise StudyConfigError(f"--limits LO HI needs LO < HI, got {lo:g} {hi:g}")
-    if lo < -45.0 or hi > 45.0:
-        raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
+    lo, hi = check_limits(args.limits)
     TissueContact(friction=args.friction)  # refused with one line before any output is made
     for name in args.method:
         check_budget(args.budget, name)
@@ -216,23 +211,16 @@ def main(argv: list[str] | None = None) -> int:
         friction=args.friction,
         progress=not args.json,
     )
-    with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
     cells = summarise(rows)
     plot(cells, os.path.join(out_dir, "noise_sweep.png"), budget=args.budget, limits_deg=(lo, hi))
     summary = {"study": STUDY, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
-    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
-        json.dump(summary, fh, indent=2)
-    with open(os.path.join(out_dir, "report.md"), "w") as fh:
-        fh.write("# Sensor noise\n\n" + __doc__.split("\n\n", 1)[1].strip() + "\n\n")
-        fh.write("| method | probe | rotation | surface | noise SD (N) | mean ± SD (deg) | worst (deg) | failed |\n|---|---|---|---|---|---|---|---|\n")
-        for c in cells:
-            mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
-            worst = "n/a" if c["max_deg"] is None else f"{c['max_deg']:.2f}"
-            fh.write(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['surface']} | {c['noise_n']:g} | {mean} | {worst} | {c['failed']} |\n")
-        fh.write("\n![noise sweep](noise_sweep.png)\n")
+    lines = ["# Sensor noise", "", __doc__.split("\n\n", 1)[1].strip(), ""]
+    lines += ["| method | probe | rotation | surface | noise SD (N) | mean ± SD (deg) | worst (deg) | failed |", "|---|---|---|---|---|---|---|---|"]
+    for c in cells:
+        mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
+        worst = "n/a" if c["max_deg"] is None else f"{c['max_deg']:.2f}"
+        lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['surface']} | {c['noise_n']:g} | {mean} | {worst} | {c['failed']} |")
+    write_grid_outputs(out_dir, rows, summary, "\n".join(lines) + "\n\n![noise sweep](noise_sweep.png)\n")
     if args.json:
         print(json.dumps(summary))
     return 0

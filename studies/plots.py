@@ -16,7 +16,7 @@ from botorch.acquisition import ExpectedImprovement, LogExpectedImprovement  # n
 
 from rusopt_mobo import BOResult  # noqa: E402
 from rusopt_mobo.acquisition import build_acquisition, checked_acquisition, maximize_acquisition  # noqa: E402
-from rusopt_mobo.friction_circle import PRESSURE_CENTRE_KEY, fit_friction_circle, force_normals_of, pinned_angles, pressure_centres_of  # noqa: E402
+from rusopt_mobo.friction_circle import PRESSURE_CENTRE_KEY, PRESSURE_CENTRE_SD_KEY, fit_friction_circle, force_normals_of, pinned_angles, pressure_centres_of  # noqa: E402
 from rusopt_mobo.one_shot import is_one_shot  # noqa: E402
 from rusopt_mobo.pressure_bracket import pressure_brackets  # noqa: E402
 
@@ -193,7 +193,7 @@ def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None, fl
             label=f"fitted circle (r = {circle.radius:.2f} deg)")
     ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre")
     if result.recommendation == "friction-circle":
-        for name, b in pressure_brackets(result.history, result.space.names, PRESSURE_CENTRE_KEY, flat_face_axes=flat_face_axes).items():
+        for name, b in pressure_brackets(result.history, result.space.names, PRESSURE_CENTRE_KEY, flat_face_axes=flat_face_axes, sds_key=PRESSURE_CENTRE_SD_KEY).items():
             line = ax.axvline if name == "in_plane" else ax.axhline
             for k, edge in enumerate(e for e in (b.low, b.high) if np.isfinite(e)):
                 line(edge, color="C1", ls="--", lw=1, label="centre-of-pressure bracket" if k == 0 else None)

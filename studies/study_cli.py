@@ -8,8 +8,10 @@ defined once here so that the studies' contracts stay the same (DESIGN.md, secti
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import os
+from typing import Any, Sequence
 
 from sim.cli import positive_int
 from studies.errors import StoreError, StudyConfigError, StudyError
@@ -77,3 +79,29 @@ def check_budget(budget: int, method: str, dim: int = 1) -> None:
     n_init = get_method(method, dim=dim).n_init
     if budget <= n_init:
         raise StudyConfigError(f"--budget {budget}: must exceed the {n_init} initial poses of method {method!r}")
+
+
+def check_limits(limits: Sequence[float]) -> tuple[float, float]:
+    """``--limits LO HI`` as ``(lo, hi)``, refused unless ``LO < HI`` within [-45, 45] deg.
+
+    Raises:
+        StudyConfigError: in one line, with the limits given.
+    """
+    lo, hi = (float(v) for v in limits)
+    if not lo < hi:
+        raise StudyConfigError(f"--limits LO HI needs LO < HI, got {lo:g} {hi:g}")
+    if lo < -45.0 or hi > 45.0:
+        raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
+    return lo, hi
+
+
+def write_grid_outputs(out_dir: str, rows: list[dict[str, Any]], summary: dict[str, Any], report: str) -> None:
+    """Write a grid study's ``runs.csv`` (one row per run), ``summary.json`` and ``report.md``."""
+    with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
+        json.dump(summary, fh, indent=2)
+    with open(os.path.join(out_dir, "report.md"), "w") as fh:
+        fh.write(report)

@@ -19,7 +19,6 @@ searched space's floor), ``runs.csv``,
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -40,7 +39,7 @@ from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, prepare_out
+from studies.study_cli import check_budget, check_limits, prepare_out, write_grid_outputs
 
 PROG = "python -m studies.unsearched_tilt"
 STUDY = "unsearched_tilt"
@@ -196,11 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     bad = [d for d in args.unsearched_deg if abs(d) > MAX_UNSEARCHED_DEG]
     if bad:
         raise StudyConfigError(f"--unsearched-deg must be within [-{MAX_UNSEARCHED_DEG:g}, {MAX_UNSEARCHED_DEG:g}] deg, got {bad[0]:g}")
-    lo, hi = args.limits
-    if not lo < hi:
-        raise StudyConfigError(f"--limits LO HI needs LO < HI, got {lo:g} {hi:g}")
-    if lo < -45.0 or hi > 45.0:
-        raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
+    lo, hi = check_limits(args.limits)
     TissueContact(friction=args.friction)  # refused with one line before any output is made
     ControlConfig(force_n=args.force)
     for name in args.method:
@@ -221,23 +216,16 @@ def main(argv: list[str] | None = None) -> int:
         force_n=args.force,
         progress=not args.json,
     )
-    with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
     cells = summarise(rows, force_n=args.force, lam=args.lam)
     plot(cells, os.path.join(out_dir, "unsearched_tilt.png"), force_n=args.force, lam=args.lam, budget=args.budget)
     summary = {"study": STUDY, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
-    with open(os.path.join(out_dir, "summary.json"), "w") as fh:
-        json.dump(summary, fh, indent=2)
-    with open(os.path.join(out_dir, "report.md"), "w") as fh:
-        fh.write("# Tilt on the unsearched axis\n\n" + __doc__.split("\n\n", 1)[1].strip() + "\n\n")
-        fh.write("| method | probe | rotation | delta (deg) | mean ± SD (deg) | floor (deg) | eq. 6's optimum (deg) | failed |\n|---|---|---|---|---|---|---|---|\n")
-        for c in cells:
-            mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
-            floor = "n/a" if c["floor_deg"] is None else f"{c['floor_deg']:.2f}"
-            fh.write(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {floor} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |\n")
-        fh.write("\n![unsearched tilt](unsearched_tilt.png)\n")
+    lines = ["# Tilt on the unsearched axis", "", __doc__.split("\n\n", 1)[1].strip(), ""]
+    lines += ["| method | probe | rotation | delta (deg) | mean ± SD (deg) | floor (deg) | eq. 6's optimum (deg) | failed |", "|---|---|---|---|---|---|---|---|"]
+    for c in cells:
+        mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
+        floor = "n/a" if c["floor_deg"] is None else f"{c['floor_deg']:.2f}"
+        lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {floor} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |")
+    write_grid_outputs(out_dir, rows, summary, "\n".join(lines) + "\n\n![unsearched tilt](unsearched_tilt.png)\n")
     if args.json:
         print(json.dumps(summary))
     return 0

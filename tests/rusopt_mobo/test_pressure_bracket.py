@@ -9,8 +9,8 @@ import os
 import pytest
 import torch
 
-from rusopt_mobo import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY, Evaluation, InvalidArgumentError, SearchSpace, friction_circle_recommendation
-from rusopt_mobo.pressure_bracket import BEARING_SIGN, MIN_EDGE_REACH_MM, PressureBracket, brackets_of_readings, pressure_bracket, pressure_brackets
+from rusopt_mobo import FORCE_NORMAL_KEY, PRESSURE_CENTRE_KEY, PRESSURE_CENTRE_SD_KEY, Evaluation, InvalidArgumentError, SearchSpace, friction_circle_recommendation
+from rusopt_mobo.pressure_bracket import BEARING_SIGN, MAX_SIGN_WEIGHT, MIN_EDGE_REACH_MM, PressureBracket, brackets_of_readings, pressure_bracket, pressure_brackets
 
 
 def _flat_face_offsets(angles, normal: float, sign: float, half_mm: float = 19.0) -> list[float]:
@@ -59,31 +59,47 @@ def test_with_clean_signs_a_supported_clip_is_the_clip() -> None:
         assert b.supported_clip(a) == b.clip(a)
 
 
-def test_a_clip_needs_more_readings_than_contradict_the_bracket() -> None:
+def test_each_sign_weighs_the_log_odds_that_the_noise_left_it() -> None:
+    angles = [-6.0, -3.0, 2.0, 5.0]
+    b = pressure_bracket(angles, [-2.0, -0.5, 1.0, 8.0], 1.0, offset_sds_mm=[1.0, 1.0, 1.0, 0.0])
+    # p = Phi(-|s| / sd): 2 SDs out 0.0228, half an SD 0.3085, one SD 0.1587; an SD of 0 cannot flip.
+    expected = [math.log((1 - p) / p) for p in (0.022750, 0.308538, 0.158655)] + [MAX_SIGN_WEIGHT]
+    assert b.weights == pytest.approx(expected, rel=1e-4)
+    assert pressure_bracket(angles, [-2.0, -0.5, 1.0, 8.0], 1.0).weights == (MAX_SIGN_WEIGHT,) * 4
+
+
+def test_a_move_the_noise_could_explain_is_not_made() -> None:
     angles = [-9.0, -6.0, -3.0, -1.0, 2.0, 5.0, 8.0]
     offsets = _flat_face_offsets(angles, 0.5, 1.0)
-    offsets[1] = -offsets[1]  # one sign flipped by noise: the bracket (-1, 2) has 1 disagreement
-    b = pressure_bracket(angles, offsets, 1.0)
-    # From -7 the move is carried by -3 and -1 against the flipped -6: 2 - 1 = 1, not above 1.
-    assert b.contradictions(-7.0) == 2 and b.supported_clip(-7.0) == -7.0
-    # From -10, by -9 as well: 3 - 1 = 2 > 1.
-    assert b.supported_clip(-10.0) == b.clip(-10.0) == -1.0
-    assert b.supported_clip(0.0) == 0.0  # inside: unchanged either way
+    offsets[1] = -offsets[1]  # one sign flipped: the bracket (-1, 2) has 1 disagreement
+    # From -7 the move rests on -3 and -1 against the flipped -6: one sign net. Far outside the
+    # noise (SD 1 mm at 19 mm) that is enough; at an SD of 19 mm (p = 0.16 each) it is not.
+    clean = pressure_bracket(angles, offsets, 1.0, offset_sds_mm=[1.0] * 7)
+    noisy = pressure_bracket(angles, offsets, 1.0, offset_sds_mm=[19.0] * 7)
+    assert (clean.low, clean.high) == (noisy.low, noisy.high) == (-1.0, 2.0)
+    assert clean.supported_clip(-7.0) == -1.0
+    assert noisy.weight_against(-7.0) - noisy.weight_against(-1.0 + 1e-9) == pytest.approx(math.log(0.841345 / 0.158655), rel=1e-4)
+    assert noisy.supported_clip(-7.0) == -7.0
+    # Two signs net (from -10, by -9 as well) make the bracket 5.3^2 = 28 times likelier: moved.
+    assert noisy.supported_clip(-10.0) == -1.0
+    assert noisy.supported_clip(0.0) == clean.supported_clip(0.0) == 0.0  # inside: unchanged
 
 
 def test_signs_near_chance_do_not_move_the_centre_to_the_bound() -> None:
     # Out-plane angles and y offsets (mm) of a recorded run at 20 times the default sensor noise
-    # (rough phantom, seed 27; linear probe, limits [-5, 15]; normal at 0): the moment's noise is
-    # about the face's half-width across it, so a third of the readings at -5 deg say "past the
-    # normal". The fewest contradictions (5) fall in [14.59, 15], one fewer than at the friction
-    # circle's centre (0.48 deg), and clipping there returned 14.59 deg.
+    # (rough phantom, surface seed 27, run seed 488899; linear probe, limits [-5, 15]; normal at 0),
+    # whose offsets' SD is 4.47 mm: a third of the readings at -5 deg say "past the normal". The
+    # fewest contradictions (5) fall in [14.59, 15], one fewer than at the friction circle's centre
+    # (0.48 deg); clipping there returned 14.59 deg.
     angles = [-5.0] * 8 + [-3.61, -3.44, -2.98, -1.16, 4.74, 5.82, 14.59] + [15.0] * 5
     offsets = [1.28, -1.7, -1.68, 2.18, 3.93, -7.52, -7.39, -13.66, -0.48, -16.12, 0.46, -6.42, 3.33, -4.26, -2.49, 0.47, 6.66, 10.65, 5.27, 6.81]
-    b = pressure_bracket(angles, offsets, BEARING_SIGN["out_plane"])
+    b = pressure_bracket(angles, offsets, BEARING_SIGN["out_plane"], offset_sds_mm=[4.47] * len(angles))
     assert (b.low, b.high, b.disagreements) == (14.59, 15.0, 5)
     assert b.contradictions(0.48) == 6
     assert b.clip(0.48) == 14.59
     assert b.supported_clip(0.48) == 0.48
+    # Read as noise-free, one sign is all the move needs.
+    assert pressure_bracket(angles, offsets, BEARING_SIGN["out_plane"]).supported_clip(0.48) == 14.59
 
 
 def test_readings_all_on_one_side_bound_it_from_that_side_only() -> None:
@@ -222,6 +238,35 @@ def test_inside_the_bracket_the_centre_is_returned_as_fitted() -> None:
     held, free = friction_circle_recommendation(hist, space), friction_circle_recommendation(hist, space, bracket=False)
     assert torch.equal(held, free)
     assert float((held - normal).norm()) < 0.5
+
+
+def test_the_recommendation_weighs_the_signs_by_the_sds_in_the_info() -> None:
+    # The recorded body run clips the circle's centre. With SDs far larger than every offset no
+    # sign carries a move and the centre is returned as fitted; with SDs of 0, as without them.
+    hist, _ = _recorded_body_run()
+    space = SearchSpace("both", (-15.0, 15.0))
+    held, free = friction_circle_recommendation(hist, space), friction_circle_recommendation(hist, space, bracket=False)
+    assert not torch.equal(held, free)
+
+    def with_sd(sd: float) -> list[Evaluation]:
+        return [Evaluation(index=e.index, x_deg=e.x_deg, value=e.value, info={**e.info, PRESSURE_CENTRE_SD_KEY: [sd, sd]}, failed=e.failed) for e in hist]
+
+    assert torch.equal(friction_circle_recommendation(with_sd(1000.0), space), free)
+    assert torch.equal(friction_circle_recommendation(with_sd(0.0), space), held)
+    names = space.names
+    weighed = pressure_brackets(with_sd(1000.0), names, PRESSURE_CENTRE_KEY, sds_key=PRESSURE_CENTRE_SD_KEY)
+    assert weighed == pressure_brackets(hist, names, PRESSURE_CENTRE_KEY)  # the same brackets, weighed
+    assert all(max(b.weights) < 0.1 for b in weighed.values())
+
+
+@pytest.mark.parametrize("sds", [[1.0, 1.0], [1.0, -1.0, 1.0], [1.0, float("nan"), 1.0]])
+def test_bad_sds_are_refused(sds) -> None:
+    with pytest.raises(InvalidArgumentError, match="offset_sds_mm"):
+        pressure_bracket([0.0, 1.0, 2.0], [1.0, 1.0, -1.0], 1.0, offset_sds_mm=sds)
+    hist, _ = _recorded_body_run()
+    bad = [Evaluation(index=e.index, x_deg=e.x_deg, value=e.value, info={**e.info, PRESSURE_CENTRE_SD_KEY: [0.1, -0.1]}, failed=e.failed) for e in hist]
+    with pytest.raises(InvalidArgumentError, match=PRESSURE_CENTRE_SD_KEY):
+        friction_circle_recommendation(bad, SearchSpace("both", (-15.0, 15.0)))
 
 
 def test_the_array_form_gives_the_history_form_s_brackets_and_refuses_bad_shapes() -> None:
