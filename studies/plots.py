@@ -193,10 +193,14 @@ def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None, fl
             label=f"fitted circle (r = {circle.radius:.2f} deg)")
     ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre")
     if result.recommendation == "friction-circle":
+        returned_deg = dict(zip(result.space.names, (float(v) for v in result.x_deg))) if result.x_deg is not None else {}
         for name, b in pressure_brackets(result.history, result.space.names, PRESSURE_CENTRE_KEY, flat_face_axes=flat_face_axes, sds_key=PRESSURE_CENTRE_SD_KEY).items():
             line = ax.axvline if name == "in_plane" else ax.axhline
+            # A bracket the returned pose lies outside was too weak against the noise to clip it.
+            held = b.low <= returned_deg.get(name, b.low) <= b.high
+            label = "centre-of-pressure bracket" if held else "centre-of-pressure bracket (within the noise: not applied)"
             for k, edge in enumerate(e for e in (b.low, b.high) if np.isfinite(e)):
-                line(edge, color="C1", ls="--", lw=1, label="centre-of-pressure bracket" if k == 0 else None)
+                line(edge, color="C1", ls="--" if held else ":", lw=1, label=label if k == 0 else None)
     if result.x_deg is not None:
         returned = dict(zip(result.space.names, (float(v) for v in result.x_deg)))
         pose = [returned.get("in_plane", centre[0]), returned.get("out_plane", centre[1])]
