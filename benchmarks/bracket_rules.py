@@ -29,6 +29,8 @@ import torch
 from rusopt_mobo import SearchSpace
 from rusopt_mobo.friction_circle import fit_friction_circle, force_normals_of, pinned_angles, pressure_centre_sds_of, pressure_centres_of
 from rusopt_mobo.pressure_bracket import brackets_of_readings
+from sim.bodies import load_body
+from sim.body_scene import BodyScene
 from sim.errors import MeasurementError
 from sim.probes import get_probe
 from sim.scenes import PlanarPhantom, RoughPhantom, TiltedPhantom
@@ -70,11 +72,12 @@ def recommend(run: dict, rule: str) -> dict[str, float]:
         # The reach test reads the offsets as measured: which axes bracket does not change.
         axes = brackets_of_readings(x, offsets, space.names, flat_face_axes=flat)
         weighed = brackets_of_readings(x, offsets, space.names, flat_face_axes=flat, offset_sds_mm=sds)
+        abstained = brackets_of_readings(x, votes, space.names, flat_face_axes=flat, min_edge_reach_mm=0.0)
         for name in axes:
             if rule == "supported":
                 centre[name] = weighed[name].supported_clip(centre[name])
                 continue
-            b = brackets_of_readings(x, votes, space.names, flat_face_axes=flat, min_edge_reach_mm=0.0)[name] if rule == "abstain-2sd" else axes[name]
+            b = abstained[name] if rule == "abstain-2sd" else axes[name]
             target = b.clip(centre[name])
             if rule == "count" and target != centre[name] and b.contradictions(centre[name]) - b.disagreements <= b.disagreements:
                 target = centre[name]
@@ -109,9 +112,6 @@ def record_runs(quick: bool) -> list[dict]:
             space = SearchSpace(rotation=rotation, limits_deg=LIMITS)
             method = get_method("best", dim=space.dim, probe=probe, rotation=space.rotation)
             if group == "bodies":
-                from sim.bodies import load_body
-                from sim.body_scene import BodyScene
-
                 scene = BodyScene(body=load_body(surface[0]), region=surface[1], align=None if rotation == "both" else rotation)
             else:
                 scene = _phantom(surface, rotation, seed)

@@ -34,7 +34,7 @@ from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, check_limits, prepare_out, write_grid_outputs
+from studies.study_cli import check_budget, check_limits, mean_sd_text, prepare_out, write_grid_outputs
 
 PROG = "python -m studies.noise_sweep"
 STUDY = "noise_sweep"
@@ -213,14 +213,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     cells = summarise(rows)
     plot(cells, os.path.join(out_dir, "noise_sweep.png"), budget=args.budget, limits_deg=(lo, hi))
-    summary = {"study": STUDY, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
     lines = ["# Sensor noise", "", __doc__.split("\n\n", 1)[1].strip(), ""]
     lines += ["| method | probe | rotation | surface | noise SD (N) | mean ± SD (deg) | worst (deg) | failed |", "|---|---|---|---|---|---|---|---|"]
     for c in cells:
-        mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
+        mean = mean_sd_text(c)
         worst = "n/a" if c["max_deg"] is None else f"{c['max_deg']:.2f}"
         lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['surface']} | {c['noise_n']:g} | {mean} | {worst} | {c['failed']} |")
-    write_grid_outputs(out_dir, rows, summary, "\n".join(lines) + "\n\n![noise sweep](noise_sweep.png)\n")
+    summary = write_grid_outputs(out_dir, STUDY, settings, rows, cells, "\n".join(lines) + "\n\n![noise sweep](noise_sweep.png)\n")
     if args.json:
         print(json.dumps(summary))
     return 0

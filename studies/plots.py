@@ -192,17 +192,16 @@ def _friction_circle_panel(ax: Any, result: BOResult, true_deg: float | None, fl
     ax.plot(centre[0] + circle.radius * np.cos(t), centre[1] + circle.radius * np.sin(t), color="C3", lw=1,
             label=f"fitted circle (r = {circle.radius:.2f} deg)")
     ax.scatter([centre[0]], [centre[1]], color="C3", marker="x", s=60, zorder=4, label="its centre")
+    returned = dict(zip(result.space.names, (float(v) for v in result.x_deg))) if result.x_deg is not None else {}
     if result.recommendation == "friction-circle":
-        returned_deg = dict(zip(result.space.names, (float(v) for v in result.x_deg))) if result.x_deg is not None else {}
         for name, b in pressure_brackets(result.history, result.space.names, PRESSURE_CENTRE_KEY, flat_face_axes=flat_face_axes, sds_key=PRESSURE_CENTRE_SD_KEY).items():
             line = ax.axvline if name == "in_plane" else ax.axhline
             # A bracket the returned pose lies outside was too weak against the noise to clip it.
-            held = b.low <= returned_deg.get(name, b.low) <= b.high
+            held = b.low <= returned.get(name, b.low) <= b.high
             label = "centre-of-pressure bracket" if held else "centre-of-pressure bracket (within the noise: not applied)"
             for k, edge in enumerate(e for e in (b.low, b.high) if np.isfinite(e)):
                 line(edge, color="C1", ls="--" if held else ":", lw=1, label=label if k == 0 else None)
     if result.x_deg is not None:
-        returned = dict(zip(result.space.names, (float(v) for v in result.x_deg)))
         pose = [returned.get("in_plane", centre[0]), returned.get("out_plane", centre[1])]
         ax.scatter([pose[0]], [pose[1]], color="C1", marker="+", s=90, zorder=5, label="returned pose")
     if true_deg is not None:

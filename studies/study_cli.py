@@ -95,8 +95,16 @@ def check_limits(limits: Sequence[float]) -> tuple[float, float]:
     return lo, hi
 
 
-def write_grid_outputs(out_dir: str, rows: list[dict[str, Any]], summary: dict[str, Any], report: str) -> None:
-    """Write a grid study's ``runs.csv`` (one row per run), ``summary.json`` and ``report.md``."""
+def write_grid_outputs(
+    out_dir: str, study: str, settings: dict[str, Any], rows: list[dict[str, Any]], cells: list[dict[str, Any]], report: str
+) -> dict[str, Any]:
+    """Write a grid study's ``runs.csv`` (one row per run), ``summary.json`` and ``report.md``.
+
+    Returns:
+        The summary: ``study``, ``settings``, ``cells`` and ``failed`` (runs whose ``failed`` is
+        set).
+    """
+    summary = {"study": study, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
     with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -105,3 +113,9 @@ def write_grid_outputs(out_dir: str, rows: list[dict[str, Any]], summary: dict[s
         json.dump(summary, fh, indent=2)
     with open(os.path.join(out_dir, "report.md"), "w") as fh:
         fh.write(report)
+    return summary
+
+
+def mean_sd_text(cell: dict[str, Any]) -> str:
+    """A summary cell's ``mean ± SD`` (deg, 2 decimals), ``n/a`` where every run failed."""
+    return "n/a" if cell["mean_deg"] is None else f"{cell['mean_deg']:.2f} ± {cell['sd_deg']:.2f}"

@@ -39,7 +39,7 @@ from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, check_limits, prepare_out, write_grid_outputs
+from studies.study_cli import check_budget, check_limits, mean_sd_text, prepare_out, write_grid_outputs
 
 PROG = "python -m studies.unsearched_tilt"
 STUDY = "unsearched_tilt"
@@ -218,14 +218,13 @@ def main(argv: list[str] | None = None) -> int:
     )
     cells = summarise(rows, force_n=args.force, lam=args.lam)
     plot(cells, os.path.join(out_dir, "unsearched_tilt.png"), force_n=args.force, lam=args.lam, budget=args.budget)
-    summary = {"study": STUDY, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
     lines = ["# Tilt on the unsearched axis", "", __doc__.split("\n\n", 1)[1].strip(), ""]
     lines += ["| method | probe | rotation | delta (deg) | mean ± SD (deg) | floor (deg) | eq. 6's optimum (deg) | failed |", "|---|---|---|---|---|---|---|---|"]
     for c in cells:
-        mean = "n/a" if c["mean_deg"] is None else f"{c['mean_deg']:.2f} ± {c['sd_deg']:.2f}"
+        mean = mean_sd_text(c)
         floor = "n/a" if c["floor_deg"] is None else f"{c['floor_deg']:.2f}"
         lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {floor} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |")
-    write_grid_outputs(out_dir, rows, summary, "\n".join(lines) + "\n\n![unsearched tilt](unsearched_tilt.png)\n")
+    summary = write_grid_outputs(out_dir, STUDY, settings, rows, cells, "\n".join(lines) + "\n\n![unsearched tilt](unsearched_tilt.png)\n")
     if args.json:
         print(json.dumps(summary))
     return 0

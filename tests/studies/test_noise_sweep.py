@@ -56,10 +56,5 @@ def test_cli_writes_its_outputs_and_noise_hurts_the_replica_more_than_best(tmp_p
         (["--surface", "mesh"], "--surface"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, named) -> None:
-    with pytest.raises(SystemExit) as exc:
-        cli([*argv, "--out", str(tmp_path / "x")])
-    assert exc.value.code == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and named in err[0], err
-    assert not (tmp_path / "x").exists()  # refused before any work
+def test_bad_input_is_one_line_and_exit_2(refused_in_one_line, argv, named) -> None:
+    refused_in_one_line(cli, argv, named)
