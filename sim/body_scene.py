@@ -11,6 +11,8 @@ the README's Bodies section):
   contact point (:class:`sim.scenes._MeshSurface`), as for every mesh scene. Frictionless statics hold on it:
   the force the probe reads points along the skin's normal where it touches, and mirrored
   out-plane tilts on the body's midline give mirrored lateral forces.
+* ``"footprint"``: the convex hull of the skin under the probe's footprint, rebuilt at each pose
+  (:mod:`sim.footprint`): it follows concave skin (the lower ribs) that the patch bridges.
 * ``"trimesh"``: the whole body as one concave static triangle mesh (Bullet's
   ``btBvhTriangleMeshShape``, ``GEOM_FORCE_CONCAVE_TRIMESH``), the paper's set-up. Kept for
   comparison and for scenes the patch cannot cover; on the bodies it fails the same statics (the
@@ -39,6 +41,7 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 import trimesh
@@ -48,9 +51,9 @@ from sim.errors import BodyError, SceneError
 from sim.frames import R_NOMINAL, rot_x, rot_y
 from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, vertical_footprint_normal
 from sim.regions import Region, place_region, skin_point_below
-from sim.scenes import MAX_POINT_OFFSET_M, _MeshSurface
+from sim.scenes import MAX_POINT_OFFSET_M, MESH_COLLISIONS, _MeshSurface
 
-COLLISIONS = ("patch", "trimesh", "vhacd")
+COLLISIONS = (*MESH_COLLISIONS, "trimesh", "vhacd")
 ALIGNS = (None, "in-plane", "out-plane")
 #: Radius of the skin decomposed by V-HACD around the contact point, metres.
 VHACD_RADIUS_M = 0.08
@@ -74,7 +77,7 @@ class BodyScene(_MeshSurface):
         point_m: an explicit contact point, world frame, metres (must lie within 5 mm of the
             skin and face up); ``None`` uses ``region``.
         align: ``None``, ``"in-plane"`` or ``"out-plane"`` (module docstring).
-        collision: ``"patch"``, ``"trimesh"`` or ``"vhacd"`` (module docstring).
+        collision: ``"patch"``, ``"footprint"``, ``"trimesh"`` or ``"vhacd"`` (module docstring).
         ground_truth: ``"ray"`` or ``"footprint"`` (module docstring).
         with_table: also build the table under the body as a static box.
 
@@ -92,13 +95,15 @@ class BodyScene(_MeshSurface):
 
     _region: Region | None = field(init=False, default=None, repr=False)
 
+    collisions: ClassVar[tuple[str, ...]] = COLLISIONS
+
     def __post_init__(self) -> None:
+        if self.collision not in COLLISIONS:
+            raise BodyError(f"unknown body collision {self.collision!r}; allowed: {', '.join(COLLISIONS)}")
         super().__post_init__()
         self.name = "body"
         if self.body is None:
             raise BodyError("BodyScene needs a body (sim.bodies.load_body)")
-        if self.collision not in COLLISIONS:
-            raise BodyError(f"unknown body collision {self.collision!r}; allowed: {', '.join(COLLISIONS)}")
         if self.ground_truth not in GROUND_TRUTHS:
             raise BodyError(f"unknown ground truth {self.ground_truth!r}; allowed: {', '.join(GROUND_TRUTHS)}")
         if self.align not in ALIGNS:
@@ -167,8 +172,6 @@ class BodyScene(_MeshSurface):
             nominal="vertical" if self.align is None else f"aligned for {self.align}",
             **ground_truth_description(self.ground_truth, self._ray_normal, self._footprint_normal),
         )
-        if self.collision != "patch":
-            del d["patch_radius_mm"]  # only the patch has one
         return d
 
     # -- internals ------------------------------------------------------------------------------
@@ -187,24 +190,19 @@ class BodyScene(_MeshSurface):
         near = np.linalg.norm(mesh.triangles_center - self._contact, axis=1) < max(0.1, 2.0 * self.patch_radius_m)
         return mesh.submesh([np.nonzero(near)[0]], append=True)
 
-    def collision_normal(self) -> np.ndarray:
-        """The patch's facet normal on the nominal axis (``collision="patch"``); with the whole
-        mesh, the mesh's own triangle there (:meth:`ray_cast_normal`).
+    def collision_normal(self, probe=None) -> np.ndarray:
+        """The patch's or the footprint hull's facet normal on the nominal axis
+        (:meth:`sim.scenes._MeshSurface.collision_normal`); with the whole mesh, the mesh's own
+        triangle there (:meth:`ray_cast_normal`).
 
         Raises:
             SceneError: with ``collision="vhacd"`` (its convex pieces are PyBullet's, not kept).
         """
-        if self.collision == "patch":
-            return super().collision_normal()
+        if self.collision in MESH_COLLISIONS:
+            return super().collision_normal(probe)
         if self.collision == "trimesh":
             return self.ray_cast_normal()
-        raise SceneError(f"collision_normal is not available for collision={self.collision!r}; allowed: patch, trimesh")
-
-    def check_probe(self, probe) -> None:
-        """The patch's reach check (:meth:`sim.scenes._MeshSurface.check_probe`) with
-        ``collision="patch"``; the whole mesh and V-HACD's pieces hold any probe."""
-        if self.collision == "patch":
-            super().check_probe(probe)
+        raise SceneError(f"collision_normal is not available for collision={self.collision!r}; allowed: {', '.join((*MESH_COLLISIONS, 'trimesh'))}")
 
     def arm_obstacle(self) -> BodyObstacle:
         """The whole skin and, with :attr:`with_table`, the table, which an arm must keep clear of."""
@@ -214,13 +212,13 @@ class BodyScene(_MeshSurface):
         return BodyObstacle(skin=self.body.mesh, boxes=boxes)
 
     def collision_hulls(self) -> list[trimesh.Trimesh | None]:
-        """The patch with ``collision="patch"`` (the table is not checked); nothing for the whole
-        concave mesh or V-HACD's pieces."""
+        """The patch with ``collision="patch"`` (the table is not checked); nothing for the
+        footprint hull (checked per pose), the whole concave mesh or V-HACD's pieces."""
         return super().collision_hulls() if self.collision == "patch" else []
 
     def _collision_shapes(self, client):
         shapes = []
-        if self.collision == "patch":
+        if self.collision in MESH_COLLISIONS:
             shapes = super()._collision_shapes(client)
         elif self.collision == "trimesh":
             shapes = [self._trimesh_shape(client)]

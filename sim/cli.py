@@ -18,7 +18,7 @@ from sim.control import ControlConfig
 from sim.errors import SceneError, SimError
 from sim.ground_truth import GROUND_TRUTHS
 from sim.probes import PROBES, ProbeGeometry, get_probe
-from sim.scenes import PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom, check_patch_reach
+from sim.scenes import MESH_COLLISIONS, PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom, check_patch_reach
 from sim.sensing import NoiseModel
 from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIFFNESS_N_PER_M, TissueContact
 
@@ -133,6 +133,14 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
         f"default: {PATCH_RADIUS_M * 1e3:g}; README, Bodies)",
     )
     g.add_argument(
+        "--collision",
+        choices=MESH_COLLISIONS,
+        default="patch",
+        help="rough, mesh and body surfaces: collision geometry, patch (the convex hull within --patch-radius-mm of the "
+        "contact, built once) or footprint (the hull of the surface under the probe's footprint, rebuilt at each pose: "
+        "follows concave skin the patch bridges; sim/footprint.py). Default: patch",
+    )
+    g.add_argument(
         "--ground-truth",
         choices=GROUND_TRUTHS,
         default="ray",
@@ -163,7 +171,7 @@ def add_body_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--body", default=None, metavar="NAME", help=f"named anny body: {', '.join(NAMED_BODIES)} (default: H0)")
     g.add_argument("--region", default=None, metavar="NAME", help=f"scanning region: {', '.join(list(REGIONS) + sorted(REGION_ALIASES))} (default: suprapubic); or --point X Y Z on the skin")
     g.add_argument("--phenotype", nargs="+", default=None, metavar="KEY=VALUE", help=f"override the body's anny phenotype, values in [0, 1]; keys: {', '.join(PHENOTYPE_KEYS)}")
-    g.add_argument("--body-collision", choices=COLLISIONS, default="patch", help="body collision geometry (default: patch, the convex skin patch; see sim/body_scene.py)")
+    g.add_argument("--body-collision", choices=COLLISIONS, default="patch", help="body collision geometry: --collision's two, or the whole concave mesh (trimesh) or V-HACD's pieces (default: patch; see sim/body_scene.py)")
     g.add_argument(
         "--nominal",
         choices=("auto", "vertical", "aligned"),
@@ -214,7 +222,7 @@ def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact) -> Sc
         region=args.region or "suprapubic",
         point_m=tuple(args.point) if args.point is not None else None,
         align=align,
-        collision=args.body_collision,
+        collision=_collision(args),
         ground_truth=args.ground_truth,
     )
 
@@ -245,11 +253,13 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, "patch")) if v != d]
     if args.surface != "rough" and args.surface_seed != 0:
         raise SceneError(f"--surface-seed applies to --surface rough, not --surface {args.surface}")
+    collision = _collision(args)
     if getattr(args, "patch_radius_mm", None) is not None:
         if args.surface in ("planar", "tilted"):
             raise SceneError(f"--patch-radius-mm applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
-        if args.surface == "body" and args.body_collision != "patch":
-            raise SceneError(f"--patch-radius-mm applies to --body-collision patch, not --body-collision {args.body_collision}")
+        if collision != "patch":
+            flag = "--collision" if args.collision != "patch" else "--body-collision"
+            raise SceneError(f"--patch-radius-mm applies to {flag} patch, not {flag} {collision}")
     if args.ground_truth != "ray" and args.surface not in ("mesh", "body"):
         raise SceneError(f"--ground-truth applies to --surface mesh or body, not --surface {args.surface} (a phantom's true normal is its plane's or, rough, its mean plane's)")
     if args.surface == "body":
@@ -268,10 +278,26 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         tilt = tuple(args.tilt_deg) if args.tilt_deg is not None else default_tilt_deg
         return TiltedPhantom(tissue=tissue, tilt_deg=tilt)
     if args.surface == "rough":
-        return RoughPhantom(tissue=tissue, patch_radius_m=_patch_radius_m(args), seed=args.surface_seed)
+        return RoughPhantom(tissue=tissue, patch_radius_m=_patch_radius_m(args), seed=args.surface_seed, collision=collision)
     if args.mesh is None or args.point is None:
         raise SceneError("--surface mesh needs --mesh FILE and --point X Y Z")
-    return MeshScene.from_file(args.mesh, args.point, tissue=tissue, patch_radius_m=_patch_radius_m(args), ground_truth=args.ground_truth)
+    return MeshScene.from_file(
+        args.mesh, args.point, tissue=tissue, patch_radius_m=_patch_radius_m(args), ground_truth=args.ground_truth, collision=collision
+    )
+
+
+def _collision(args: argparse.Namespace) -> str:
+    """The collision geometry ``--collision`` or, on a body, ``--body-collision`` names.
+
+    Raises:
+        SceneError: ``--collision`` on a box phantom, or both flags given.
+    """
+    general = getattr(args, "collision", "patch")
+    if general != "patch" and args.surface in ("planar", "tilted"):
+        raise SceneError(f"--collision applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
+    if general != "patch" and args.body_collision != "patch":
+        raise SceneError("give --collision or --body-collision, not both")
+    return general if general != "patch" else args.body_collision
 
 
 def probe_from_args(args: argparse.Namespace) -> ProbeGeometry:

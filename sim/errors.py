@@ -43,6 +43,11 @@ class SettleError(MeasurementError):
     """The force controller did not settle within its step budget."""
 
 
+class FootprintError(MeasurementError):
+    """The probe's footprint at a pose reaches beyond the skin a footprint scene cut around the
+    contact point (:mod:`sim.footprint`)."""
+
+
 class ContactArtifactError(MeasurementError):
     """The engine reported a contact whose normal is far off the collision surface it lies on (a
     narrow-phase failure, :mod:`sim.contact_normals`): the reading is not a measurement."""

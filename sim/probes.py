@@ -54,6 +54,12 @@ class ProbeGeometry:
         """Half the face's diagonal, metres: how far from the axis the face's corners lie."""
         return math.hypot(self.face_length_m / 2, self.face_width_m / 2)
 
+    @property
+    def footprint_half_m(self) -> tuple[float, float]:
+        """Half extents of the probe's cross-section across its axis (probe ``x``, ``y``), metres:
+        the prism it sweeps along the axis (the convex tip's housing is as wide as its arc)."""
+        return max(self.face_length_m, 2.0 * (self.tip_radius_m or 0.0)) / 2, self.face_width_m / 2
+
     def face_samples(self, n_x: int = 9, n_y: int = 5) -> np.ndarray:
         """``n x 3`` points on the probe's contact surface in the probe (tip) frame, metres.
 

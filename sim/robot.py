@@ -56,6 +56,7 @@ from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.clearance import LinkSamples
 from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
+from sim.footprint import PosedCollision
 from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
@@ -276,6 +277,8 @@ class ArmSimulator(ClientOwner):
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._contact_planes = contact_planes(c, scene.collision_hulls(), self.surface_ids)
+            # A hull under the probe's footprint (sim.footprint) is placed per pose, in measure.
+            self._posed = PosedCollision(c, scene, probe, self._contact_planes) if scene.follows_probe else None
             self._samples = probe.face_samples()
             offset = np.asarray(arm.base_offset_m if base_offset_m is None else base_offset_m, dtype=float)
             if offset.shape != (3,) or not np.all(np.isfinite(offset)) or np.linalg.norm(offset[:2]) < 0.2:
@@ -360,6 +363,8 @@ class ArmSimulator(ClientOwner):
         r = probe_rotation(in_plane_deg, out_plane_deg, self.scene.nominal)
         axis = r[:, 2]
         line0 = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + cfg.standoff_m)  # sensor at s = 0
+        if self._posed is not None:
+            self._contact_planes = self._posed.place(r)
         s = self._approach(r, line0)
         quat = quaternion_xyzw(r)
         # Flush Bullet's contact manifolds (see ProbeSimulator.measure).

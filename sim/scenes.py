@@ -13,7 +13,7 @@ import os
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import trimesh
@@ -77,8 +77,9 @@ class Scene(ABC):
         axis = self.nominal[:, 2]
         return ray_cast_surface(self.surface_mesh, self.contact_point_m, axis, intersector=self.ray_engine)[1]
 
-    def collision_normal(self) -> np.ndarray:
-        """``(3,)`` outward normal of the collision geometry where the nominal axis meets it.
+    def collision_normal(self, probe: ProbeGeometry | None = None) -> np.ndarray:
+        """``(3,)`` outward normal of the collision geometry where the nominal axis meets it
+        (``probe``: the probe whose footprint a hull that follows the probe covers).
 
         What a flat face pressed at the contact point can feel: the phantoms' boxes are their
         analytic surfaces, so this is :meth:`true_normal`; a mesh scene collides with a convex
@@ -126,21 +127,39 @@ class Scene(ABC):
         return ray_intersector(self.surface_mesh)
 
     def build(self, client) -> list[int]:
-        """Create the scene as static bodies in a PyBullet client; returns their body ids."""
-        bodies = []
-        for shape, pos, orn in self._collision_shapes(client):
-            body = client.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, basePosition=pos, baseOrientation=orn)
-            client.changeDynamics(
-                body,
-                -1,
-                lateralFriction=self.tissue.friction,
-                spinningFriction=0.0,
-                rollingFriction=0.0,
-                contactStiffness=self.tissue.stiffness_n_per_m,
-                contactDamping=self.tissue.damping_n_s_per_m,
-            )
-            bodies.append(body)
-        return bodies
+        """Create the scene's fixed collision geometry as static bodies in a PyBullet client;
+        returns their body ids (a hull that follows the probe, :attr:`follows_probe`, is not among
+        them: :class:`sim.footprint.PosedCollision` places it per pose)."""
+        return [self.static_body(client, shape, pos, orn) for shape, pos, orn in self._collision_shapes(client)]
+
+    def static_body(self, client, shape: int, position: tuple, orientation: tuple) -> int:
+        """A static body of collision shape ``shape`` with the tissue's contact properties."""
+        body = client.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, basePosition=position, baseOrientation=orientation)
+        client.changeDynamics(
+            body,
+            -1,
+            lateralFriction=self.tissue.friction,
+            spinningFriction=0.0,
+            rollingFriction=0.0,
+            contactStiffness=self.tissue.stiffness_n_per_m,
+            contactDamping=self.tissue.damping_n_s_per_m,
+        )
+        return body
+
+    @property
+    def follows_probe(self) -> bool:
+        """Whether part of the collision geometry depends on the probe's pose (:meth:`posed_hull`);
+        ``False`` here: the scene is built once."""
+        return False
+
+    def posed_hull(self, rotation: np.ndarray, probe: ProbeGeometry) -> trimesh.Trimesh:
+        """The convex collision hull for ``probe`` held at ``rotation`` (world coordinates), for a
+        scene that :attr:`follows_probe`.
+
+        Raises:
+            SceneError: the scene's collision geometry is built once (:meth:`build`).
+        """
+        raise SceneError(f"the {self.name} scene's collision geometry does not follow the probe; it is built once")
 
     def describe(self) -> dict:
         """JSON-ready description (degrees and metres)."""
@@ -230,6 +249,10 @@ PATCH_RADIUS_M = 0.045
 PATCH_RADIUS_LIMITS_M = (0.01, 0.1)
 #: How far the collision patch is extruded into the body.
 PRISM_THICKNESS_M = 0.01
+#: A mesh scene's collision geometries: ``"patch"``, the convex hull of the surface within
+#: ``patch_radius_m`` of the contact, built once; ``"footprint"``, the hull of the surface under
+#: the probe's footprint, rebuilt at each pose (:mod:`sim.footprint`).
+MESH_COLLISIONS = ("patch", "footprint")
 
 
 def check_patch_reach(radius_m: float, probe: ProbeGeometry) -> None:
@@ -272,8 +295,14 @@ class _MeshSurface(Scene):
     """
 
     patch_radius_m: float = PATCH_RADIUS_M
+    collision: str = "patch"
+
+    #: The collision geometries the scene builds (a body adds the whole mesh and V-HACD's).
+    collisions: ClassVar[tuple[str, ...]] = MESH_COLLISIONS
 
     def __post_init__(self) -> None:
+        if self.collision not in self.collisions:
+            raise SceneError(f"unknown collision geometry {self.collision!r}; allowed: {', '.join(self.collisions)}")
         lo, hi = PATCH_RADIUS_LIMITS_M
         given = self.patch_radius_m
         radius = float(given) if isinstance(given, numbers.Real) and not isinstance(given, bool) else math.nan
@@ -286,11 +315,18 @@ class _MeshSurface(Scene):
 
     def describe(self) -> dict:
         d = super().describe()
-        d["patch_radius_mm"] = round(self.patch_radius_m * 1e3, 6)
+        d["collision"] = self.collision
+        if self.collision == "patch":
+            d["patch_radius_mm"] = round(self.patch_radius_m * 1e3, 6)
+        elif self.collision == "footprint":
+            from sim.footprint import FOOTPRINT_MARGIN_M
+
+            d["footprint_margin_mm"] = round(FOOTPRINT_MARGIN_M * 1e3, 6)
         return d
 
     def check_probe(self, probe: ProbeGeometry) -> None:
-        """Refuse a patch narrower than the probe's reach (:attr:`ProbeGeometry.reach_m`).
+        """Refuse a patch narrower than the probe's reach (:attr:`ProbeGeometry.reach_m`); a
+        footprint hull covers any probe.
 
         The face would overhang the hull even untilted, and on its rim the force points anywhere
         (at 25 mm the linear face's end reached the rim at 45 deg: README, Bodies).
@@ -298,7 +334,33 @@ class _MeshSurface(Scene):
         Raises:
             SceneError: naming the radius, the probe and the least radius allowed.
         """
-        check_patch_reach(self.patch_radius_m, probe)
+        if self.collision == "patch":
+            check_patch_reach(self.patch_radius_m, probe)
+
+    @property
+    def follows_probe(self) -> bool:
+        """``True`` with ``collision="footprint"`` (:meth:`posed_hull`)."""
+        return self.collision == "footprint"
+
+    def posed_hull(self, rotation: np.ndarray, probe: ProbeGeometry) -> trimesh.Trimesh:
+        """The hull of the surface under ``probe``'s footprint at ``rotation``
+        (:func:`sim.footprint.footprint_hull`), with ``collision="footprint"``.
+
+        Raises:
+            SceneError: the scene's collision is the fixed patch.
+            ContactLostError, FootprintError: no hull under the footprint.
+        """
+        if not self.follows_probe:
+            return super().posed_hull(rotation, probe)
+        from sim.footprint import footprint_hull
+
+        return footprint_hull(self._footprint_points, self.contact_point_m, rotation, probe)
+
+    @cached_property
+    def _footprint_points(self) -> np.ndarray:
+        from sim.footprint import skin_points
+
+        return skin_points(self._patch_mesh(), self.contact_point_m, self.nominal[:, 2])
 
     def _patch_mesh(self) -> trimesh.Trimesh:
         """The mesh the collision patch is cut from (a subclass may hand a local crop)."""
@@ -330,8 +392,9 @@ class _MeshSurface(Scene):
         return trimesh.convex.convex_hull(pts)
 
     def collision_hulls(self) -> list[trimesh.Trimesh | None]:
-        """The collision patch (:attr:`patch_hull`), the one body :meth:`_collision_shapes` builds."""
-        return [self.patch_hull]
+        """The collision patch (:attr:`patch_hull`), the one body :meth:`_collision_shapes` builds
+        (none with ``collision="footprint"``: the posed hull is checked per pose)."""
+        return [self.patch_hull] if self.collision == "patch" else []
 
     def arm_obstacle(self) -> BodyObstacle:
         """The whole mesh, oriented outward and refined (:func:`sim.clearance.surface_obstacle`):
@@ -345,22 +408,30 @@ class _MeshSurface(Scene):
         return surface_obstacle(self.surface_mesh, self.contact_point_m)
 
     def _collision_shapes(self, client):
+        if self.collision != "patch":
+            return []
         hull = self.patch_hull
         centre = hull.vertices.mean(axis=0)
         shape = client.createCollisionShape(client.GEOM_MESH, vertices=(hull.vertices - centre).tolist())
         return [(shape, tuple(centre), (0.0, 0.0, 0.0, 1.0))]
 
-    def collision_normal(self) -> np.ndarray:
-        """Outward normal of the collision patch's facet on the nominal axis through the contact:
+    def collision_normal(self, probe: ProbeGeometry | None = None) -> np.ndarray:
+        """Outward normal of the collision hull's facet on the nominal axis through the contact:
         the facet a probe coming down that axis meets first.
 
-        The ray enters the convex hull once; that entry, not the hit nearest to the contact point,
-        is what the probe touches. Under a bridged dip deeper than half the prism
-        (:data:`PRISM_THICKNESS_M`) the nearest hit is the hull's far side, the skin's own shape
-        shifted inward, which reads as no lean at all.
+        The hull is the patch, or with ``collision="footprint"`` the footprint hull of ``probe``
+        (default: the linear probe) at the nominal pose. The ray enters the convex hull once; that
+        entry, not the hit nearest to the contact point, is what the probe touches. Under a
+        bridged dip deeper than half the prism (:data:`PRISM_THICKNESS_M`) the nearest hit is the
+        hull's far side, the skin's own shape shifted inward, which reads as no lean at all.
         """
         n = self.nominal[:, 2]  # into the body
-        hull = self.patch_hull
+        if self.collision == "patch":
+            hull = self.patch_hull
+        else:
+            from sim.probes import LINEAR
+
+            hull = self.posed_hull(self.nominal, probe or LINEAR)
         origin = self.contact_point_m - 0.5 * n
         engine = ray_intersector(hull)
         locations, _, offset = ray_hits(engine, origin, n)
@@ -378,8 +449,11 @@ PATCH_MAX_EDGE_M = 0.004
 _PATCH_MAX_TRIANGLES = 200_000
 
 
-def _patch_vertices(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, axis: np.ndarray, radius: float) -> np.ndarray:
-    """Points of the triangles ``faces`` no farther apart than :data:`PATCH_MAX_EDGE_M`.
+def _patch_vertices(
+    vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray, axis: np.ndarray, radius: float, max_edge_m: float = PATCH_MAX_EDGE_M
+) -> np.ndarray:
+    """Points of the triangles ``faces`` no farther apart than ``max_edge_m`` (default
+    :data:`PATCH_MAX_EDGE_M`).
 
     Small triangles (a body's, the rough phantom's) are cut whole by trimesh's
     ``subdivide_to_size``. A triangle metres long (a coarse box, a plane of a few triangles) would
@@ -389,16 +463,16 @@ def _patch_vertices(vertices: np.ndarray, faces: np.ndarray, centre: np.ndarray,
     """
     tri = vertices[faces]
     longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
-    if float(np.sum(np.maximum(longest / PATCH_MAX_EDGE_M, 1.0) ** 2)) <= _PATCH_MAX_TRIANGLES:
-        verts, _ = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=PATCH_MAX_EDGE_M, max_iter=12)
+    if float(np.sum(np.maximum(longest / max_edge_m, 1.0) ** 2)) <= _PATCH_MAX_TRIANGLES:
+        verts, _ = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=max_edge_m, max_iter=12)
         return verts
     v, f = np.asarray(vertices, dtype=float), np.asarray(faces)
     while True:
         tri = v[f]
         longest = np.max(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
-        if not np.any(longest > PATCH_MAX_EDGE_M):
+        if not np.any(longest > max_edge_m):
             return v[np.unique(f)]
-        v, f = trimesh.remesh.subdivide(v, f, face_index=np.flatnonzero(longest > PATCH_MAX_EDGE_M))
+        v, f = trimesh.remesh.subdivide(v, f, face_index=np.flatnonzero(longest > max_edge_m))
         flat = v[f] - np.einsum("fkj,j->fk", v[f] - centre, axis)[..., None] * axis  # on the tangent plane
         closest = trimesh.triangles.closest_point(flat, np.tile(centre, (len(f), 1)))
         f = f[np.linalg.norm(closest - centre, axis=1) < radius]
@@ -545,6 +619,7 @@ class MeshScene(_MeshSurface):
         tissue: TissueContact | None = None,
         patch_radius_m: float = PATCH_RADIUS_M,
         ground_truth: str = "ray",
+        collision: str = "patch",
     ) -> MeshScene:
         """Load a mesh file (any format trimesh reads) and place the contact point on it."""
         if os.path.isdir(path):
@@ -584,6 +659,7 @@ class MeshScene(_MeshSurface):
             point_m=tuple(point_m),
             source=path,
             ground_truth=ground_truth,
+            collision=collision,
         )
 
     @property

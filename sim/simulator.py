@@ -25,6 +25,7 @@ from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, c
 from sim.control import ControlConfig, check_lateral_loop
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
+from sim.footprint import PosedCollision
 from sim.frames import probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
@@ -72,6 +73,8 @@ class ProbeSimulator(ClientOwner):
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)
             self._contact_planes = contact_planes(c, scene.collision_hulls(), self.surface_ids)
+            # A hull under the probe's footprint (sim.footprint) is placed per pose, in measure.
+            self._posed = PosedCollision(c, scene, probe, self._contact_planes) if scene.follows_probe else None
             self._samples = probe.face_samples()
             self.rig_id = self._build_rig()
             self._probe_com = np.array([0.0, 0.0, probe.sensor_offset_m - probe.body_height_m / 2])
@@ -104,6 +107,8 @@ class ProbeSimulator(ClientOwner):
         r = probe_rotation(in_plane_deg, out_plane_deg, self.scene.nominal)
         axis = r[:, 2]
         base = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + cfg.standoff_m)
+        if self._posed is not None:
+            self._contact_planes = self._posed.place(r)
         # Flush Bullet's persistent contact manifolds (and their warm-start impulses and friction
         # anchors) first, so a reading never depends on the last one.
         self._flush_contacts(base, r)

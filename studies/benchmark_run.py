@@ -74,4 +74,4 @@ def run_benchmark_config(config: dict[str, Any]) -> dict[str, Any]:
             "compute_ms": round(1e3 * a.compute_s, 3),
             "evaluation_ms": round(1e3 * a.evaluation_s, 3),
         }
-    return {"by_budget": by_budget, "collision_normal_error_deg": collision_normal_error_deg(scene)}
+    return {"by_budget": by_budget, "collision_normal_error_deg": collision_normal_error_deg(scene, probe)}

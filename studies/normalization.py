@@ -39,7 +39,7 @@ def angular_error_deg(scene: Scene, in_plane_deg: float, out_plane_deg: float) -
     return angle_between_deg(axis, -scene.true_normal())
 
 
-def collision_normal_error_deg(scene: Scene) -> float | None:
+def collision_normal_error_deg(scene: Scene, probe: ProbeGeometry | None = None) -> float | None:
     """Angle between what a flat face pressed at the contact can feel and the true normal, degrees.
 
     The collision geometry's normal where the nominal axis meets it
@@ -201,7 +201,7 @@ def run_normalization(
         "angular_error_deg": round(angular_error_deg(scene, angles["in_plane"], angles["out_plane"]), 6),
         # The best any pose in the searched space could do (0 when the normal is inside it).
         "error_floor_deg": round(floor, 6),
-        "collision_normal_error_deg": collision_normal_error_deg(scene),
+        "collision_normal_error_deg": collision_normal_error_deg(scene, probe),
         "evaluations": len(result.history),
         "failed_evaluations": result.n_failed,
         "best_angles_deg": {"in_plane": round(angles["in_plane"], 6), "out_plane": round(angles["out_plane"], 6)},

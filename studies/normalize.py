@@ -160,7 +160,12 @@ def _print_record(record: dict, scene_name: str, args: Namespace) -> None:
         # and narrowing it there leans it more (README, Bodies).
         radius = record["scene"].get("patch_radius_mm")
         bridged = radius is not None and record["scene"]["surface"] in ("mesh", "body")
-        why = f" (the convex patch bridges concave skin within {radius:g} mm; --patch-radius-mm narrows it)" if bridged else ""
+        why = (
+            f" (the convex patch bridges concave skin within {radius:g} mm; --collision footprint follows the skin "
+            "under the probe, --patch-radius-mm narrows the patch)"
+            if bridged
+            else ""
+        )
         print(f"  the collision geometry the probe rests on here leans {lean:.2f} deg off the true normal; the forces sense that surface{why}")
     if f is not None:
         print(f"  force there: [{f[0]:+.3f}, {f[1]:+.3f}, {f[2]:+.3f}] N (probe frame)")

@@ -134,3 +134,24 @@ def test_aligned_keeps_the_scene_but_its_nominal_frame(bodies):
     assert (turned.patch_radius_m, turned.ground_truth, turned.region) == (0.03, "footprint", "ribs")
     assert np.array_equal(turned.contact_point_m, scene.contact_point_m)
     assert not np.allclose(turned.nominal, scene.nominal)  # H2's ribs lean in-plane off the vertical
+
+
+@pytest.mark.parametrize("name", ["H0", "H2"])
+def test_the_footprint_hull_follows_the_ribs(bodies, name):
+    # The lower ribs are concave skin: the fixed 45 mm patch bridges them (its facet leans 14.7 deg
+    # off the skin's normal on H0, 8.7 on H2) and the convex probe, upright and frictionless, is
+    # pushed along the bridge. The hull under the footprint (sim/footprint.py) holds only the skin
+    # the probe can reach: the facet leans less than 4 deg, and the push follows the skin under
+    # the convex probe's contacts within 1 deg.
+    off_skin, lean = {}, {}
+    for collision in ("patch", "footprint"):
+        scene = BodyScene(tissue=FRICTIONLESS, body=bodies[name], region="ribs", collision=collision)
+        probe = get_probe("convex")
+        with ProbeSimulator(scene, probe, noise=NOISELESS) as sim:
+            reading = sim.measure(0.0, 0.0)
+            skin = _local_normal(scene, sim)
+        push = -probe_rotation(0.0, 0.0, scene.nominal) @ reading.true_force_n
+        off_skin[collision] = angle_between_deg(push, skin)
+        lean[collision] = angle_between_deg(scene.collision_normal(get_probe("linear")), scene.true_normal())
+    assert lean["patch"] > 8.0 and lean["footprint"] < 4.0, lean
+    assert off_skin["patch"] > 8.0 and off_skin["footprint"] < 1.0, off_skin

@@ -37,6 +37,10 @@ REPO = Path(__file__).resolve().parents[2]
         (["--surface", "planar", "--nominal", "vertical"], "--nominal applies to --surface body"),
         (["--surface", "planar", "--render", "/proc/no/such"], "--render '/proc/no/such': cannot create"),
         (["--surface", "body", "--body-collision", "trimesh", "--patch-radius-mm", "30"], "--patch-radius-mm applies to --body-collision patch"),
+        (["--surface", "rough", "--collision", "footprint", "--patch-radius-mm", "30"], "--patch-radius-mm applies to --collision patch, not --collision footprint"),
+        (["--surface", "tilted", "--collision", "footprint"], "--collision applies to --surface rough, mesh or body, not --surface tilted"),
+        (["--surface", "body", "--collision", "footprint", "--body-collision", "trimesh"], "give --collision or --body-collision, not both"),
+        (["--surface", "planar", "--collision", "hull"], "argument --collision: invalid choice: 'hull'"),
         (["--surface", "body", "--patch-radius-mm", "15"], "patch radius 15 mm is smaller than the linear probe's reach"),
     ],
 )

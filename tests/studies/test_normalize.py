@@ -569,7 +569,11 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path, no
     assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
     out = normalize(*args)
     assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
-    assert "bridges concave skin within 45 mm; --patch-radius-mm narrows it" in out.stdout, out.stdout
+    assert "bridges concave skin within 45 mm; --collision footprint follows the skin under the probe" in out.stdout, out.stdout
+    # The hull under the footprint is the floor alone: no lean, no advice.
+    footprint = normalize(*args, "--collision", "footprint")
+    assert footprint.returncode == 0 and "leans" not in footprint.stdout, footprint.stdout
+    assert json_record(normalize(*args, "--collision", "footprint", "--json"))["collision_normal_error_deg"] < 1e-6
     # The rough phantom's patch leans on its bumps, more when narrower: no such advice there.
     rough = normalize("--surface", "rough", "--surface-seed", 1, "--patch-radius-mm", 20.62, "--budget", 2)
     assert rough.returncode == 0 and "leans" in rough.stdout and "narrows" not in rough.stdout, rough.stdout
