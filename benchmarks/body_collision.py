@@ -2,7 +2,7 @@
 
 ``python benchmarks/body_collision.py --body H1`` holds the linear probe on the suprapubic point
 (friction 0, noise 0, nominal frame aligned for each rotation) at in-plane and out-plane tilts of
--10 ... 10 deg, for each collision geometry of :class:`sim.body_scene.BodyScene` (``patch``,
+-10 ... 10 deg, for each collision geometry of :class:`sim.body_scene.BodyScene` (``patch``, ``footprint``,
 ``trimesh``, ``vhacd``), and prints the lateral/axial force ratios, the angle between the force
 and the skin's normal under the contact (which is 0 for a frictionless contact), and the time to
 build the scene in PyBullet. On the midline mirrored out-plane tilts must give mirrored ``fy``.

@@ -59,7 +59,7 @@ def main() -> None:
     for radius in args.radii_mm:
         for name in args.bodies:
             for region in args.regions:
-                scene = body_scene(name, region, tissue=TissueContact(friction=0.0), patch_radius_m=radius / 1000.0)
+                scene = body_scene(name, region, tissue=TissueContact(friction=0.0), patch_radius_m=radius / 1000.0, collision="patch")
                 lean = angle_between_deg(scene.collision_normal(), scene.true_normal())
                 row = []
                 for probe in ("linear", "convex"):

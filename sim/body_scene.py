@@ -89,7 +89,7 @@ class BodyScene(_MeshSurface):
     region: str = "suprapubic"
     point_m: tuple[float, float, float] | None = None
     align: str | None = None
-    collision: str = "patch"
+    collision: str = "footprint"
     ground_truth: str = "ray"
     with_table: bool = True
 

@@ -135,10 +135,11 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--collision",
         choices=MESH_COLLISIONS,
-        default="patch",
+        default=None,
         help="rough, mesh and body surfaces: collision geometry, patch (the convex hull within --patch-radius-mm of the "
         "contact, built once) or footprint (the hull of the surface under the probe's footprint, rebuilt at each pose: "
-        "follows concave skin the patch bridges; sim/footprint.py). Default: patch",
+        "follows concave skin the patch bridges; sim/footprint.py). Default: footprint on a mesh or body, patch on the "
+        "rough phantom (README, Bodies)",
     )
     g.add_argument(
         "--ground-truth",
@@ -171,7 +172,7 @@ def add_body_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--body", default=None, metavar="NAME", help=f"named anny body: {', '.join(NAMED_BODIES)} (default: H0)")
     g.add_argument("--region", default=None, metavar="NAME", help=f"scanning region: {', '.join(list(REGIONS) + sorted(REGION_ALIASES))} (default: suprapubic); or --point X Y Z on the skin")
     g.add_argument("--phenotype", nargs="+", default=None, metavar="KEY=VALUE", help=f"override the body's anny phenotype, values in [0, 1]; keys: {', '.join(PHENOTYPE_KEYS)}")
-    g.add_argument("--body-collision", choices=COLLISIONS, default="patch", help="body collision geometry: --collision's two, or the whole concave mesh (trimesh) or V-HACD's pieces (default: patch; see sim/body_scene.py)")
+    g.add_argument("--body-collision", choices=COLLISIONS, default=None, help="body collision geometry: --collision's two, or the whole concave mesh (trimesh) or V-HACD's pieces (default: footprint; see sim/body_scene.py)")
     g.add_argument(
         "--nominal",
         choices=("auto", "vertical", "aligned"),
@@ -250,7 +251,7 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     tissue = TissueContact(friction=args.friction, stiffness_n_per_m=args.stiffness, damping_n_s_per_m=args.damping)
     _check_render_dir(args)
     body_flags = [f for f, v in (("--body", args.body), ("--region", args.region), ("--phenotype", args.phenotype)) if v is not None]
-    body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, "patch")) if v != d]
+    body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, None)) if v != d]
     if args.surface != "rough" and args.surface_seed != 0:
         raise SceneError(f"--surface-seed applies to --surface rough, not --surface {args.surface}")
     collision = _collision(args)
@@ -258,7 +259,9 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         if args.surface in ("planar", "tilted"):
             raise SceneError(f"--patch-radius-mm applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
         if collision != "patch":
-            flag = "--collision" if args.collision != "patch" else "--body-collision"
+            if args.collision is None and args.body_collision is None:
+                raise SceneError(f"--patch-radius-mm applies to --collision patch; --surface {args.surface} collides by {collision} unless it is given")
+            flag = "--body-collision" if args.body_collision is not None else "--collision"
             raise SceneError(f"--patch-radius-mm applies to {flag} patch, not {flag} {collision}")
     if args.ground_truth != "ray" and args.surface not in ("mesh", "body"):
         raise SceneError(f"--ground-truth applies to --surface mesh or body, not --surface {args.surface} (a phantom's true normal is its plane's or, rough, its mean plane's)")
@@ -286,18 +289,28 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     )
 
 
-def _collision(args: argparse.Namespace) -> str:
-    """The collision geometry ``--collision`` or, on a body, ``--body-collision`` names.
+def _collision(args: argparse.Namespace) -> str | None:
+    """The collision geometry ``--collision`` or, on a body, ``--body-collision`` names, else the
+    scene's default (the fixed patch on the rough phantom, the footprint hull on a mesh or body:
+    README, Bodies); ``None`` on a box phantom (built whole).
 
     Raises:
         SceneError: ``--collision`` on a box phantom, or both flags given.
     """
-    general = getattr(args, "collision", "patch")
-    if general != "patch" and args.surface in ("planar", "tilted"):
-        raise SceneError(f"--collision applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
-    if general != "patch" and args.body_collision != "patch":
+    general, body = getattr(args, "collision", None), args.body_collision
+    if args.surface in ("planar", "tilted"):
+        if general is not None:
+            raise SceneError(f"--collision applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
+        return None
+    if general is not None and body is not None:
         raise SceneError("give --collision or --body-collision, not both")
-    return general if general != "patch" else args.body_collision
+    if general or body:
+        return general or body
+    if args.surface == "body":
+        from sim.body_scene import BodyScene
+
+        return BodyScene.collision
+    return (RoughPhantom if args.surface == "rough" else MeshScene).collision
 
 
 def probe_from_args(args: argparse.Namespace) -> ProbeGeometry:

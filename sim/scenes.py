@@ -561,6 +561,7 @@ class MeshScene(_MeshSurface):
     point_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     source: str = "<mesh>"
     ground_truth: str = "ray"
+    collision: str = "footprint"
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -619,7 +620,7 @@ class MeshScene(_MeshSurface):
         tissue: TissueContact | None = None,
         patch_radius_m: float = PATCH_RADIUS_M,
         ground_truth: str = "ray",
-        collision: str = "patch",
+        collision: str = "footprint",
     ) -> MeshScene:
         """Load a mesh file (any format trimesh reads) and place the contact point on it."""
         if os.path.isdir(path):

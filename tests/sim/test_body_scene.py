@@ -97,7 +97,7 @@ def test_collision_normal_is_what_a_frictionless_reading_feels_on_the_skin(bodie
     # is pushed back along the collision patch's facet, which leans off the ray-cast ground truth
     # (0.62 deg on H0; 0.35 deg on H1, whose point is on the midline seam, where the truth is the
     # bisector of the seam's two triangles): far more than the 0.05 deg the push is held to.
-    scene = BodyScene(tissue=FRICTIONLESS, body=bodies[name], region="suprapubic")
+    scene = BodyScene(tissue=FRICTIONLESS, body=bodies[name], region="suprapubic", collision="patch")
     with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
         reading = sim.measure(0.0, 0.0)
     push = -probe_rotation(0.0, 0.0, scene.nominal) @ reading.true_force_n
@@ -115,7 +115,7 @@ def test_a_narrower_patch_bridges_less_of_the_ribs(bodies):
     # contacts at every pose benchmarks/patch_radius.py holds (README, Bodies).
     off_skin = {}
     for radius in (0.045, 0.025):
-        scene = BodyScene(tissue=FRICTIONLESS, body=bodies["H0"], region="ribs", patch_radius_m=radius)
+        scene = BodyScene(tissue=FRICTIONLESS, body=bodies["H0"], region="ribs", patch_radius_m=radius, collision="patch")
         with ProbeSimulator(scene, get_probe("convex"), noise=NOISELESS) as sim:
             reading = sim.measure(0.0, 0.0)
             skin = _local_normal(scene, sim)

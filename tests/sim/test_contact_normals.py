@@ -180,10 +180,20 @@ def test_the_cli_refuses_the_reading_in_one_line(stale_apex, tmp_path, capsys, m
 def test_a_body_checks_its_patch_and_not_its_table(bodies):
     from sim.body_scene import BodyScene
 
-    scene = BodyScene(body=bodies["H1"], region="right-lower-quadrant")
+    scene = BodyScene(body=bodies["H1"], region="right-lower-quadrant", collision="patch")
     with ProbeSimulator(scene, get_probe("linear")) as sim:
         assert len(sim.surface_ids) == 2 and list(sim._contact_planes) == sim.surface_ids[:1]  # the patch, not the table
         planes = sim._contact_planes[sim.surface_ids[0]]
         assert planes.margin_m == pytest.approx(0.001)  # PyBullet's mesh margin, read from the engine
         assert sim.measure(3.0, -2.0).contact
+    # The footprint hull is placed per pose: its planes replace the last pose's, the table stays unchecked.
+    scene = BodyScene(body=bodies["H1"], region="right-lower-quadrant")
+    with ProbeSimulator(scene, get_probe("linear")) as sim:
+        assert len(sim.surface_ids) == 1 and sim._contact_planes == {}  # the table alone
+        assert sim.measure(3.0, -2.0).contact
+        first = sim._posed.body_id
+        assert list(sim._contact_planes) == [first] and first not in sim.surface_ids
+        sim.measure(-5.0, 4.0)
+        assert list(sim._contact_planes) == [sim._posed.body_id]
+        assert sim._contact_planes[sim._posed.body_id].margin_m == pytest.approx(0.001)
     assert BodyScene(body=bodies["H1"], region="right-lower-quadrant", collision="trimesh").collision_hulls() == []

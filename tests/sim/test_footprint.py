@@ -66,13 +66,13 @@ def test_statics_hold_beside_a_step_the_patch_bridges(probe, theta):
 
 
 def test_the_footprint_does_not_lean_where_the_patch_bridges():
-    patch = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0))
-    footprint = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="footprint")
+    patch = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="patch")
+    footprint = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0))  # the default
     assert angle_between_deg(patch.collision_normal(), patch.true_normal()) > 5.0
     for probe in ("linear", "convex"):
         assert angle_between_deg(footprint.collision_normal(get_probe(probe)), footprint.true_normal()) < 1e-6
     # And the reading feels it: upright, frictionless, the fixed patch pushes the probe sideways.
-    assert abs(_lateral_ratio(MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), tissue=FRICTIONLESS), "linear", 0.0)[0]) > 0.05
+    assert abs(_lateral_ratio(MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), tissue=FRICTIONLESS, collision="patch"), "linear", 0.0)[0]) > 0.05
     assert abs(_lateral_ratio(MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="footprint", tissue=FRICTIONLESS), "linear", 0.0)[0]) < 1e-3
 
 
@@ -133,8 +133,12 @@ def test_footprint_errors_are_typed():
 def test_describe_names_the_collision():
     d = MeshScene(mesh=_trough(), point_m=(0.0, 0.0, 0.0), collision="footprint").describe()
     assert d["collision"] == "footprint" and d["footprint_margin_mm"] == FOOTPRINT_MARGIN_M * 1e3 and "patch_radius_mm" not in d
-    d = MeshScene(mesh=_trough(), point_m=(0.0, 0.0, 0.0)).describe()
+    d = MeshScene(mesh=_trough(), point_m=(0.0, 0.0, 0.0), collision="patch").describe()
     assert d["collision"] == "patch" and "footprint_margin_mm" not in d
+    # The rough phantom keeps the fixed patch by default (README, Bodies), meshes take the footprint.
+    from sim.scenes import RoughPhantom
+
+    assert RoughPhantom().describe()["collision"] == "patch" and MeshScene(mesh=_trough()).collision == "footprint"
 
 
 def test_footprint_half_extents():

@@ -276,8 +276,8 @@ def _plate_with_a_step(step_x_m: float = 0.035, step_m: float = 0.01) -> trimesh
 def test_patch_radius_sets_what_the_patch_bridges():
     # At the default 45 mm the hull reaches the step 35 mm away and bridges it (its facet under
     # the contact leans toward the step); at 30 mm the patch is the flat plate alone.
-    wide = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0))
-    narrow = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=0.03)
+    wide = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="patch")
+    narrow = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=0.03, collision="patch")
     assert wide.patch_radius_m == PATCH_RADIUS_M and wide.describe()["patch_radius_mm"] == 45.0
     assert narrow.describe()["patch_radius_mm"] == 30.0
     assert angle_between_deg(wide.collision_normal(), wide.true_normal()) > 5.0
@@ -334,7 +334,7 @@ def test_collision_normal_is_the_facet_a_probe_meets_over_a_deep_dip():
     from sim.simulator import ProbeSimulator
 
     x, y = -0.03, 0.02
-    scene = MeshScene(mesh=_height_field(_waves), point_m=(x, y, float(_waves(x, y))), tissue=TissueContact(friction=0.0))
+    scene = MeshScene(mesh=_height_field(_waves), point_m=(x, y, float(_waves(x, y))), tissue=TissueContact(friction=0.0), collision="patch")
     with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
         reading = sim.measure(0.0, 0.0)
     push = -probe_rotation(0.0, 0.0, scene.nominal) @ np.asarray(reading.true_force_n)

@@ -564,16 +564,16 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path, no
     step.apply_translation((0.0675, 0.0, 0.005))
     path = tmp_path / "step.stl"
     trimesh.util.concatenate([floor, step]).export(path)
-    args = ("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--rotation", "in-plane", "--budget", 2)
+    args = ("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--rotation", "in-plane", "--budget", 2, "--collision", "patch")
     lean = json_record(normalize(*args, "--json"))["collision_normal_error_deg"]
     assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
     out = normalize(*args)
     assert out.returncode == 0 and f"leans {lean:.2f} deg off the true normal" in out.stdout, out.stdout
     assert "bridges concave skin within 45 mm; --collision footprint follows the skin under the probe" in out.stdout, out.stdout
     # The hull under the footprint is the floor alone: no lean, no advice.
-    footprint = normalize(*args, "--collision", "footprint")
+    footprint = normalize(*args[:-2])  # the mesh's default collision
     assert footprint.returncode == 0 and "leans" not in footprint.stdout, footprint.stdout
-    assert json_record(normalize(*args, "--collision", "footprint", "--json"))["collision_normal_error_deg"] < 1e-6
+    assert json_record(normalize(*args[:-2], "--json"))["collision_normal_error_deg"] < 1e-6
     # The rough phantom's patch leans on its bumps, more when narrower: no such advice there.
     rough = normalize("--surface", "rough", "--surface-seed", 1, "--patch-radius-mm", 20.62, "--budget", 2)
     assert rough.returncode == 0 and "leans" in rough.stdout and "narrows" not in rough.stdout, rough.stdout
