@@ -8,7 +8,8 @@ under its contacts, which is 0 for a frictionless contact on the real skin. Two 
 a wide patch bridges concave skin the face never touches (the facet leans off the skin), a
 narrow one puts the rim of the hull within reach of a steeply tilted face (its end rests on the
 rim, and the force points anywhere). Also printed: the facet's lean at the contact point
-(``collision_normal_error_deg``).
+(``collision_normal_error_deg``). The last rows are the hull under the probe's footprint
+(``collision="footprint"``, :mod:`sim.footprint`), which has no radius to trade.
 """
 
 from __future__ import annotations
@@ -53,20 +54,24 @@ def main() -> None:
     p.add_argument("--radii-mm", nargs="+", type=float, default=[25.0, 30.0, 35.0, 45.0])
     p.add_argument("--bodies", nargs="+", default=["H0", "H2"])
     p.add_argument("--regions", nargs="+", default=["llq", "ribs"])
+    p.add_argument("--no-footprint", action="store_true", help="leave out the footprint hull's rows (sim/footprint.py)")
     args = p.parse_args()
     poses = " ".join(f"{a:+.0f}/{b:+.0f}" for a, b in POSES_DEG)
-    print(f"force off the skin normal (deg) at in/out-plane poses {poses}")
-    for radius in args.radii_mm:
+    print(f"force off the skin normal (deg) at in/out-plane poses {poses}; facet lean under the linear / convex probe")
+    geometries = [("patch", radius) for radius in args.radii_mm] + ([] if args.no_footprint else [("footprint", None)])
+    for collision, radius in geometries:
         for name in args.bodies:
             for region in args.regions:
-                scene = body_scene(name, region, tissue=TissueContact(friction=0.0), patch_radius_m=radius / 1000.0, collision="patch")
-                lean = angle_between_deg(scene.collision_normal(), scene.true_normal())
-                row = []
+                kw = {"patch_radius_m": radius / 1000.0} if radius is not None else {}
+                scene = body_scene(name, region, tissue=TissueContact(friction=0.0), collision=collision, **kw)
+                row, leans = [], []
                 for probe in ("linear", "convex"):
+                    leans.append(angle_between_deg(scene.collision_normal(get_probe(probe)), scene.true_normal()))
                     with ProbeSimulator(scene, get_probe(probe), noise=NOISELESS) as s:
                         row.append([off_skin_normal_deg(scene, s, a, b) for a, b in POSES_DEG])
+                label = f"{radius:4.0f} mm" if radius is not None else "footprint"
                 print(
-                    f"{radius:4.0f} mm {name} {region:10s} facet lean {lean:5.2f} | linear "
+                    f"{label:9s} {name} {region:10s} facet lean {leans[0]:5.2f} / {leans[1]:5.2f} | linear "
                     + " ".join(_cell(v) for v in row[0]) + " | convex " + " ".join(_cell(v) for v in row[1]),
                     flush=True,
                 )
