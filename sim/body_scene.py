@@ -7,12 +7,14 @@ the body's own mesh, and the body is built in PyBullet as static collision geome
 Collision geometry (``collision=``), measured on the bodies (``tests/sim/test_body_scene.py``,
 the README's Bodies section):
 
-* ``"patch"`` (default): the convex hull of the skin within 45 mm (``patch_radius_m``) of the
-  contact point (:class:`sim.scenes._MeshSurface`), as for every mesh scene. Frictionless statics hold on it:
-  the force the probe reads points along the skin's normal where it touches, and mirrored
-  out-plane tilts on the body's midline give mirrored lateral forces.
-* ``"footprint"``: the convex hull of the skin under the probe's footprint, rebuilt at each pose
-  (:mod:`sim.footprint`): it follows concave skin (the lower ribs) that the patch bridges.
+* ``"footprint"`` (default): the convex hull of the skin under the probe's footprint, rebuilt at
+  each pose (:mod:`sim.footprint`): it follows concave skin (the lower ribs) that the patch
+  bridges, and its rim stays outside the probe's sides at any tilt.
+* ``"patch"``: the convex hull of the skin within 45 mm (``patch_radius_m``) of the contact point
+  (:class:`sim.scenes._MeshSurface`), built once. Frictionless statics hold on it: the force the
+  probe reads points along the skin's normal where it touches, and mirrored out-plane tilts on the
+  body's midline give mirrored lateral forces; but a concave feature within 45 mm is bridged
+  (14.7 deg at H0's ribs).
 * ``"trimesh"``: the whole body as one concave static triangle mesh (Bullet's
   ``btBvhTriangleMeshShape``, ``GEOM_FORCE_CONCAVE_TRIMESH``), the paper's set-up. Kept for
   comparison and for scenes the patch cannot cover; on the bodies it fails the same statics (the
@@ -77,7 +79,7 @@ class BodyScene(_MeshSurface):
         point_m: an explicit contact point, world frame, metres (must lie within 5 mm of the
             skin and face up); ``None`` uses ``region``.
         align: ``None``, ``"in-plane"`` or ``"out-plane"`` (module docstring).
-        collision: ``"patch"``, ``"footprint"``, ``"trimesh"`` or ``"vhacd"`` (module docstring).
+        collision: ``"footprint"``, ``"patch"``, ``"trimesh"`` or ``"vhacd"`` (module docstring).
         ground_truth: ``"ray"`` or ``"footprint"`` (module docstring).
         with_table: also build the table under the body as a static box.
 

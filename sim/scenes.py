@@ -271,7 +271,12 @@ def check_patch_reach(radius_m: float, probe: ProbeGeometry) -> None:
 
 @dataclass
 class _MeshSurface(Scene):
-    """PyBullet build for triangle-mesh surfaces: the convex hull of the patch around the contact.
+    """PyBullet build for triangle-mesh surfaces: a convex hull of the surface near the contact.
+
+    ``collision="patch"``: the patch around the contact, built once (below). ``"footprint"``: the
+    hull of the surface under the probe's footprint, rebuilt at each pose (:mod:`sim.footprint`;
+    the default of :class:`MeshScene` and :class:`sim.body_scene.BodyScene`, while
+    :class:`RoughPhantom` keeps the patch: README, Bodies).
 
     Bullet's contact between a convex probe and a concave triangle mesh is unreliable at soft
     (millimetre) penetration: a triangle has no thickness and the solver often resolves the
@@ -292,6 +297,7 @@ class _MeshSurface(Scene):
             (default :data:`PATCH_RADIUS_M`). Narrower bridges less concave skin but brings the
             hull's rim within reach of a steeply tilted face (README, Bodies;
             ``benchmarks/patch_radius.py``).
+        collision: ``"patch"`` or ``"footprint"`` (:data:`MESH_COLLISIONS`).
     """
 
     patch_radius_m: float = PATCH_RADIUS_M
@@ -555,6 +561,8 @@ class MeshScene(_MeshSurface):
             (:func:`sim.ground_truth.vertical_footprint_normal`: nearer what the face rests on
             where the skin is rougher than the face is wide). :meth:`describe` has both and the
             angle between them.
+        collision: ``"footprint"`` (default: the hull under the probe's footprint, which follows
+            concave skin) or ``"patch"`` (:class:`_MeshSurface`).
     """
 
     mesh: trimesh.Trimesh | None = None

@@ -386,10 +386,10 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
                           + " readings (per body, where and why: below)."]
             felt = summary.get("bodies_collision_normal_error_deg", {}).get(search)
             if felt:
-                lines += ["", "What the probe can feel: the collision patch's facet on the nominal axis leans "
+                lines += ["", "What the probe can feel: the collision hull's facet on the nominal axis leans "
                           + ", ".join(f"{k.removeprefix('body-')} {v:.2f}" for k, v in sorted(felt.items()))
-                          + " deg from the ray-cast ground truth (`Scene.collision_normal`): a force reading senses the patch, "
-                          "not the mesh triangle the ground truth is taken from."]
+                          + " deg from the ray-cast ground truth (`Scene.collision_normal`): a force reading senses the skin "
+                          "a rigid face rests on, not the mesh triangle the ground truth is taken from."]
     if summary.get("bodies_peer_wins"):
         counts = _wins_table(lines, "### Where a peer is at or below best on one body (per scenario, budget >= 10)", summary["bodies_peer_wins"])
         lines += ["", "In " + ", ".join(f"`{p}` {n}" for p, n in sorted(counts.items(), key=lambda kv: -kv[1]))

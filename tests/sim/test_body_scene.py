@@ -1,6 +1,7 @@
 """Body scenes (sim/body_scene.py): contact statics on a body patch, nominal frames, errors.
 
-The statics check of the chosen collision geometry (the convex skin patch): with friction and
+The statics check of the default collision geometry (the hull under the probe's footprint; the
+fixed patch where a test names ``collision="patch"``): with friction and
 noise off, the force the probe reads points along the skin's normal where it touches (within 1
 deg), and mirrored out-plane tilts on the body's midline read mirrored lateral forces. (The concave whole-body trimesh fails the mirror test by 0.035 in the ratio at 10
 deg on H1; the README's Bodies section has the comparison, ``benchmarks/body_collision.py``.)
