@@ -74,7 +74,7 @@ def test_ground_truth_options(bodies):
     foot = BodyScene(body=bodies["H1"], ground_truth="footprint")
     d = ray.describe()
     assert d["ray_vs_footprint_deg"] == pytest.approx(angle_between_deg(ray.true_normal(), foot.true_normal()), abs=1e-3)
-    assert d["body"] == "H1" and d["region"] == "suprapubic" and d["collision"] == "patch"
+    assert d["body"] == "H1" and d["region"] == "suprapubic" and d["collision"] == "footprint"  # the default
 
 
 def test_a_given_point_on_the_skin_and_off_it(bodies):
