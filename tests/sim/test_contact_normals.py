@@ -44,9 +44,10 @@ def test_the_check_refuses_a_window_with_one_bad_contact_and_ignores_unchecked_b
 
 @pytest.fixture(scope="module")
 def apex_simulator():
-    """The convex probe on the apex vertex of an icosphere (radius 0.3 m), noise free."""
+    """The convex probe on the apex vertex of an icosphere (radius 0.3 m), noise free, on the fixed
+    patch (where Bullet left the stale contact; the footprint hull: the last test here)."""
     sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.3)
-    scene = MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3), source="icosphere")
+    scene = MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3), source="icosphere", collision="patch")
     with ProbeSimulator(scene, get_probe("convex"), noise=NoiseModel(force_sd_n=0.0)) as sim:
         yield sim
 
@@ -113,7 +114,7 @@ def test_the_arm_flushes_the_stale_contact_too(stale_apex, monkeypatch):
 
     calls = _count_flushes(monkeypatch, ArmSimulator)
     sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.3)
-    scene = MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3), source="icosphere")
+    scene = MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3), source="icosphere", collision="patch")
     flushed = 0
     with ArmSimulator(scene, get_probe("convex"), get_arm("iiwa"), noise=NoiseModel(force_sd_n=0.0)) as arm:
         for tilt in np.arange(-1.0, 1.01, 0.25):
@@ -168,7 +169,7 @@ def test_the_cli_refuses_the_reading_in_one_line(stale_apex, tmp_path, capsys, m
     monkeypatch.setattr("sim.contact_normals.MAX_FLUSHES", 0)  # no flush
     path = tmp_path / "sphere.stl"
     trimesh.creation.icosphere(subdivisions=5, radius=0.3).export(path)
-    argv = ["--surface", "mesh", "--mesh", str(path), "--point", "0", "0", "0.3", "--probe", "convex", "--angles-deg", "-0.5", "0", "--json"]
+    argv = ["--surface", "mesh", "--mesh", str(path), "--point", "0", "0", "0.3", "--probe", "convex", "--angles-deg", "-0.5", "0", "--collision", "patch", "--json"]
     with pytest.raises(SystemExit) as info:
         run_cli(PROG, main, argv)
     assert info.value.code == 2
@@ -197,3 +198,21 @@ def test_a_body_checks_its_patch_and_not_its_table(bodies):
         assert list(sim._contact_planes) == [sim._posed.body_id]
         assert sim._contact_planes[sim._posed.body_id].margin_m == pytest.approx(0.001)
     assert BodyScene(body=bodies["H1"], region="right-lower-quadrant", collision="trimesh").collision_hulls() == []
+
+
+def test_the_footprint_hull_reads_the_apex_within_statics(monkeypatch):
+    # The hull under the footprint is a new body at every pose; Bullet still leaves the stale
+    # contact during the approach at some apex poses (at +0.25 deg here), and the flush clears it:
+    # every reading of the sweep is sound and within the statics bound.
+    calls = _count_flushes(monkeypatch, ProbeSimulator)
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.3)
+    scene = MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3), source="icosphere")
+    assert scene.collision == "footprint"
+    flushed = 0
+    with ProbeSimulator(scene, get_probe("convex"), noise=NoiseModel(force_sd_n=0.0)) as sim:
+        for tilt in np.arange(-1.0, 1.01, 0.25):
+            calls[0] = 0
+            reading = sim.measure(float(tilt), 0.0)
+            flushed += calls[0] - 1
+            assert _within_statics(reading, float(tilt)), (tilt, reading.true_force_n)
+    assert flushed <= 2
