@@ -29,6 +29,24 @@ def coulomb():
     return friction_against_slip
 
 
+def _plate_with_a_step(step_x_m: float = 0.035, step_m: float = 0.01):
+    """A flat plate (top at z = 0) with a block ``step_m`` high beyond ``x = step_x_m``: concave
+    skin a fixed 45 mm patch bridges and a 40 mm face does not reach."""
+    import trimesh
+
+    plate = trimesh.creation.box(extents=(0.2, 0.2, 0.02))
+    plate.apply_translation((0.0, 0.0, -0.01))
+    block = trimesh.creation.box(extents=(0.1 - step_x_m, 0.2, step_m))
+    block.apply_translation(((0.1 + step_x_m) / 2, 0.0, step_m / 2))
+    return trimesh.util.concatenate([plate, block])
+
+
+@pytest.fixture
+def plate_with_a_step():
+    """:func:`_plate_with_a_step`, for the scene and footprint tests."""
+    return _plate_with_a_step
+
+
 @pytest.fixture(scope="session")
 def bodies():
     """``{"H0": Body, "H1": Body, "H2": Body}`` from the on-disk cache (generated on first use)."""

@@ -132,7 +132,7 @@ def test_a_narrower_patch_bridges_less_of_the_ribs(bodies):
 def test_aligned_keeps_the_scene_but_its_nominal_frame(bodies):
     scene = BodyScene(body=bodies["H2"], region="ribs", patch_radius_m=0.03, ground_truth="footprint")
     turned = scene.aligned("in-plane")
-    assert (turned.patch_radius_m, turned.ground_truth, turned.region) == (0.03, "footprint", "ribs")
+    assert (turned.patch_radius_m, turned.ground_truth, turned.region, turned.collision) == (0.03, "footprint", "ribs", "footprint")
     assert np.array_equal(turned.contact_point_m, scene.contact_point_m)
     assert not np.allclose(turned.nominal, scene.nominal)  # H2's ribs lean in-plane off the vertical
 

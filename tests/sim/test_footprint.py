@@ -24,15 +24,6 @@ from sim.tissue import TissueContact
 FRICTIONLESS = TissueContact(friction=0.0)
 
 
-def _plate_with_a_step(step_x_m: float = 0.035, step_m: float = 0.01) -> trimesh.Trimesh:
-    """A flat plate (top at z = 0) with a block ``step_m`` high beyond ``x = step_x_m``."""
-    plate = trimesh.creation.box(extents=(0.2, 0.2, 0.02))
-    plate.apply_translation((0.0, 0.0, -0.01))
-    block = trimesh.creation.box(extents=(0.1 - step_x_m, 0.2, step_m))
-    block.apply_translation(((0.1 + step_x_m) / 2, 0.0, step_m / 2))
-    return trimesh.util.concatenate([plate, block])
-
-
 def _trough(half_angle_deg: float = 8.0) -> trimesh.Trimesh:
     """Two planes rising at ``half_angle_deg`` either side of the line ``x = 0``: a concave crease."""
     xs = np.linspace(-0.1, 0.1, 81)
@@ -54,26 +45,26 @@ def _lateral_ratio(scene, probe: str, in_plane_deg: float, out_plane_deg: float 
 
 @pytest.mark.parametrize("probe", ["linear", "convex"])
 @pytest.mark.parametrize("theta", [-15.0, -5.0, 5.0, 15.0])
-def test_statics_hold_beside_a_step_the_patch_bridges(probe, theta):
+def test_statics_hold_beside_a_step_the_patch_bridges(plate_with_a_step, probe, theta):
     # The step 35 mm away leans the fixed 45 mm patch by about 7 deg; the footprint's hull is the
     # flat plate until the face reaches the step, so frictionless |fx|/fz is tan(theta) within
     # 5 %, for in-plane tilts toward and away from the step; a positive in-plane tilt pushes the
     # tissue along -x_probe (tests/sim/test_sensing.py).
-    scene = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="footprint", tissue=FRICTIONLESS)
+    scene = MeshScene(mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="footprint", tissue=FRICTIONLESS)
     fx, fy = _lateral_ratio(scene, probe, theta)
     assert fx == pytest.approx(-math.tan(math.radians(theta)), rel=0.05), fx
     assert abs(fy) < 1e-3
 
 
-def test_the_footprint_does_not_lean_where_the_patch_bridges():
-    patch = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="patch")
-    footprint = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0))  # the default
+def test_the_footprint_does_not_lean_where_the_patch_bridges(plate_with_a_step):
+    patch = MeshScene(mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="patch")
+    footprint = MeshScene(mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0))  # the default
     assert angle_between_deg(patch.collision_normal(), patch.true_normal()) > 5.0
     for probe in ("linear", "convex"):
         assert angle_between_deg(footprint.collision_normal(get_probe(probe)), footprint.true_normal()) < 1e-6
     # And the reading feels it: upright, frictionless, the fixed patch pushes the probe sideways.
-    assert abs(_lateral_ratio(MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), tissue=FRICTIONLESS, collision="patch"), "linear", 0.0)[0]) > 0.05
-    assert abs(_lateral_ratio(MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="footprint", tissue=FRICTIONLESS), "linear", 0.0)[0]) < 1e-3
+    assert abs(_lateral_ratio(MeshScene(mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0), tissue=FRICTIONLESS, collision="patch"), "linear", 0.0)[0]) > 0.05
+    assert abs(_lateral_ratio(MeshScene(mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="footprint", tissue=FRICTIONLESS), "linear", 0.0)[0]) < 1e-3
 
 
 @pytest.mark.parametrize("probe", ["linear", "convex"])

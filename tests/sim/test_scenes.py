@@ -184,7 +184,7 @@ def test_mesh_scene_refuses_a_mesh_in_millimetres():
 
 def test_a_few_large_triangles_make_a_small_patch():
     """A 3 m box of 12 triangles: cut whole to 4 mm it took 2 GB; only its patch is cut now."""
-    scene = MeshScene(mesh=_box((3.0, 3.0, 0.1)), point_m=(0.0, 0.0, 0.0))
+    scene = MeshScene(mesh=_box((3.0, 3.0, 0.1)), point_m=(0.0, 0.0, 0.0), collision="patch")
     hull = scene.patch_hull
     lateral = np.linalg.norm(hull.vertices[:, :2], axis=1)
     assert lateral.max() < 0.046 and len(hull.vertices) < 2000
@@ -256,7 +256,7 @@ def test_sphere_collision_normal_follows_the_sphere():
     mesh = trimesh.creation.icosphere(subdivisions=5, radius=0.15)
     mesh.apply_translation((0.0, 0.0, -0.15))
     point = np.array([0.15 * math.sin(math.radians(6.0)), 0.0, 0.15 * math.cos(math.radians(6.0)) - 0.15])
-    scene = MeshScene(mesh=mesh, point_m=tuple(point))
+    scene = MeshScene(mesh=mesh, point_m=tuple(point), collision="patch")
     # The patch is the sphere's surface itself (locally convex): the normal is one of the patch
     # hull's facets, and within a facet's angular size of the analytic normal.
     normal = scene.collision_normal()
@@ -264,20 +264,11 @@ def test_sphere_collision_normal_follows_the_sphere():
     assert angle_between_deg(normal, (point - np.array([0.0, 0.0, -0.15])) / 0.15) < 1.0
 
 
-def _plate_with_a_step(step_x_m: float = 0.035, step_m: float = 0.01) -> trimesh.Trimesh:
-    """A flat plate (top at z = 0) with a block ``step_m`` high beyond ``x = step_x_m``."""
-    plate = trimesh.creation.box(extents=(0.2, 0.2, 0.02))
-    plate.apply_translation((0.0, 0.0, -0.01))
-    block = trimesh.creation.box(extents=(0.1 - step_x_m, 0.2, step_m))
-    block.apply_translation(((0.1 + step_x_m) / 2, 0.0, step_m / 2))
-    return trimesh.util.concatenate([plate, block])
-
-
-def test_patch_radius_sets_what_the_patch_bridges():
+def test_patch_radius_sets_what_the_patch_bridges(plate_with_a_step):
     # At the default 45 mm the hull reaches the step 35 mm away and bridges it (its facet under
     # the contact leans toward the step); at 30 mm the patch is the flat plate alone.
-    wide = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="patch")
-    narrow = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=0.03, collision="patch")
+    wide = MeshScene(mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0), collision="patch")
+    narrow = MeshScene(mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=0.03, collision="patch")
     assert wide.patch_radius_m == PATCH_RADIUS_M and wide.describe()["patch_radius_mm"] == 45.0
     assert narrow.describe()["patch_radius_mm"] == 30.0
     assert angle_between_deg(wide.collision_normal(), wide.true_normal()) > 5.0
@@ -287,7 +278,7 @@ def test_patch_radius_sets_what_the_patch_bridges():
         assert scene.patch_radius_m - 0.005 < lateral.max() < scene.patch_radius_m
 
 
-def test_a_frictionless_reading_feels_only_the_patch():
+def test_a_frictionless_reading_feels_only_the_patch(plate_with_a_step):
     # Statics on the narrow patch: the force is pushed back along the plate's normal, which the
     # step 35 mm away does not change; on the wide one it leans with the bridged facet.
     from sim.probes import get_probe
@@ -296,7 +287,9 @@ def test_a_frictionless_reading_feels_only_the_patch():
 
     pushes = {}
     for radius in (0.03, 0.045):
-        scene = MeshScene(mesh=_plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=radius, tissue=TissueContact(friction=0.0))
+        scene = MeshScene(
+            mesh=plate_with_a_step(), point_m=(0.0, 0.0, 0.0), patch_radius_m=radius, tissue=TissueContact(friction=0.0), collision="patch"
+        )
         with ProbeSimulator(scene, get_probe("linear"), noise=NOISELESS) as sim:
             reading = sim.measure(0.0, 0.0)
         pushes[radius] = -probe_rotation(0.0, 0.0, scene.nominal) @ np.asarray(reading.true_force_n)
