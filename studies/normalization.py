@@ -46,9 +46,11 @@ def collision_normal_error_deg(scene: Scene, probe: ProbeGeometry | None = None)
     (:meth:`sim.scenes.Scene.collision_normal`) against :meth:`~sim.scenes.Scene.true_normal`:
     0 on the box phantoms; a mesh scene's convex patch leans off where it bridges the surface (a
     body's ribs, a step). ``None`` where the collision geometry's normal is not kept (V-HACD).
+    A hull that follows the probe (:mod:`sim.footprint`) is ``probe``'s at the nominal pose
+    (default: the linear probe's).
     """
     try:
-        return round(float(angle_between_deg(scene.collision_normal(), scene.true_normal())), 6)
+        return round(float(angle_between_deg(scene.collision_normal(probe), scene.true_normal())), 6)
     except SceneError:
         return None
 

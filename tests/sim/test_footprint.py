@@ -135,3 +135,22 @@ def test_describe_names_the_collision():
 def test_footprint_half_extents():
     assert get_probe("linear").footprint_half_m == (0.02, 0.005)
     assert get_probe("convex").footprint_half_m == (0.01, 0.005)
+
+
+def test_the_run_record_reads_the_lean_under_its_own_probe():
+    # The footprint hull depends on the probe: the convex tip's 20 mm footprint bridges less of a
+    # dip than the 40 mm face (a 10 mm dip 39 mm wide, under the contact point).
+    from studies.normalization import collision_normal_error_deg
+
+    xs = np.linspace(-0.08, 0.08, 41)
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    n = len(xs)
+    a = (np.arange(n - 1)[:, None] * n + np.arange(n - 1)[None, :]).ravel()
+    faces = np.concatenate([np.column_stack([a, a + n, a + 1]), np.column_stack([a + 1, a + n, a + n + 1])])
+    mesh = trimesh.Trimesh(np.column_stack([X.ravel(), Y.ravel(), (0.01 * np.sin(X / 0.02) * np.cos(Y / 0.03)).ravel()]), faces)
+    scene = MeshScene(mesh=mesh, point_m=(-0.03, 0.02, -0.0078))
+    linear, convex = (collision_normal_error_deg(scene, get_probe(p)) for p in ("linear", "convex"))
+    assert linear == pytest.approx(angle_between_deg(scene.collision_normal(get_probe("linear")), scene.true_normal()), abs=1e-6)
+    assert convex == pytest.approx(angle_between_deg(scene.collision_normal(get_probe("convex")), scene.true_normal()), abs=1e-6)
+    assert convex < linear - 2.0, (linear, convex)
+    assert collision_normal_error_deg(scene) == linear  # no probe: the linear one's
