@@ -355,7 +355,7 @@ class ArmSimulator(ClientOwner):
         Raises:
             ReachabilityError: the arm cannot reach the pose or lost it while pressing.
             ContactLostError, PenetrationError, SettleError, NonFiniteReadingError,
-                ContactArtifactError: as the free probe's.
+                ContactArtifactError, FootprintError: as the free probe's.
         """
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id

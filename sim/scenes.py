@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 import trimesh
 
-from sim.errors import SceneError
+from sim.errors import MeasurementError, SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
 from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, ray_hits, topmost_hit, vertical_footprint_normal
 from sim.rays import ray_intersector
@@ -338,10 +338,17 @@ class _MeshSurface(Scene):
         (at 25 mm the linear face's end reached the rim at 45 deg: README, Bodies).
 
         Raises:
-            SceneError: naming the radius, the probe and the least radius allowed.
+            SceneError: naming the radius, the probe and the least radius allowed; or, with
+                ``collision="footprint"``, no hull under the probe at the nominal pose (built
+                here, so that the error comes before the first reading).
         """
         if self.collision == "patch":
             check_patch_reach(self.patch_radius_m, probe)
+        elif self.collision == "footprint":
+            try:
+                self.posed_hull(self.nominal, probe)
+            except MeasurementError as exc:
+                raise SceneError(f"no collision hull under the {probe.name} probe at the nominal pose: {exc}") from None
 
     @property
     def follows_probe(self) -> bool:

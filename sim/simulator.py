@@ -101,6 +101,8 @@ class ProbeSimulator(ClientOwner):
             SettleError: the controller did not settle within ``max_steps``.
             NonFiniteReadingError: the engine produced NaN or infinity.
             ContactArtifactError: a contact's normal far off the surface (:mod:`sim.contact_normals`).
+            FootprintError: the probe's footprint reaches beyond the skin a footprint scene cut
+                (:mod:`sim.footprint`).
         """
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id

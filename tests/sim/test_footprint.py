@@ -154,3 +154,20 @@ def test_the_run_record_reads_the_lean_under_its_own_probe():
     assert convex == pytest.approx(angle_between_deg(scene.collision_normal(get_probe("convex")), scene.true_normal()), abs=1e-6)
     assert convex < linear - 2.0, (linear, convex)
     assert collision_normal_error_deg(scene) == linear  # no probe: the linear one's
+
+
+def test_no_hull_at_the_nominal_pose_is_refused_before_the_first_reading(monkeypatch):
+    # A footprint scene builds the nominal pose's hull in check_probe (the simulator's first
+    # step), so a scene with no skin under the probe fails there, as a SceneError, not at the
+    # first reading of a run.
+    import sim.footprint
+
+    scene = MeshScene(mesh=_trough(), point_m=(0.0, 0.0, 0.0))
+    scene.check_probe(get_probe("linear"))  # sound
+
+    def no_skin(*args, **kwargs):
+        raise ContactLostError("fewer than 3 skin points lie under the probe's footprint")
+
+    monkeypatch.setattr(sim.footprint, "footprint_hull", no_skin)
+    with pytest.raises(SceneError, match="no collision hull under the convex probe at the nominal pose: fewer than 3"):
+        ProbeSimulator(scene, get_probe("convex"))
