@@ -22,7 +22,7 @@ import numpy as np
 
 from sim.phenotypes import NAMED_BODIES
 from sim.regions import REGIONS
-from studies.normalize import main as normalize
+from studies.normalize import run as normalize
 from studies.progress import progress_bar
 
 COLLISIONS = ("patch", "footprint")
@@ -30,7 +30,8 @@ ROTATIONS = ("both", "in-plane", "out-plane")
 
 
 def run_one(body: str, region: str, probe: str, rotation: str, seed: int, collision: str) -> dict:
-    """One ``studies.normalize --json`` run; its record, or ``{"error": line}`` when it exits 2."""
+    """One ``studies.normalize --json`` run; its record, or ``{"error": line}`` when it exits 2 (a
+    refused flag or a failed run: the CLI's one line)."""
     argv = ["--surface", "body", "--body", body, "--region", region, "--probe", probe, "--rotation", rotation,
             "--seed", str(seed), "--body-collision", collision, "--json"]
     out, err = io.StringIO(), io.StringIO()
