@@ -307,17 +307,15 @@ def _cell(v: Any) -> str:
 
 
 WHY_PEERS_WIN_ON_BODIES = (
-    "each body scenario-budget is a mean of a few runs (3 seeds), and the probe senses the collision patch, whose "
-    "facet on the nominal axis leans off the ray-cast triangle normal the ground truth is (the 'What the probe can "
-    "feel' line below): best ends where the force and the moment say, and so do the force-based peers, so none "
-    "of them sees past that lean, and on H0 in-plane they end further off than it (session 16's run at cd0b27e, "
-    "with the seam rule's truth, 15 readings, a 0.62 deg lean: best 1.83, force-model 3.28, force-direction 3.50 "
-    "deg; why was not analysed), while a peer that returns a GP's best reading, a grid point or a random pose can "
-    "land nearer the triangle's normal by where its readings fell (optuna-gp 1.10, grid 0.62 there); on the "
-    "aligned out-plane scenes the truth lies at 0 deg on the searched axis, a point of the odd grids (5 and 15 "
-    "points: grid 0.00 on every body, against 3.89 at 10 points), and force-model's sweep, symmetric about "
-    "the centre of the limits, averages friction's two leans exactly, as on the flat phantom (0.03 vs best's "
-    "0.06 deg on H0 and H1)"
+    "each body scenario-budget is a mean of a few runs (3 seeds), and the truth is the ray-cast normal of one "
+    "triangle, while the probe senses the skin a rigid face rests on (the collision hull, whose facet on the nominal "
+    "axis leans off that triangle by the 'What the probe can feel' line below, and on curved skin the face rolls to "
+    "where the skin is parallel to it): best ends where the force and the moment say, and so do the force-based "
+    "peers, while a peer that returns a GP's best reading, a grid point or a random pose can land nearer the "
+    "triangle's normal by where its readings fell; on the aligned out-plane scenes the truth lies at 0 deg on the "
+    "searched axis, a point of the odd grids (5 and 15 points), and force-model's sweep, symmetric about the centre "
+    "of the limits, averages friction's two leans exactly, as on the flat phantom (README, Benchmark: the numbers of "
+    "each session's run)"
 )
 
 
