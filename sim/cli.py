@@ -128,7 +128,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
         type=finite_float,
         default=None,
         metavar="R",
-        help=f"rough, mesh and body (patch) surfaces: radius of the convex collision patch around the contact, "
+        help=f"rough, mesh and body surfaces: radius of the convex collision patch around the contact (selects --collision patch), "
         f"mm, within [{lo:g}, {hi:g}] and at least the probe's reach, half its face's diagonal ({reach}; "
         f"default: {PATCH_RADIUS_M * 1e3:g}; README, Bodies)",
     )
@@ -259,8 +259,6 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         if args.surface in ("planar", "tilted"):
             raise SceneError(f"--patch-radius-mm applies to --surface rough, mesh or body, not --surface {args.surface} (a box, built whole)")
         if collision != "patch":
-            if args.collision is None and args.body_collision is None:
-                raise SceneError(f"--patch-radius-mm applies to --collision patch; --surface {args.surface} collides by {collision} unless it is given")
             flag = "--body-collision" if args.body_collision is not None else "--collision"
             raise SceneError(f"--patch-radius-mm applies to {flag} patch, not {flag} {collision}")
     if args.ground_truth != "ray" and args.surface not in ("mesh", "body"):
@@ -290,9 +288,10 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
 
 
 def _collision(args: argparse.Namespace) -> str | None:
-    """The collision geometry ``--collision`` or, on a body, ``--body-collision`` names, else the
-    scene's default (the fixed patch on the rough phantom, the footprint hull on a mesh or body:
-    README, Bodies); ``None`` on a box phantom (built whole).
+    """The collision geometry ``--collision`` or, on a body, ``--body-collision`` names; else the
+    patch when ``--patch-radius-mm`` is given; else the scene's default (the fixed patch on the
+    rough phantom, the footprint hull on a mesh or body: README, Bodies). ``None`` on a box
+    phantom (built whole).
 
     Raises:
         SceneError: ``--collision`` on a box phantom, or both flags given.
@@ -306,6 +305,8 @@ def _collision(args: argparse.Namespace) -> str | None:
         raise SceneError("give --collision or --body-collision, not both")
     if general or body:
         return general or body
+    if getattr(args, "patch_radius_mm", None) is not None:
+        return "patch"  # a patch radius asks for the patch
     if args.surface == "body":
         from sim.body_scene import BodyScene
 

@@ -42,7 +42,7 @@ REPO = Path(__file__).resolve().parents[2]
         (["--surface", "body", "--collision", "footprint", "--body-collision", "trimesh"], "give --collision or --body-collision, not both"),
         (["--surface", "planar", "--collision", "hull"], "argument --collision: invalid choice: 'hull'"),
         (["--surface", "body", "--collision", "patch", "--patch-radius-mm", "15"], "patch radius 15 mm is smaller than the linear probe's reach"),
-        (["--surface", "body", "--patch-radius-mm", "30"], "--patch-radius-mm applies to --collision patch; --surface body collides by footprint unless it is given"),
+        (["--surface", "body", "--patch-radius-mm", "15"], "patch radius 15 mm is smaller than the linear probe's reach"),  # selects the patch
     ],
 )
 def test_bad_body_input_is_one_line_and_exit_2(argv, message, capsys, bodies):

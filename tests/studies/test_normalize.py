@@ -580,6 +580,9 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path, no
     # A patch narrower than the step's distance is the floor alone, and the record says its radius.
     narrow = json_record(normalize(*args, "--patch-radius-mm", 30, "--json"))
     assert narrow["collision_normal_error_deg"] < 1e-6 and narrow["scene"]["patch_radius_mm"] == 30.0
+    # A patch radius alone selects the patch on a mesh, whose default is the footprint.
+    alone = json_record(normalize(*args[:-2], "--patch-radius-mm", 30, "--json"))
+    assert alone["scene"]["collision"] == "patch" and alone["scene"]["patch_radius_mm"] == 30.0
     # A box phantom is its own collision geometry (the summary's silence there: the test above).
     from sim.scenes import TiltedPhantom
     from studies.normalization import collision_normal_error_deg
