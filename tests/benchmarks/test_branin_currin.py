@@ -1,23 +1,11 @@
 """Tests of benchmarks/branin_currin.py: the MOBO sanity benchmark runs and orders the methods."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
 import torch
 
-PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "branin_currin.py"
 
-
-def load():
-    spec = importlib.util.spec_from_file_location("branin_currin_benchmark", PATH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_objective_is_botorchs_branin_currin_on_the_mapped_square():
-    bench = load()
+def test_objective_is_botorchs_branin_currin_on_the_mapped_square(load_benchmark):
+    bench = load_benchmark("branin_currin")
     objective = bench.BraninCurrinObjective(noisy=False, seed=0)
     values, info = objective(torch.tensor([-15.0, 15.0], dtype=torch.double))  # u = (0, 1)
     expected = bench.PROBLEM(torch.tensor([[0.0, 1.0]], dtype=torch.double))[0]
@@ -26,10 +14,10 @@ def test_objective_is_botorchs_branin_currin_on_the_mapped_square():
 
 
 @pytest.mark.slow
-def test_bo_beats_sobol_at_equal_budget(capsys):
+def test_bo_beats_sobol_at_equal_budget(capsys, load_benchmark):
     import json
 
-    assert load().main(["--budget", "14", "--seeds", "1", "--q", "2", "--grid", "21", "--json"]) == 0
+    assert load_benchmark("branin_currin").main(["--budget", "14", "--seeds", "1", "--q", "2", "--grid", "21", "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     m = summary["methods"]
     assert summary["ordering_holds"]

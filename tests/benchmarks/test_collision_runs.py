@@ -1,26 +1,14 @@
 """Tests of benchmarks/collision_runs.py: one body run each way, through the CLI's own path."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
-
-PATH = Path(__file__).resolve().parents[2] / "benchmarks" / "collision_runs.py"
 
 pytest.importorskip("anny")
 
 
-def load():
-    spec = importlib.util.spec_from_file_location("collision_runs_benchmark", PATH)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_the_footprint_follows_the_ribs_the_patch_bridges():
+def test_the_footprint_follows_the_ribs_the_patch_bridges(load_benchmark):
     # H0's lower ribs, convex probe, 2-D, seed 0: the README's 14.39 deg on the fixed patch (its
     # facet bridges the concave skin, 14.73 deg off) and 0.54 on the hull under the footprint.
-    bench = load()
+    bench = load_benchmark("collision_runs")
     patch = bench.run_one("H0", "ribs", "convex", "both", 0, "patch")
     footprint = bench.run_one("H0", "ribs", "convex", "both", 0, "footprint")
     assert patch["angular_error_deg"] > 10.0 and patch["collision_normal_error_deg"] > 10.0, patch["angular_error_deg"]
@@ -28,6 +16,6 @@ def test_the_footprint_follows_the_ribs_the_patch_bridges():
     assert footprint["scene"]["collision"] == "footprint" and patch["scene"]["collision"] == "patch"
 
 
-def test_a_refused_run_is_a_row_not_a_crash():
-    bench = load()
+def test_a_refused_run_is_a_row_not_a_crash(load_benchmark):
+    bench = load_benchmark("collision_runs")
     assert "unknown region" in bench.run_one("H0", "knee", "linear", "both", 0, "footprint")["error"]
