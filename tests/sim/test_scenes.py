@@ -90,7 +90,8 @@ def _noisy_sphere(radius: float, noise_m: float, seed: int = 0) -> trimesh.Trime
     return noisy
 
 
-def test_which_ground_truth_the_collision_patch_is_nearer_depends_on_the_mesh():
+@pytest.mark.parametrize("collision", ["patch", "footprint"])
+def test_which_ground_truth_the_collision_patch_is_nearer_depends_on_the_mesh(collision):
     # Skin rougher than the face (0.4 mm of noise on 5.7 mm triangles): the face rests on the
     # highest bumps, nearer the mean under it than the one triangle under the point. On a convex
     # surface of flat facets (a 48-facet cylinder) it lies flush on one facet, the ray's (README,
@@ -100,14 +101,17 @@ def test_which_ground_truth_the_collision_patch_is_nearer_depends_on_the_mesh():
         mesh = _noisy_sphere(0.15, 0.0004, seed)
         for deg in (3.0, 6.0, 9.0):
             t = math.radians(deg)
-            d = (rough := MeshScene(mesh=mesh, point_m=(0.15 * math.sin(t), 0.0, 0.15 * (math.cos(t) - 1.0)))).describe()
+            d = (rough := MeshScene(mesh=mesh, point_m=(0.15 * math.sin(t), 0.0, 0.15 * (math.cos(t) - 1.0)), collision=collision)).describe()
             to_footprint.append(angle_between_deg(rough.collision_normal(), d["footprint_normal"]))
             to_ray.append(angle_between_deg(rough.collision_normal(), d["ray_normal"]))
-    # Measured: 2.2 vs 5.9 deg on average, the footprint nearer at all 15 points.
+    # Measured: 2.2 vs 5.9 deg on average on the patch, the footprint nearer at all 15 points;
+    # 2.5 vs 5.5 on the footprint's hull, at 14.
     assert np.mean(to_footprint) < 0.5 * np.mean(to_ray), (to_footprint, to_ray)
     assert sum(f < r for f, r in zip(to_footprint, to_ray)) >= 13
     t = math.radians(7.0)
-    faceted = MeshScene(mesh=_polygonal_cylinder(0.12, 48), point_m=(0.12 * math.sin(t), 0.0, 0.12 * math.cos(t)), ground_truth="footprint")
+    faceted = MeshScene(
+        mesh=_polygonal_cylinder(0.12, 48), point_m=(0.12 * math.sin(t), 0.0, 0.12 * math.cos(t)), ground_truth="footprint", collision=collision
+    )
     d = faceted.describe()
     assert d["ray_vs_footprint_deg"] > 3.0
     assert angle_between_deg(faceted.collision_normal(), d["ray_normal"]) < 0.1
