@@ -204,7 +204,7 @@ def _check_render_dir(args: argparse.Namespace) -> None:
         make_output_dir("--render", args.render)
 
 
-def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact) -> Scene:
+def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact, collision: str) -> Scene:
     from sim.bodies import load_body
     from sim.body_scene import BodyScene
     from sim.phenotypes import parse_phenotype_items
@@ -223,7 +223,7 @@ def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact) -> Sc
         region=args.region or "suprapubic",
         point_m=tuple(args.point) if args.point is not None else None,
         align=align,
-        collision=_collision(args),
+        collision=collision,
         ground_truth=args.ground_truth,
     )
 
@@ -266,7 +266,7 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     if args.surface == "body":
         if args.mesh is not None:
             raise SceneError("--mesh applies to --surface mesh, not --surface body")
-        return _body_scene_from_args(args, tissue)
+        return _body_scene_from_args(args, tissue, collision)
     if body_flags:
         raise SceneError(f"{body_flags[0]} applies to --surface body, not --surface {args.surface}")
     if args.surface != "mesh" and (args.mesh is not None or args.point is not None):

@@ -51,15 +51,11 @@ def skin_points(mesh: trimesh.Trimesh, centre: np.ndarray, axis: np.ndarray, rad
         radius_m: radius of the cut, metres.
 
     Raises:
-        SceneError: fewer than 3 points near the contact point.
+        SceneError: no triangle or fewer than 3 points near the contact point.
     """
-    from sim.scenes import _patch_vertices  # the patch's refinement, shared
+    from sim.scenes import surface_points_near  # the patch's cut, finer
 
-    closest = trimesh.triangles.closest_point(mesh.triangles, np.tile(centre, (len(mesh.faces), 1)))
-    faces = mesh.faces[np.linalg.norm(closest - centre, axis=1) < radius_m]
-    if len(faces) == 0:
-        raise SceneError("no triangle of the mesh lies near the contact point")
-    verts = _patch_vertices(mesh.vertices, faces, centre, axis, radius_m, max_edge_m=FOOTPRINT_MAX_EDGE_M)
+    verts = surface_points_near(mesh, centre, axis, radius_m, max_edge_m=FOOTPRINT_MAX_EDGE_M)
     verts = verts[np.linalg.norm(verts - centre, axis=1) < radius_m]
     if len(verts) < 3:
         raise SceneError("fewer than 3 mesh vertices lie near the contact point")
@@ -111,7 +107,11 @@ class PosedCollision:
     """The body of a scene's collision geometry that follows the probe, in one PyBullet client.
 
     :meth:`place` replaces it by the hull for the next pose (:meth:`sim.scenes.Scene.posed_hull`)
-    before that pose's reading; the scene's other bodies (a table) stay.
+    before that pose's reading; the scene's other bodies (a table) stay. PyBullet does not free a
+    collision shape (``removeCollisionShape`` refuses one a removed body used, and frees none:
+    "TODO: dealloc" in its log), so each pose's hull stays in the process: about 10 MB per 1000
+    readings on H0's ribs, kept after the client closes (README, Bodies). A run of tens of
+    readings does not notice; a simulator kept for 10^5 readings would.
 
     Args:
         client: the PyBullet client (a ``BulletClient``).

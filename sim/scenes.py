@@ -385,14 +385,8 @@ class _MeshSurface(Scene):
         mesh = self._patch_mesh()
         c = self.contact_point_m
         n = self.nominal[:, 2]  # nominal probe axis (into the body)
-        # Triangles that reach into the patch, cut into pieces no longer than 4 mm, so that a long
-        # triangle (a cylinder's side, a coarse body mesh) still contributes points near the contact.
-        closest = trimesh.triangles.closest_point(mesh.triangles, np.tile(c, (len(mesh.faces), 1)))
         radius = self.patch_radius_m
-        faces = mesh.faces[np.linalg.norm(closest - c, axis=1) < radius]
-        if len(faces) == 0:
-            raise SceneError("no triangle of the mesh lies near the contact point")
-        verts = _patch_vertices(mesh.vertices, faces, c, n, radius)
+        verts = surface_points_near(mesh, c, n, radius)
         rel = verts - c
         lateral = rel - np.outer(rel @ n, n)
         near = np.linalg.norm(lateral, axis=1) < radius
@@ -460,6 +454,24 @@ class _MeshSurface(Scene):
 PATCH_MAX_EDGE_M = 0.004
 #: Above this many triangles (estimated) the patch is refined only where it lies in the patch.
 _PATCH_MAX_TRIANGLES = 200_000
+
+
+def surface_points_near(
+    mesh: trimesh.Trimesh, centre: np.ndarray, axis: np.ndarray, radius: float, max_edge_m: float = PATCH_MAX_EDGE_M
+) -> np.ndarray:
+    """Points of the triangles of ``mesh`` that reach within ``radius`` of ``centre``, cut into
+    pieces no longer than ``max_edge_m`` (:func:`_patch_vertices`), so that a long triangle (a
+    cylinder's side, a coarse body mesh) still contributes points near the contact. The collision
+    patch and the footprint's candidate points (:func:`sim.footprint.skin_points`) are cut so.
+
+    Raises:
+        SceneError: no triangle of the mesh lies within ``radius``.
+    """
+    closest = trimesh.triangles.closest_point(mesh.triangles, np.tile(centre, (len(mesh.faces), 1)))
+    faces = mesh.faces[np.linalg.norm(closest - centre, axis=1) < radius]
+    if len(faces) == 0:
+        raise SceneError("no triangle of the mesh lies near the contact point")
+    return _patch_vertices(mesh.vertices, faces, centre, axis, radius, max_edge_m=max_edge_m)
 
 
 def _patch_vertices(
