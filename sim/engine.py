@@ -11,7 +11,7 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
-from contextlib import contextmanager
+from contextlib import contextmanager, redirect_stderr, redirect_stdout
 from typing import TypeVar
 
 import numpy as np
@@ -34,7 +34,12 @@ def _flush_c_stdio() -> None:
 
 @contextmanager
 def _silenced_fds():
-    """Point the process's stdout and stderr at /dev/null (C-level prints included)."""
+    """Point the process's stdout and stderr at /dev/null: C-level prints and Python's alike.
+
+    Both levels, because a caller may have swapped ``sys.stdout`` for a buffer (an in-process CLI
+    run under ``contextlib.redirect_stdout``): a Python ``print`` then bypasses file descriptor 1,
+    and Warp's banner (anny's back end) landed in a ``--json`` record.
+    """
     sys.stdout.flush()
     sys.stderr.flush()
     _flush_c_stdio()
@@ -43,7 +48,8 @@ def _silenced_fds():
     try:
         os.dup2(devnull, 1)
         os.dup2(devnull, 2)
-        yield
+        with open(os.devnull, "w") as sink, redirect_stdout(sink), redirect_stderr(sink):
+            yield
     finally:
         # On a pipe C's stdout is block-buffered: PyBullet's "argv[0]=" sat in the buffer and came
         # out after fd 1 was restored, into --json output (hidden where PYTHONUNBUFFERED is set).

@@ -68,3 +68,20 @@ def test_a_connection_prints_nothing_on_a_piped_stdout() -> None:
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout == "{}\n" and proc.stderr == ""
+
+
+def test_silenced_output_stays_out_of_a_callers_swapped_streams() -> None:
+    # An in-process CLI run captures sys.stdout in a buffer; a library's Python print inside the
+    # silenced block (Warp's banner, on anny's first body) must not reach it.
+    import contextlib
+    import io
+
+    from sim.engine import _silenced_fds
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        with _silenced_fds():
+            print("banner")
+            print("warning", file=sys.stderr)
+        print("record")
+    assert out.getvalue() == "record\n" and err.getvalue() == ""
