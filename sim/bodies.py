@@ -37,6 +37,7 @@ import hashlib
 import json
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -158,7 +159,12 @@ def load_body(name: str = "H0", phenotype: Mapping[str, float] | None = None, *,
         use_cache: read and write the on-disk cache (``False`` always generates, writes nothing).
 
     Raises:
-        BodyError: unknown name or phenotype key, a value out of range, anny not installed.
+        BodyError: unknown name or phenotype key, a value out of range, anny not installed, a
+            cache folder that cannot be made or written (checked before anything is generated),
+            anny's model data unreadable.
+
+    Warns:
+        BodyCacheWarning: the generated body could not be written (it is returned uncached).
     """
     base = named_phenotype(name)
     pheno = base.with_overrides(phenotype)
@@ -169,13 +175,34 @@ def load_body(name: str = "H0", phenotype: Mapping[str, float] | None = None, *,
             return _read(path, label, pheno)
         except (OSError, KeyError, ValueError):  # a truncated or stale file: regenerate it
             pass
+    if use_cache:
+        _check_cache_dir(path.parent)  # before the generation, so a bad folder costs nothing
     vertices, faces, landmarks, anthro = generate_anny_arrays(pheno)
     vertices, faces = trimesh.remesh.subdivide_loop(vertices, faces, iterations=SUBDIVISIONS)
     vertices, landmarks = place_supine(vertices, landmarks)
+    stored = None
     if use_cache:
-        _write(path, vertices, faces, landmarks, anthro, pheno)
+        try:
+            _write(path, vertices, faces, landmarks, anthro, pheno)
+            stored = path
+        except OSError as exc:  # a full disk: the generated body is still used, only not kept
+            warnings.warn(f"the body was generated but not cached ({exc})", BodyCacheWarning, stacklevel=2)
     mesh = trimesh.Trimesh(vertices, faces, process=False)
-    return Body(label, pheno, mesh, landmarks, anthro, path if use_cache else None)
+    return Body(label, pheno, mesh, landmarks, anthro, stored)
+
+
+class BodyCacheWarning(UserWarning):
+    """A generated body could not be written to the cache (it is used all the same)."""
+
+
+def _check_cache_dir(folder: Path) -> None:
+    """Refuse a body cache folder that cannot be made or written (raises :class:`BodyError`)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BodyError(f"the body cache {str(folder)!r} cannot be made ({exc.strerror or exc}); set {CACHE_ENV} to a writable folder") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise BodyError(f"the body cache {str(folder)!r} is not writable; set {CACHE_ENV} to a writable folder")
 
 
 def generate_anny_arrays(phenotype: Phenotype) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], dict[str, float]]:
@@ -185,7 +212,7 @@ def generate_anny_arrays(phenotype: Phenotype) -> tuple[np.ndarray, np.ndarray, 
         ``(vertices (V, 3) float64 m, faces (F, 3) int64, {bone: (3,)}, anthropometry)``.
 
     Raises:
-        BodyError: anny is not installed.
+        BodyError: anny is not installed, or cannot read or write its model data.
     """
     from sim.engine import _silenced_fds  # anny's Warp back end prints its banner on stdout
 
@@ -207,6 +234,9 @@ def generate_anny_arrays(phenotype: Phenotype) -> tuple[np.ndarray, np.ndarray, 
                 torch.set_num_threads(threads)
     except ImportError as exc:
         raise BodyError(f"generating a body needs anny (pip install anny): {exc}") from None
+    except OSError as exc:  # anny's model data: downloaded to and read from its own cache
+        where = os.environ.get("ANNY_CACHE_DIR") or "~/.cache/anny"
+        raise BodyError(f"anny could not read or write its model data under {where!r} ({exc}); set ANNY_CACHE_DIR to a writable folder") from None
     vertices = out["rest_vertices"][0].detach().cpu().numpy().astype(np.float64)
     faces = model.get_triangular_faces().detach().cpu().numpy().astype(np.int64)
     heads = out["rest_bone_heads"][0].detach().cpu().numpy().astype(np.float64)

@@ -64,3 +64,35 @@ def test_unknown_key_and_bad_value_are_body_errors():
         load_body("H0", {"belly": 0.4})
     with pytest.raises(BodyError, match="out of range"):
         load_body("H0", {"weight": -1})
+
+
+def test_a_cache_folder_that_cannot_be_made_is_refused_before_generating(tmp_path, monkeypatch):
+    import sim.bodies
+
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv(CACHE_ENV, str(blocker))
+
+    def generate(*args):
+        raise AssertionError("generated a body that could not have been cached")
+
+    monkeypatch.setattr(sim.bodies, "generate_anny_arrays", generate)
+    with pytest.raises(BodyError, match=f"cannot be made.*set {CACHE_ENV} to a writable folder"):
+        load_body("H0", {"height": 0.31})
+
+
+def test_a_body_that_cannot_be_written_is_still_returned(tmp_path, monkeypatch):
+    import sim.bodies
+    from sim.bodies import BodyCacheWarning
+
+    monkeypatch.setenv(CACHE_ENV, str(tmp_path))
+
+    def full_disk(*args):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(sim.bodies, "_write", full_disk)
+    with pytest.warns(BodyCacheWarning, match="No space left"):
+        body = load_body("H0", use_cache=True)
+    assert body.cache_path is None and not list(tmp_path.rglob("*.npz"))
+    np.testing.assert_array_equal(body.mesh.vertices, load_body("H0", use_cache=False).mesh.vertices)
+

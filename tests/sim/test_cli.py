@@ -89,3 +89,20 @@ def test_measure_on_a_body_with_an_arm_and_render(tmp_path, bodies):
         b, g, r = (img[..., k].astype(int) for k in range(3))
         assert ((r > 200) & (g > 150) & (b > 120) & (r > b + 30)).mean() > 0.01
         assert ((r > 180) & (g < 60) & (b < 60)).sum() > (3 if view == "close" else 0)
+
+
+@pytest.mark.parametrize("variable", ["RUSOPT_MOBO_CACHE_DIR", "ANNY_CACHE_DIR"])
+def test_a_cache_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, variable):
+    # anny reads ANNY_CACHE_DIR when it is imported: a fresh process, as a user's shell gives.
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    env = dict(os.environ, PYTHONPATH=str(REPO), RUSOPT_MOBO_CACHE_DIR=str(tmp_path / "bodies"))
+    env[variable] = str(blocker)
+    proc = subprocess.run(
+        # A phenotype no other test makes: it is generated, so anny's data is read.
+        [sys.executable, "-m", "sim.measure", "--surface", "body", "--phenotype", "weight=0.713", "--json"],
+        cwd=REPO, env=env, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr, proc.stderr
+    lines = proc.stderr.splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{PROG}: error: ") and f"set {variable} to a writable folder" in lines[0], lines
