@@ -215,12 +215,12 @@ def _body_scene_from_args(args: argparse.Namespace, tissue: TissueContact, colli
     align = rotation if args.nominal != "vertical" and rotation in ("in-plane", "out-plane") else None
     if args.point is not None and args.region is not None:
         raise SceneError("give --region or --point on a body, not both")
-    body = load_body(args.body or "H0", parse_phenotype_items(args.phenotype))
+    body = load_body("H0" if args.body is None else args.body, parse_phenotype_items(args.phenotype))
     return BodyScene(
         tissue=tissue,
         patch_radius_m=_patch_radius_m(args),
         body=body,
-        region=args.region or "suprapubic",
+        region="suprapubic" if args.region is None else args.region,
         point_m=tuple(args.point) if args.point is not None else None,
         align=align,
         collision=collision,

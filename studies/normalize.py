@@ -69,9 +69,10 @@ def build_parser() -> OneLineArgumentParser:
     b.add_argument("--rotation", choices=ROTATION_CHOICES, default="in-plane", help="which angle(s) to search (default: in-plane)")
     b.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
     b.add_argument("--method", choices=METHODS, default="best", help="paper (the RUSOpt replica) or best (default)")
-    b.add_argument("--lambda", dest="lam", type=finite_float, default=0.3, help="eq. 6 penalty lambda (paper method; default: 0.3)")
-    b.add_argument("--epsilon", type=finite_float, default=1.0, help="eq. 6 epsilon (paper method; default: 1.0)")
-    b.add_argument("--xi", type=finite_float, default=PAPER_XI, help="EI exploration offset xi (paper method; default: 0.45)")
+    # No defaults here: a flag given to a method that does not use it is refused, not ignored.
+    b.add_argument("--lambda", dest="lam", type=finite_float, default=None, help="eq. 6 penalty lambda (paper method only; default: 0.3)")
+    b.add_argument("--epsilon", type=finite_float, default=None, help="eq. 6 epsilon (paper method only; default: 1.0)")
+    b.add_argument("--xi", type=finite_float, default=None, help=f"EI exploration offset xi (paper method's EI only; default: {PAPER_XI:g})")
     b.add_argument("--acquisition", metavar="NAME", default=None, help=f"registered single-objective acquisition instead of the method's ({', '.join(available_acquisitions(multi_objective=False))}, or a plug-in's)")
     b.add_argument("--plugin", metavar="MODULE", action="append", default=[], help="import MODULE (a module name or a .py file) before the run, to register acquisitions (repeatable)")
     b.add_argument("--recommend", choices=RECOMMENDATIONS, default=None, help="returned pose: best observed reading, top of the final GP, where a GP per residual expects them to vanish, or the centre of the readings' friction circle (default: the method's)")
@@ -81,6 +82,29 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object (no progress bar)")
     p.add_argument("--plot", metavar="PNG", help="write the GP posterior and the readings to this .png (a curve in 1-D, mean and sd maps in 2-D)")
     return p
+
+
+def _paper_params(args: Namespace) -> dict[str, float]:
+    """The eq. 6 / EI parameters given on the command line, checked: ``{"lam", "epsilon", "xi"}``.
+
+    Raises:
+        RusoptError: a value out of range, or a parameter the chosen method or acquisition
+            does not use (it would be silently ignored).
+    """
+    given = {name: value for name, value in (("lam", args.lam), ("epsilon", args.epsilon), ("xi", args.xi)) if value is not None}
+    flags = {"lam": "--lambda", "epsilon": "--epsilon", "xi": "--xi"}
+    for name in given:
+        if args.method != "paper":
+            raise RusoptError(f"{flags[name]} applies to --method paper (eq. 6 and its EI), not --method {args.method}")
+    if "xi" in given and args.acquisition not in (None, "paper_ei"):
+        raise RusoptError(f"--xi applies to the paper method's EI, not --acquisition {args.acquisition}")
+    if given.get("lam", 0.0) < 0:
+        raise RusoptError(f"--lambda must be >= 0, got {given['lam']}")
+    if given.get("epsilon", 1.0) <= 0:
+        raise RusoptError(f"--epsilon must be > 0, got {given['epsilon']}")
+    if given.get("xi", 0.0) < 0:
+        raise RusoptError(f"--xi must be >= 0, got {given['xi']}")
+    return given
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,19 +122,17 @@ def main(argv: list[str] | None = None) -> int:
         space = SearchSpace(rotation=args.rotation, limits_deg=tuple(args.limits))
     except InvalidSearchSpaceError as exc:
         raise InvalidSearchSpaceError(f"--limits {args.limits[0]:g} {args.limits[1]:g}: {exc}") from None
-    if args.lam < 0:
-        raise RusoptError(f"--lambda must be >= 0, got {args.lam}")
-    if args.epsilon <= 0:
-        raise RusoptError(f"--epsilon must be > 0, got {args.epsilon}")
-    if args.xi < 0:
-        raise RusoptError(f"--xi must be >= 0, got {args.xi}")
+    paper_params = _paper_params(args)
     if args.stop_tol_deg is not None and args.stop_tol_deg <= 0:
         raise RusoptError(f"--stop-tol-deg must be > 0, got {args.stop_tol_deg}")
     default_tilt = (10.0 if space.rotation in ("in-plane", "both") else 0.0, 10.0 if space.rotation in ("out-plane", "both") else 0.0)
     scene = scene_from_args(args, default_tilt_deg=default_tilt)
     probe = probe_from_args(args)
     scene.check_probe(probe)  # before the progress bar: a refusal is the one line on stderr
-    method = get_method(args.method, dim=space.dim, rotation=space.rotation, lam=args.lam, epsilon=args.epsilon, xi=args.xi, probe=probe, recommend=args.recommend, acquisition=args.acquisition)
+    method = get_method(args.method, dim=space.dim, rotation=space.rotation, probe=probe, recommend=args.recommend, acquisition=args.acquisition, **paper_params)
+    if args.budget <= method.n_init:
+        # Only initial poses: no model is fitted and the "result" is a random pose.
+        raise RusoptError(f"--budget {args.budget}: must exceed the {method.n_init} initial poses of method {method.name!r} in a {space.dim}-D search")
     try:
         with progress_bar(total=args.budget, desc=f"{method.name} on {scene.name}", disable=args.json) as bar:
             record = run_normalization(

@@ -27,6 +27,8 @@ REPO = Path(__file__).resolve().parents[2]
     [
         (["--surface", "body", "--body", "H7"], "unknown body 'H7'; allowed: H0, H1, H2"),
         (["--surface", "body", "--region", "knee"], "unknown region 'knee'"),
+        (["--surface", "body", "--body", ""], "unknown body ''; allowed: H0, H1, H2"),  # not the default body
+        (["--surface", "body", "--region", ""], "unknown region ''"),
         (["--surface", "body", "--phenotype", "weight=1.5"], r"phenotype weight=1.5 is out of range; allowed: [0, 1]"),
         (["--surface", "body", "--phenotype", "belly=0.2"], "unknown phenotype key 'belly'"),
         (["--surface", "body", "--point", "0", "0.6", "0.2"], "off the body's skin"),

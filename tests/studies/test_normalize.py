@@ -133,6 +133,17 @@ BAD_INPUT = {
     "ground-truth-on-a-box": (["--surface", "tilted", "--ground-truth", "footprint", "--budget", "3"], ["--ground-truth applies to --surface mesh or body", "not --surface tilted"]),
     "ground-truth-unknown": (["--ground-truth", "smooth", "--budget", "3"], ["--ground-truth", "invalid choice: 'smooth'"]),
     "patch-radius-on-a-box": (["--surface", "tilted", "--patch-radius-mm", "30", "--budget", "3"], ["--patch-radius-mm applies to", "not --surface tilted"]),
+    # A budget the initial design uses up runs no BO: its "result" would be a random pose.
+    "budget-only-initial-poses": (["--budget", "3"], ["--budget 3: must exceed the 3 initial poses of method 'best' in a 1-D search"]),
+    "budget-only-initial-poses-2d": (["--rotation", "both", "--budget", "5"], ["--budget 5: must exceed the 5 initial poses", "2-D"]),
+    "budget-only-initial-poses-paper": (["--method", "paper", "--budget", "1"], ["--budget 1: must exceed the 3 initial poses of method 'paper'"]),
+    # eq. 6's and EI's parameters with a method or acquisition that does not use them: refused, not ignored.
+    "lambda-with-best": (["--lambda", "0.5", "--budget", "4"], ["--lambda applies to --method paper", "not --method best"]),
+    "epsilon-with-best": (["--method", "best", "--epsilon", "2", "--budget", "4"], ["--epsilon applies to --method paper"]),
+    "xi-with-best": (["--xi", "0.1", "--budget", "4"], ["--xi applies to --method paper"]),
+    "xi-with-another-acquisition": (["--method", "paper", "--acquisition", "logei", "--xi", "0.1", "--budget", "4"], ["--xi applies to the paper method's EI, not --acquisition logei"]),
+    "lambda-negative": (["--method", "paper", "--lambda", "-1", "--budget", "4"], ["--lambda must be >= 0", "-1"]),
+    "epsilon-zero": (["--method", "paper", "--epsilon", "0", "--budget", "4"], ["--epsilon must be > 0"]),
 }
 
 
@@ -204,10 +215,10 @@ def test_a_face_over_the_meshs_edge_exits_2_with_one_line(tmp_path, normalize):
     sheet.remove_unreferenced_vertices()
     path = tmp_path / "scan.stl"
     sheet.export(path)
-    args = ("--surface", "mesh", "--mesh", path, "--point", 0.09, 0.0, 0.005, "--budget", 3)
+    args = ("--surface", "mesh", "--mesh", path, "--point", 0.09, 0.0, 0.005, "--budget", 4)
     message = one_line_error(normalize(*args))
     assert "the linear probe's face would hang over the edge" in message and str(path) in message, message
-    assert json_record(normalize(*args, "--probe", "convex", "--json"))["evaluations"] == 3
+    assert json_record(normalize(*args, "--probe", "convex", "--json"))["evaluations"] == 4
 
 
 def test_contact_point_on_the_meshs_underside_exits_2_with_one_line(sphere_stl, normalize):
@@ -301,7 +312,7 @@ def test_json_mode_prints_no_progress_bar():
 
 def test_rotation_both_returns_a_pose_inside_the_limits_on_both_axes(normalize):
     lo, hi = -12.0, 8.0
-    record = json_record(normalize("--json", "--rotation", "both", "--limits", lo, hi, "--budget", 4, "--seed", 1))
+    record = json_record(normalize("--json", "--rotation", "both", "--limits", lo, hi, "--budget", 6, "--seed", 1))
     best = record["best_angles_deg"]
     assert lo <= best["in_plane"] <= hi
     assert lo <= best["out_plane"] <= hi
@@ -540,10 +551,10 @@ def test_bad_plugin_or_acquisition_fails_before_the_run(tmp_path, monkeypatch, c
 
 def test_the_summary_says_when_the_normal_is_outside_the_searched_space(normalize):
     # Tilted 20 deg in-plane, searched in [-15, 15]: no pose in the space is closer than 5 deg.
-    out = normalize("--surface", "tilted", "--tilt-deg", "20", "0", "--rotation", "in-plane", "--budget", "3")
+    out = normalize("--surface", "tilted", "--tilt-deg", "20", "0", "--rotation", "in-plane", "--budget", "4")
     assert out.returncode == 0, out.stderr
     assert "outside the searched space: no pose in it is closer than 5.00 deg" in out.stdout, out.stdout
-    inside = normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", "3")
+    inside = normalize("--surface", "tilted", "--tilt-deg", "8", "0", "--rotation", "in-plane", "--budget", "4")
     assert inside.returncode == 0 and "outside the searched space" not in inside.stdout, inside.stdout
     assert "leans" not in inside.stdout  # a box phantom: no collision-patch lean to report
 
@@ -551,7 +562,7 @@ def test_the_summary_says_when_the_normal_is_outside_the_searched_space(normaliz
 def test_the_mesh_file_is_recorded_as_the_path_given(tmp_path, normalize):
     path = tmp_path / "tri angle.obj"  # a space, as lab folders have
     path.write_text("v -0.1 -0.1 0\nv 0.1 -0.1 0\nv 0 0.1 0\nf 1 2 3\n")
-    record = json_record(normalize("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--budget", 2, "--json"))
+    record = json_record(normalize("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--budget", 4, "--json"))
     assert record["scene"]["mesh"] == str(path)  # not its repr, quotes and all
 
 
@@ -564,7 +575,7 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path, no
     step.apply_translation((0.0675, 0.0, 0.005))
     path = tmp_path / "step.stl"
     trimesh.util.concatenate([floor, step]).export(path)
-    args = ("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--rotation", "in-plane", "--budget", 2, "--collision", "patch")
+    args = ("--surface", "mesh", "--mesh", path, "--point", 0, 0, 0, "--rotation", "in-plane", "--budget", 4, "--collision", "patch")
     lean = json_record(normalize(*args, "--json"))["collision_normal_error_deg"]
     assert 5.0 < lean < 10.0, lean  # atan(10 mm / 80 mm) = 7.1 deg
     out = normalize(*args)
@@ -575,7 +586,7 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path, no
     assert footprint.returncode == 0 and "leans" not in footprint.stdout, footprint.stdout
     assert json_record(normalize(*args[:-2], "--json"))["collision_normal_error_deg"] < 1e-6
     # The rough phantom's patch leans on its bumps, more when narrower: no such advice there.
-    rough = normalize("--surface", "rough", "--surface-seed", 1, "--patch-radius-mm", 20.62, "--budget", 2)
+    rough = normalize("--surface", "rough", "--surface-seed", 1, "--patch-radius-mm", 20.62, "--budget", 4)
     assert rough.returncode == 0 and "leans" in rough.stdout and "narrows" not in rough.stdout, rough.stdout
     # A patch narrower than the step's distance is the floor alone, and the record says its radius.
     narrow = json_record(normalize(*args, "--patch-radius-mm", 30, "--json"))
@@ -588,3 +599,10 @@ def test_the_summary_says_when_the_collision_patch_bridges_the_mesh(tmp_path, no
     from studies.normalization import collision_normal_error_deg
 
     assert collision_normal_error_deg(TiltedPhantom(tilt_deg=(8.0, 3.0))) == 0.0
+
+
+def test_the_papers_parameters_reach_its_method_and_default_when_not_given(normalize):
+    given = json_record(normalize("--method", "paper", "--lambda", 10, "--xi", 0.2, "--epsilon", 2, "--budget", 4, "--json"))["method_config"]
+    assert given["objective_params"] == {"lam": 10.0, "eps": 2.0} and given["acquisition_options"] == {"xi": 0.2}
+    default = json_record(normalize("--method", "paper", "--budget", 4, "--json"))["method_config"]
+    assert default["objective_params"] == {"lam": 0.3, "eps": 1.0} and default["acquisition_options"] == {"xi": 0.45}
