@@ -156,6 +156,7 @@ def main(argv: list[str] | None = None) -> int:
         sweep_cfg = sweep_config(settings)
         s1 = run_study(run_pareto_config, [sweep_cfg], store, desc="pareto reference sweep", **common)
         sweep = _stored(store, sweep_cfg)
+        _check_feasible(sweep, settings, out)
         ref_point = _reference_point(sweep)
         # Phase 2: every method x seed at equal budgets.
         configs: dict[str, list[dict]] = {}
@@ -220,6 +221,29 @@ def _stored(store: ResultStore, config: dict, required: bool = True) -> dict | N
             return None
         raise StudyError(f"the {config['kind']} failed: {None if row is None else row.error}")
     return row.result
+
+
+def _check_feasible(sweep: dict, settings: Settings, out: str) -> None:
+    """Refuse constraints that no pose of the reference sweep meets (raises :class:`StudyConfigError`).
+
+    The hypervolume of an empty feasible front is 0 for every method, and a log difference of 0
+    from 0 reads as perfect convergence: a study of such runs compares nothing. The sweep stays
+    in the store.
+    """
+    ok = [e for e in sweep["evaluations"] if e["values"] is not None]
+    if not settings.constraints or not ok or any(e["feasible"] for e in ok):
+        return
+    seen = []
+    for text in settings.constraints:
+        outcome = OutcomeConstraint.parse(text).outcome
+        values = [e["values"][outcome] for e in ok if outcome in e["values"]]
+        if values:
+            seen.append(f"{outcome} {min(values):.3g} to {max(values):.3g}")
+    raise StudyConfigError(
+        f"--constraint {' '.join(repr(c) for c in settings.constraints)}: no pose of the reference sweep "
+        f"({len(ok)} readings) meets the constraints ({'; '.join(seen)} there), so every method's hypervolume "
+        f"would be 0; loosen them (the sweep is kept in {out})"
+    )
 
 
 def _reference_point(sweep: dict) -> list[float]:

@@ -253,3 +253,14 @@ def test_quick_study_end_to_end(tmp_path):
     # The image optimum lies in out-of-plane tilt, the force optimum at the normal.
     assert abs(summary["trade_off"]["best_force_at_deg"]["out_plane"]) < 1.0
     assert abs(summary["trade_off"]["best_image_at_deg"]["out_plane"]) > 5.0
+
+
+def test_constraints_no_sweep_pose_meets_are_refused_after_the_sweep(tmp_path, capsys):
+    # The axial force is held at 5 N: below 1 N never holds, and every method's hypervolume
+    # would be 0 (a log difference of -12 at every step, read as perfect convergence).
+    out = tmp_path / "out"
+    message = one_line_error(capsys, ["--out", str(out), "--budget", "6", "--seeds", "1", "--sweep-points", "3",
+                                      "--methods", "sobol", "--executor", "serial", "--json", "--constraint", "axial_force_n<=1"])
+    assert "--constraint 'axial_force_n<=1': no pose of the reference sweep (3 readings) meets the constraints" in message
+    assert "axial_force_n 4." in message and "loosen them" in message
+    assert (out / "results.sqlite").is_file() and not (out / "summary.json").exists()  # the sweep is kept
