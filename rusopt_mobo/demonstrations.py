@@ -313,10 +313,8 @@ def select_demonstrations(
     ]
     if not chosen:
         have = sorted({f"{d.scene}/{d.region}" for d in demonstrations})
-        raise DemonstrationError(
-            f"no demonstrations for scene {scene!r}, region {region!r}; "
-            f"the file has: {', '.join(have)}"
-        )
+        wanted = ", ".join(f"{what} {value!r}" for what, value in (("scene", scene), ("region", region)) if value is not None)
+        raise DemonstrationError(f"no demonstrations for {wanted or 'any scene'}; the file has: {', '.join(have)}")
     return chosen
 
 

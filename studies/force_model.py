@@ -71,7 +71,9 @@ def normal_from_force_deg(
         StudyConfigError: if the force is not finite or does not press (``f_z <= 0``).
     """
     f = np.asarray(force_n, dtype=float)
-    if f.shape != (3,) or not np.isfinite(f).all() or f[2] <= 0:
-        raise StudyConfigError(f"the force direction needs a finite pressing force; got {f.tolist()}")
+    if f.shape != (3,) or not np.isfinite(f).all():
+        raise StudyConfigError(f"the force direction needs a finite 3-vector force; got {f.tolist()}")
+    if f[2] <= 0:
+        raise StudyConfigError(f"the force direction needs a force that presses along the probe axis (f_z > 0); got f_z = {f[2]:.3g} N in {np.round(f, 4).tolist()}")
     axis_world = probe_rotation(in_plane_deg, out_plane_deg, nominal) @ (f / np.linalg.norm(f))
     return angles_for_axis(axis_world, nominal)

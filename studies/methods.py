@@ -294,7 +294,7 @@ def get_method(
         raise RusoptError(f"unknown method {name!r}; allowed: {', '.join(METHODS)}")
     if recommend == "residuals" and get_residuals(m.objective) is None:
         raise RusoptError(
-            f"method {name!r}'s objective {m.objective!r} reports no residuals; "
+            f"the objective {m.objective!r} of method {name!r} reports no residuals; "
             "allowed --recommend: observed, posterior"
         )
     if recommend is not None and recommend != m.recommend:

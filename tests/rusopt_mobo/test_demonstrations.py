@@ -155,8 +155,10 @@ def test_errors_are_rusopt_errors_and_value_errors():
 def test_select_and_angles():
     chosen = select_demonstrations(DEMOS, scene="tilted")
     assert chosen == DEMOS[:2]
-    with pytest.raises(DemonstrationError, match="the file has: body_f30/abdomen_left"):
-        select_demonstrations(DEMOS, scene="planar")
+    with pytest.raises(DemonstrationError, match="no demonstrations for scene 'planar'; the file has: body_f30/abdomen_left"):
+        select_demonstrations(DEMOS, scene="planar")  # the region, not asked for, is not named
+    with pytest.raises(DemonstrationError, match="for scene 'tilted', region 'knee'; the file has"):
+        select_demonstrations(DEMOS, scene="tilted", region="knee")
     x, w = demonstration_angles(DEMOS, SearchSpace("out-plane", (-15.0, 15.0)))
     assert torch.equal(x, torch.tensor([[-7.1], [-8.3], [3.5]], dtype=torch.double))
     assert torch.equal(w, torch.tensor([0.9, 1.0, 0.5], dtype=torch.double))

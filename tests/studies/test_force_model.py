@@ -61,8 +61,10 @@ def test_normal_from_a_leaning_force_turns_the_probe_onto_it() -> None:
 
 
 def test_normal_from_force_refuses_a_pulling_force() -> None:
-    with pytest.raises(StudyConfigError, match="pressing"):
+    with pytest.raises(StudyConfigError, match=r"presses along the probe axis \(f_z > 0\); got f_z = -1 N"):
         normal_from_force_deg(np.array([0.1, 0.0, -1.0]), 0.0, 0.0, R_NOMINAL)
+    with pytest.raises(StudyConfigError, match="finite 3-vector"):
+        normal_from_force_deg(np.array([0.1, np.nan, 1.0]), 0.0, 0.0, R_NOMINAL)
     assert math.isfinite(normal_from_force_deg(np.array([0.1, 0.0, 1.0]), 0.0, 0.0, R_NOMINAL)[0])
 
 
