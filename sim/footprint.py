@@ -59,7 +59,9 @@ def skin_points(mesh: trimesh.Trimesh, centre: np.ndarray, axis: np.ndarray, rad
     verts = verts[np.linalg.norm(verts - centre, axis=1) < radius_m]
     if len(verts) < 3:
         raise SceneError("fewer than 3 mesh vertices lie near the contact point")
-    return verts
+    # Sorted and unique: Qhull keeps or drops the points on a flat facet (a cut triangle's) by
+    # their input order, so the mesh file's face order would otherwise change the hull.
+    return np.unique(verts, axis=0)
 
 
 def footprint_hull(
@@ -139,7 +141,11 @@ class PosedCollision:
         if self.body_id is not None:
             c.removeBody(self.body_id)
             self.body_id = None
-        centre = hull.vertices.mean(axis=0)
-        shape = c.createCollisionShape(c.GEOM_MESH, vertices=(hull.vertices - centre).tolist())
+        # In one order whatever the mesh file's face order: Bullet's support mapping keeps the
+        # first of tied vertices, so a permuted STL of the same sphere read -1.11 N against
+        # -0.80 N at a tilt where the face rests on a hull facet (now the same reading).
+        vertices = hull.vertices[np.lexsort(hull.vertices.T[::-1])]
+        centre = vertices.mean(axis=0)
+        shape = c.createCollisionShape(c.GEOM_MESH, vertices=(vertices - centre).tolist())
         self.body_id = self._scene.static_body(c, shape, tuple(centre), (0.0, 0.0, 0.0, 1.0))
         return {**self._static_planes, **contact_planes(c, [hull], [self.body_id])}

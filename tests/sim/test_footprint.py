@@ -171,3 +171,19 @@ def test_no_hull_at_the_nominal_pose_is_refused_before_the_first_reading(monkeyp
     monkeypatch.setattr(sim.footprint, "footprint_hull", no_skin)
     with pytest.raises(SceneError, match="no collision hull under the convex probe at the nominal pose: fewer than 3"):
         ProbeSimulator(scene, get_probe("convex"))
+
+
+def test_a_reading_does_not_depend_on_the_mesh_files_face_order():
+    # The same sphere with its faces (and so its vertices) in another order, as another exporter
+    # writes it: at 14.63 deg the linear face rests on a hull facet, where Bullet keeps the first
+    # of tied support vertices (-1.11 N against -0.80 N before the hull's vertices were sorted).
+    sphere = trimesh.creation.icosphere(subdivisions=4, radius=0.15)
+    order = np.random.default_rng(0).permutation(len(sphere.faces))
+    shuffled = trimesh.Trimesh(sphere.vertices[sphere.faces[order]].reshape(-1, 3), np.arange(3 * len(order)).reshape(-1, 3))
+    shuffled.merge_vertices()
+    readings = []
+    for mesh in (sphere, shuffled):
+        with ProbeSimulator(MeshScene(mesh=mesh, point_m=(0.0, 0.0, 0.15)), get_probe("linear"), noise=NOISELESS) as sim:
+            readings.append(np.concatenate([sim.measure(a, 0.0).true_force_n for a in (14.633497, -17.0, 5.0)]))
+    assert not np.array_equal(sphere.faces, shuffled.faces)
+    np.testing.assert_array_equal(readings[0], readings[1])
