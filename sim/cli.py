@@ -15,7 +15,7 @@ import sys
 from typing import NoReturn
 
 from sim.control import ControlConfig
-from sim.errors import SceneError, SimError
+from sim.errors import ConfigError, SceneError, SimError
 from sim.ground_truth import GROUND_TRUTHS
 from sim.probes import PROBES, ProbeGeometry, get_probe
 from sim.scenes import MESH_COLLISIONS, PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom, check_patch_reach
@@ -323,6 +323,17 @@ def control_from_args(args: argparse.Namespace) -> ControlConfig:
 
 
 def noise_from_args(args: argparse.Namespace) -> NoiseModel:
+    """The sensor model of ``--noise-n`` and ``--bias-n``.
+
+    Raises:
+        ConfigError: a noise SD or bias as large as the desired force ``--force``: the readings
+            would no longer show which way the contact pushes.
+    """
+    if args.noise_n >= args.force:
+        raise ConfigError(f"--noise-n {args.noise_n:g}: the sensor noise SD must be below the desired force (--force {args.force:g} N)")
+    bias = math.hypot(*args.bias_n)
+    if bias >= args.force:
+        raise ConfigError(f"--bias-n {' '.join(f'{b:g}' for b in args.bias_n)}: the bias ({bias:.3g} N) must be smaller than the desired force (--force {args.force:g} N)")
     return NoiseModel(force_sd_n=args.noise_n, torque_sd_nm=args.noise_n * NoiseModel.torque_sd_nm / NoiseModel.force_sd_n, force_bias_n=tuple(args.bias_n))
 
 

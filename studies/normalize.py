@@ -129,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     scene = scene_from_args(args, default_tilt_deg=default_tilt)
     probe = probe_from_args(args)
     scene.check_probe(probe)  # before the progress bar: a refusal is the one line on stderr
+    control, noise = control_from_args(args), noise_from_args(args)
     method = get_method(args.method, dim=space.dim, rotation=space.rotation, probe=probe, recommend=args.recommend, acquisition=args.acquisition, **paper_params)
     if args.budget <= method.n_init:
         # Only initial poses: no model is fitted and the "result" is a random pose.
@@ -142,8 +143,8 @@ def main(argv: list[str] | None = None) -> int:
                 method,
                 budget=args.budget,
                 seed=args.seed,
-                control=control_from_args(args),
-                noise=noise_from_args(args),
+                control=control,
+                noise=noise,
                 stop_tol_deg=args.stop_tol_deg,
                 callback=lambda e: bar.update(1),
                 plot_path=args.plot,

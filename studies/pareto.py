@@ -135,6 +135,8 @@ def settings_from_args(args) -> Settings:
         # --quick shortens what was not given: an explicit --budget or --seeds stands.
         short = quick(settings)
         settings = replace(settings, seeds=args.seeds or short.seeds, budget=args.budget or short.budget)
+    if settings.noise_n >= settings.force_n:
+        raise StudyConfigError(f"--noise-n {settings.noise_n:g}: the sensor noise SD must be below the desired force ({settings.force_n:g} N)")
     if settings.sweep_points < 2:
         raise StudyConfigError(f"--sweep-points {settings.sweep_points}: need at least 2")
     if settings.budget <= settings.n_init:

@@ -95,6 +95,8 @@ def test_bad_angles_exit_2_with_one_line(angles, expected):
         (["--surface", "planar", "--surface-seed", "5"], "--surface-seed applies to --surface rough, not --surface planar"),
         (["--surface", "planar", "--patch-radius-mm", "30"], "--patch-radius-mm applies to --surface rough, mesh or body, not --surface planar"),
         (["--seed", str(2**63)], "must be < 2**63"),
+        (["--noise-n", "100"], "--noise-n 100: the sensor noise SD must be below the desired force (--force 5 N)"),
+        (["--bias-n", "0", "0", "-10"], "--bias-n 0 0 -10: the bias (10 N) must be smaller than the desired force"),
     ],
 )
 def test_flags_that_would_be_ignored_or_overflow_exit_2(argv, expected):

@@ -110,6 +110,10 @@ BAD_INPUT = {
     "friction-inf": (["--friction", "inf", "--budget", "3"], ["--friction", "inf"]),
     "noise-nan": (["--noise-n", "nan", "--budget", "3"], ["--noise-n", "nan"]),
     "noise-inf": (["--noise-n", "inf", "--budget", "3"], ["--noise-n", "inf"]),
+    # Noise or bias as large as f_d: the readings no longer show which way the contact pushes.
+    "noise-at-the-force": (["--noise-n", "5", "--budget", "4"], ["--noise-n 5: the sensor noise SD must be below the desired force (--force 5 N)"]),
+    "noise-above-a-lower-force": (["--noise-n", "2.5", "--force", "2", "--budget", "4"], ["--noise-n 2.5", "(--force 2 N)"]),
+    "bias-at-the-force": (["--bias-n", "3", "0", "-4", "--budget", "4"], ["--bias-n 3 0 -4: the bias (5 N) must be smaller than the desired force"]),
     "lambda-nan": (["--method", "paper", "--lambda", "nan", "--budget", "3"], ["--lambda", "nan"]),
     "lambda-inf": (["--method", "paper", "--lambda", "inf", "--budget", "3"], ["--lambda", "inf"]),
     "tilt-nan": (["--surface", "tilted", "--tilt-deg", "nan", "0", "--budget", "3"], ["--tilt-deg", "nan"]),

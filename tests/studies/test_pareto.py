@@ -36,6 +36,7 @@ def one_line_error(capsys, argv) -> str:
         (["--acquisition", "logei"], "'logei' is single-objective"),
         (["--constraint", "contact>=0.9"], "--constraint 'contact>=0.9': unknown outcome 'contact'; outcomes: force, image, axial_force_n, contact_fraction"),
         (["--constraint", "axial_force_n=4"], "NAME>=BOUND or NAME<=BOUND; got 'axial_force_n=4'"),
+        (["--noise-n", "5"], "--noise-n 5: the sensor noise SD must be below the desired force (5 N)"),
         (["--methods", "qlognehvi", "nsga2"], "--methods nsga2: unknown; allowed: qlognehvi, qlognparego, scalarized, sobol"),
         (["--plugin", "no_such_lab_module"], "plug-in 'no_such_lab_module' not found"),
         (["--budget", "4"], "--budget 4: must exceed the 4 Sobol initial points"),
