@@ -103,6 +103,10 @@ def write_grid_outputs(
     Returns:
         The summary: ``study``, ``settings``, ``cells`` and ``failed`` (runs whose ``failed`` is
         set).
+
+    Raises:
+        StudyError: every run failed (after the files are written): a table of ``n/a`` is no
+            result, and the CLI exits 2 as ``studies.normalize`` does when every reading fails.
     """
     summary = {"study": study, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
     with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
@@ -113,6 +117,8 @@ def write_grid_outputs(
         json.dump(summary, fh, indent=2)
     with open(os.path.join(out_dir, "report.md"), "w") as fh:
         fh.write(report)
+    if rows and summary["failed"] == len(rows):
+        raise StudyError(f"every one of the {len(rows)} runs failed (the first: {rows[0]['failed']}); the table and runs.csv are in {out_dir}")
     return summary
 
 

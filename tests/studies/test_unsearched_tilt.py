@@ -101,3 +101,16 @@ def test_cli_writes_its_outputs_and_a_1d_search_cannot_beat_the_unsearched_tilt(
 )
 def test_bad_input_is_one_line_and_exit_2(refused_in_one_line, argv, named) -> None:
     refused_in_one_line(cli, argv, named)
+
+
+def test_a_grid_whose_every_run_failed_exits_2_after_writing_its_outputs(tmp_path, capsys) -> None:
+    # 1 mN cannot hold contact: each reading fails, so each run does; a table of n/a is no result.
+    out = tmp_path / "ut"
+    argv = ["--unsearched-deg", "1", "--method", "best", "--probe", "linear", "--rotation", "in-plane",
+            "--seeds", "1", "--budget", "4", "--force", "0.001", "--out", str(out), "--json"]
+    with pytest.raises(SystemExit) as info:
+        cli(argv)
+    captured = capsys.readouterr()
+    assert info.value.code == 2 and captured.out == "" and captured.err.count("\n") == 1
+    assert "every one of the 1 runs failed (the first: every one of the 4 force readings failed" in captured.err
+    assert json.loads((out / "summary.json").read_text())["failed"] == 1  # written before the refusal
