@@ -37,7 +37,7 @@ from sim.errors import SimError
 from sim.ground_truth import GROUND_TRUTHS
 from sim.phenotypes import NAMED_BODIES
 from sim.probes import get_probe
-from sim.regions import REGIONS
+from sim.regions import REGION_ALIASES, REGIONS, canonical_region
 from sim.robot import ROBOTS
 from sim.tissue import DEFAULT_FRICTION, TissueContact
 from studies.methods import METHODS, get_method
@@ -58,7 +58,7 @@ def build_parser() -> OneLineArgumentParser:
     p = OneLineArgumentParser(prog=PROG, description="The paper's body experiment on the anny bodies H0, H1, H2.")
     p.add_argument("--out", default=os.path.join("results", "body_replica"), metavar="DIR", help="output directory (default: results/body_replica)")
     p.add_argument("--bodies", nargs="+", choices=list(NAMED_BODIES), default=list(NAMED_BODIES), help="bodies (default: H0 H1 H2)")
-    p.add_argument("--region", choices=REGIONS, default="suprapubic", help="scanning region (default: suprapubic)")
+    p.add_argument("--region", choices=[*REGIONS, *sorted(REGION_ALIASES)], default="suprapubic", help="scanning region or its alias, as studies.normalize takes it (default: suprapubic)")
     p.add_argument("--method", choices=METHODS, default="paper", help="paper (the replica, default) or best")
     p.add_argument("--seeds", type=positive_int, default=10, help="runs per body and rotation, seeds SEED..SEED+N-1 (default: 10)")
     p.add_argument("--seed", type=seed_int, default=0, help="first seed (default: 0)")
@@ -85,6 +85,7 @@ def summarise(errors: list[float]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    args.region = canonical_region(args.region)  # the records name the region one way
     configure_torch()
     check_budget(args.budget, args.method)
     prepare_out(args.out, STUDY)

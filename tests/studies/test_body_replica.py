@@ -26,3 +26,10 @@ def test_a_quick_run_writes_the_summary_the_table_and_the_plot(tmp_path):
     assert (out / "runs.csv").read_text().count("\n") == 5
     assert (out / "errors.png").stat().st_size > 10_000
     assert "| H0/in-plane | 2 |" in (out / "report.md").read_text()
+
+
+def test_a_region_alias_is_taken_as_studies_normalize_takes_it(tmp_path):
+    out = tmp_path / "br"
+    assert main(["--bodies", "H0", "--region", "llq", "--seeds", "1", "--budget", "4", "--out", str(out), "--json"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["region"] == "left-lower-quadrant" and summary["all"]["runs"] == 2
