@@ -28,7 +28,7 @@ import numpy as np
 
 from rusopt_mobo import Demonstration
 
-PROTOCOL_VERSION = "8"  # 2: best returns the friction circle's centre. 3: the 2-D acquisition maximiser refines to 2e-3 of the range. 4: no curvature along a face axis whose centres of pressure do not spread. 5: best clips the circle's centre into the centre-of-pressure bracket. 6: the simulator holds the tangential position by a stiff position loop (friction along the slip). 7: a mesh's ray-cast truth on an edge or vertex is the mean of the triangles there (the bodies' midline seam). 8: meshes and bodies collide by the hull of the skin under the probe's footprint, rebuilt at each pose (sim/footprint.py)
+PROTOCOL_VERSION = "9"  # 2: best returns the friction circle's centre. 3: the 2-D acquisition maximiser refines to 2e-3 of the range. 4: no curvature along a face axis whose centres of pressure do not spread. 5: best clips the circle's centre into the centre-of-pressure bracket. 6: the simulator holds the tangential position by a stiff position loop (friction along the slip). 7: a mesh's ray-cast truth on an edge or vertex is the mean of the triangles there (the bodies' midline seam). 8: meshes and bodies collide by the hull of the skin under the probe's footprint, rebuilt at each pose (sim/footprint.py). 9: the footprint hull's points and vertices in a sorted order (a mesh file's face order no longer changes a reading)
 CONDITIONS: tuple[str, ...] = ("none", "expert", "misleading")
 SURFACES: tuple[str, ...] = ("planar", "tilted", "rough", "sphere")
 SPHERE_RADIUS_M = 0.15
