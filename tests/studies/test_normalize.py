@@ -394,7 +394,7 @@ def test_unwritable_plot_path_fails_before_the_run(normalize):
 def test_plot_writes_a_png(tmp_path, rotation):
     # A 2-D run gets maps of the posterior mean and sd (it wrote nothing until session 11).
     out = tmp_path / "run.png"
-    proc = run_normalize("--budget", "5", "--json", "--rotation", rotation, "--plot", str(out))
+    proc = run_normalize("--budget", "6", "--json", "--rotation", rotation, "--plot", str(out))
     assert proc.returncode == 0, proc.stderr
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
