@@ -43,7 +43,7 @@ from studies.overhead import measure_overhead
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore
-from studies.study_cli import add_executor_arguments, check_executor_arguments, prepare_out
+from studies.study_cli import add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.benchmark"
 #: The smallest budget every method answers at (skopt's minimiser refuses fewer calls; the defaults start at 5).
@@ -105,6 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     settings = _settings(args)
     out = prepare_out(args.out, "benchmark")
     configs = study_plan(settings, args.quick, sections, tuple(args.peers))
+    check_run_seeds(c.get("seed", 0) for c in configs)
     with ResultStore(os.path.join(out, STORE_FILE), study="benchmark", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(run_benchmark_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="benchmark runs", retry_failed=args.retry_failed)
         # Timed after the runs, in this process alone, so that the two loops share the machine's state.

@@ -45,7 +45,7 @@ from studies.normalization import run_normalization
 from studies.progress import progress_bar
 from studies.errors import StudyError
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, prepare_out
+from studies.study_cli import check_budget, check_run_seeds, prepare_out
 
 PROG = "python -m studies.body_replica"
 STUDY = "body_replica"
@@ -88,8 +88,9 @@ def main(argv: list[str] | None = None) -> int:
     args.region = canonical_region(args.region)  # the records name the region one way
     configure_torch()
     check_budget(args.budget, args.method)
-    prepare_out(args.out, STUDY)
     seeds = list(range(args.seed, args.seed + (2 if args.quick else args.seeds)))
+    check_run_seeds(seeds)
+    prepare_out(args.out, STUDY)
     probe = get_probe("linear")
     tissue = TissueContact(friction=args.friction)
     t0 = time.perf_counter()
@@ -195,5 +196,10 @@ def _plot(rows: list[dict], args, path: str) -> None:
     plt.close(fig)
 
 
+def cli(argv: list[str] | None = None) -> int:
+    """:func:`main` with every typed error as one line on stderr and exit code 2."""
+    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError))
+
+
 if __name__ == "__main__":
-    sys.exit(run_cli(PROG, main, errors=(SimError, RusoptError, StudyError)))
+    sys.exit(cli())

@@ -34,7 +34,7 @@ from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, check_limits, mean_sd_text, prepare_out, write_grid_outputs
+from studies.study_cli import check_budget, check_limits, check_run_seeds, mean_sd_text, prepare_out, write_grid_outputs
 
 PROG = "python -m studies.noise_sweep"
 STUDY = "noise_sweep"
@@ -196,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     TissueContact(friction=args.friction)  # refused with one line before any output is made
     for name in args.method:
         check_budget(args.budget, name)
+    check_run_seeds([args.seed + args.seeds - 1])
     out_dir = prepare_out(args.out, STUDY)
     settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
     rows = run_grid(

@@ -56,7 +56,7 @@ from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, run_key
-from studies.study_cli import add_executor_arguments, check_executor_arguments, prepare_out
+from studies.study_cli import add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.pareto"
 DEFAULT_OUT = os.path.join("results", "pareto")
@@ -135,6 +135,7 @@ def settings_from_args(args) -> Settings:
         # --quick shortens what was not given: an explicit --budget or --seeds stands.
         short = quick(settings)
         settings = replace(settings, seeds=args.seeds or short.seeds, budget=args.budget or short.budget)
+    check_run_seeds([settings.base_seed + settings.seeds - 1])
     if settings.noise_n >= settings.force_n:
         raise StudyConfigError(f"--noise-n {settings.noise_n:g}: the sensor noise SD must be below the desired force ({settings.force_n:g} N)")
     if settings.sweep_points < 2:

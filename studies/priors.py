@@ -50,7 +50,7 @@ from studies.prior_run import check_plan, run_prior_config, scene_for
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, run_key
-from studies.study_cli import add_executor_arguments, check_budget, check_executor_arguments, prepare_out
+from studies.study_cli import add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.priors"
 DEFAULT_OUT = os.path.join("results", "priors")
@@ -166,6 +166,7 @@ def main(argv: list[str] | None = None) -> int:
     surfaces = list(dict.fromkeys(surfaces))
     n_seeds = args.seeds or (2 if args.quick else DEFAULT_SEEDS)
     seeds = [args.seed + r for r in range(n_seeds)]
+    check_run_seeds(seeds)
     _check_file_covers(settings, surfaces, seeds[0])
     check_budget(settings.budget, settings.method, dim=SearchSpace(settings.rotation, settings.limits_deg).dim)
     configs = study_plan(settings, surfaces, seeds)

@@ -40,7 +40,7 @@ from studies.paper_run import run_paper_config
 from studies.runner import run_study
 from studies.runtime import bodies_unavailable, configure_torch
 from studies.store import ResultStore
-from studies.study_cli import add_executor_arguments, check_budget, check_executor_arguments, prepare_out
+from studies.study_cli import add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.reproduce_paper"
 DEFAULT_OUT = os.path.join("results", "reproduce_paper")
@@ -73,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
         tables = tuple(t for t in tables if t != "bodies")
     plan = study_plan(settings, args.quick, tables)
     configs = [c for cr in plan for c in cr.configs]
+    check_run_seeds(c.get("seed", 0) for c in configs)
     paper = load_paper_tables()
     with ResultStore(os.path.join(out, STORE_FILE), study="reproduce_paper", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(

@@ -11,7 +11,7 @@ import argparse
 import csv
 import json
 import os
-from typing import Any, Sequence
+from typing import Any, Iterable, Sequence
 
 from sim.cli import positive_int
 from studies.errors import StoreError, StudyConfigError, StudyError
@@ -79,6 +79,22 @@ def check_budget(budget: int, method: str, dim: int = 1) -> None:
     n_init = get_method(method, dim=dim).n_init
     if budget <= n_init:
         raise StudyConfigError(f"--budget {budget}: must exceed the {n_init} initial poses of method {method!r}")
+
+
+def check_run_seeds(seeds: Iterable[int]) -> None:
+    """Refuse run seeds (``SEED + r``) that ``studies.normalize --seed`` could not replay.
+
+    ``--seed`` stops below 2**63 everywhere; a study adds the run index to it, so near the top of
+    the range its runs would have seeds no single run can be given.
+
+    Raises:
+        StudyConfigError: the largest run seed is 2**63 or more.
+    """
+    top = max(seeds, default=0)
+    if top >= 2**63:
+        raise StudyConfigError(
+            f"--seed: the runs' seeds (SEED + run index) reach {top}, beyond 2**63 - 1, where studies.normalize --seed cannot replay a run; give a smaller --seed"
+        )
 
 
 def check_limits(limits: Sequence[float]) -> tuple[float, float]:

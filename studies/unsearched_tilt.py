@@ -39,7 +39,7 @@ from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, check_limits, mean_sd_text, prepare_out, write_grid_outputs
+from studies.study_cli import check_budget, check_limits, check_run_seeds, mean_sd_text, prepare_out, write_grid_outputs
 
 PROG = "python -m studies.unsearched_tilt"
 STUDY = "unsearched_tilt"
@@ -200,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     ControlConfig(force_n=args.force)
     for name in args.method:
         check_budget(args.budget, name)
+    check_run_seeds([args.seed + args.seeds - 1])
     out_dir = prepare_out(args.out, STUDY)
     settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
     rows = run_grid(
