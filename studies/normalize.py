@@ -91,11 +91,10 @@ def _paper_params(args: Namespace) -> dict[str, float]:
         RusoptError: a value out of range, or a parameter the chosen method or acquisition
             does not use (it would be silently ignored).
     """
-    given = {name: value for name, value in (("lam", args.lam), ("epsilon", args.epsilon), ("xi", args.xi)) if value is not None}
     flags = {"lam": "--lambda", "epsilon": "--epsilon", "xi": "--xi"}
-    for name in given:
-        if args.method != "paper":
-            raise RusoptError(f"{flags[name]} applies to --method paper (eq. 6 and its EI), not --method {args.method}")
+    given = {name: getattr(args, name) for name in flags if getattr(args, name) is not None}
+    if given and args.method != "paper":
+        raise RusoptError(f"{flags[next(iter(given))]} applies to --method paper (eq. 6 and its EI), not --method {args.method}")
     if "xi" in given and args.acquisition not in (None, "paper_ei"):
         raise RusoptError(f"--xi applies to the paper method's EI, not --acquisition {args.acquisition}")
     if given.get("lam", 0.0) < 0:
