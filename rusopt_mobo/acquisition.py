@@ -476,7 +476,7 @@ def set_pending(acqf: AcquisitionFunction, X_pending: Tensor, name: str) -> None
             f"acquisition {name!r} does not take pending points, which q >= 2 needs "
             f"(use a Monte Carlo acquisition or q = 1): {one_line(exc)}"
         ) from exc
-    except Exception as exc:  # a plug-in's own set_X_pending broke
+    except (Exception, SystemExit) as exc:  # a plug-in's own set_X_pending broke
         raise PluginError(f"acquisition {name!r} failed to take pending points: {one_line(exc)}") from exc
 
 
@@ -516,7 +516,8 @@ def build_acquisition(
     else:
         try:
             acqf = factory(model, train_X, train_Y, bounds, **options)
-        except Exception as exc:
+        # SystemExit too: a plug-in's sys.exit(0) would end a study as if it had succeeded.
+        except (Exception, SystemExit) as exc:
             raise PluginError(f"acquisition plug-in {name!r} failed: {one_line(exc)}") from exc
     if not isinstance(acqf, AcquisitionFunction):
         raise PluginError(
@@ -538,7 +539,7 @@ def build_acquisition(
     try:
         with torch.no_grad():
             values = acqf(probe)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:
         raise PluginError(
             f"acquisition plug-in {name!r} failed on a {batch} batch: {one_line(exc)}"
         ) from exc
@@ -575,7 +576,7 @@ class _CheckedPlugin(AcquisitionFunction):
             values = self.acqf(X)
         except PluginError:
             raise
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:
             raise PluginError(
                 f"acquisition plug-in {self.name!r} failed on a {' x '.join(map(str, X.shape))} "
                 f"batch: {one_line(exc)}"
@@ -743,13 +744,15 @@ def maximize_acquisition(
             return maximize_one_shot(acqf, bounds, seed=seed, base=None if plugin is None else plugin.acqf)
         except RusoptError:
             raise
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:
             # BoTorch's knowledge-gradient initial conditions call the bare acquisition (they
             # read its attributes), so a plug-in's failure there does not pass the wrapper.
             if plugin is not None:
                 raise PluginError(
                     f"one-shot acquisition plug-in {plugin.name!r} could not be maximised: {one_line(exc)}"
                 ) from exc
+            if isinstance(exc, SystemExit):
+                raise
             raise AcquisitionError(
                 f"one-shot acquisition {type(acqf).__name__} could not be maximised: {one_line(exc)}"
             ) from exc

@@ -33,8 +33,8 @@ def load_plugin(spec: str) -> ModuleType:
         The imported module.
 
     Raises:
-        PluginError: naming ``spec`` if it cannot be found or its import raises (the message
-            gives the exception in one line).
+        PluginError: naming ``spec`` if it cannot be found or its import raises or calls
+            ``sys.exit`` (the message gives the exception in one line).
     """
     if not isinstance(spec, str) or not spec:
         raise PluginError(f"plug-in must be a module name or a .py path; got {spec!r}")
@@ -72,5 +72,7 @@ def load_plugin(spec: str) -> ModuleType:
                 f"plug-in {spec!r} not found (is its directory on PYTHONPATH?)"
             ) from None
         raise PluginError(f"plug-in {spec!r} failed to import: {one_line(exc)}") from exc
-    except Exception as exc:
+    # SystemExit too: a plug-in that calls sys.exit on import would otherwise end a study with
+    # the plug-in's exit code (0 reads as success) and no result.
+    except (Exception, SystemExit) as exc:
         raise PluginError(f"plug-in {spec!r} failed to import: {one_line(exc)}") from exc

@@ -1,5 +1,7 @@
 """Tests of rusopt_mobo/acquisition.py: registry, built-ins, plug-in contract, maximiser."""
 
+import sys
+
 import pytest
 import torch
 from botorch.acquisition import (
@@ -200,6 +202,11 @@ class _OneShotViewsItsBatch(_OneShotWrongShape):
         return flat.sum(-1).view(X.shape[:-1]).mean(-1)
 
 
+class _Exits(AcquisitionFunction):
+    def forward(self, X):
+        sys.exit(3)
+
+
 class _NonFinite(AcquisitionFunction):
     def forward(self, X):
         return torch.full(X.shape[:-2], float("nan"), dtype=X.dtype)
@@ -212,6 +219,8 @@ class _NonFinite(AcquisitionFunction):
         (lambda model, X, Y, bounds: _WrongShape(model), r"'bad' returned shape \(2, 1\).*\(2,\)"),
         (lambda model, X, Y, bounds: _NonFinite(model), r"'bad' returned non-finite"),
         (lambda model, X, Y, bounds: 1 / 0, r"'bad' failed: ZeroDivisionError: division by zero"),
+        (lambda model, X, Y, bounds: sys.exit(0), r"'bad' failed: SystemExit: 0$"),
+        (lambda model, X, Y, bounds: _Exits(model), r"'bad' failed on a 2 x 1 x d batch: SystemExit: 3$"),
         (lambda model, X, Y, bounds: _OneShotWrongShape(model), r"'bad' returned shape \(2, 5\) on a 2 x 5 x d batch"),
         (
             lambda model, X, Y, bounds: _OneShotBadAugmentedSize(model, RuntimeError("boom")),

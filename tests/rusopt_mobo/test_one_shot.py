@@ -1,5 +1,7 @@
 """Tests of rusopt_mobo/one_shot.py: one-shot (knowledge-gradient) plug-ins in the loops."""
 
+import sys
+
 import numpy as np
 import pytest
 import torch
@@ -128,6 +130,22 @@ def test_a_one_shot_plugin_that_fails_in_its_maximisation_is_a_plugin_error(fitt
     with pytest.raises(PluginError, match="'fails_kg'.*fantasy model diverged") as info:
         maximize_acquisition(acqf, BOUNDS_1D, seed=0)
     assert "\n" not in str(info.value)
+
+
+def test_a_plugin_that_exits_in_its_maximisation_is_a_plugin_error(fitted, plugin_names):
+    # sys.exit(0) from a plug-in's forward must not end a study as a success.
+    class _Exits(qKnowledgeGradient):
+        def forward(self, X):
+            if X.shape[0] > 2:
+                sys.exit(0)
+            return super().forward(X)
+
+    plugin_names.append("exits_kg")
+    register_acquisition("exits_kg", lambda model, X, Y, bounds: _Exits(model, num_fantasies=4))
+    model, X, Y = fitted
+    acqf = checked_acquisition(build_acquisition("exits_kg", model, X, Y, BOUNDS_1D), "exits_kg")
+    with pytest.raises(PluginError, match="'exits_kg' could not be maximised: SystemExit: 0$"):
+        maximize_acquisition(acqf, BOUNDS_1D, seed=0)
 
 
 class _MeanOfFantasyMeans(OneShotAcquisitionFunction):

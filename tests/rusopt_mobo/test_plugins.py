@@ -78,6 +78,8 @@ def test_a_plugin_file_named_like_a_module_leaves_that_module_alone(plugin_dir):
          r"plug-in 'needs_dep' failed to import: ModuleNotFoundError: .*not_installed_dep"),
         ("from rusopt_mobo import register_acquisition as r\nr('ei', lambda *a: None)", "clash",
          r"plug-in 'clash' failed to import: AcquisitionError: acquisition 'ei' is already"),
+        # sys.exit(0) on import must not pass for success (a CLI would have ended with exit 0).
+        ("import sys\nsys.exit(0)", "exits", r"plug-in 'exits' failed to import: SystemExit: 0$"),
     ],
 )
 def test_broken_plugins_are_named_in_one_line(plugin_dir, source, spec, message):

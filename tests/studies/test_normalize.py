@@ -533,6 +533,8 @@ def test_a_plugin_that_breaks_mid_run_keeps_the_readings_taken(tmp_path, as_json
     [
         ("raise ImportError('needs CUDA')", ["--plugin", "broken_import", "--acquisition", "x"],
          "plug-in 'broken_import' failed to import: ImportError: needs CUDA"),
+        ("import sys\nsys.exit(0)", ["--plugin", "broken_import", "--acquisition", "x"],
+         "plug-in 'broken_import' failed to import: SystemExit: 0"),
         (None, ["--acquisition", "qEHVI"], "unknown acquisition 'qEHVI'; allowed:"),
         (None, ["--acquisition", "qlognehvi"], "'qlognehvi' is multi-objective"),
     ],
