@@ -10,7 +10,8 @@ Factory contract::
 
 with ``train_X`` ``n x d`` angles in degrees, ``train_Y`` ``n x 1`` objective values and
 ``bounds`` ``2 x d`` degrees. The acquisition is evaluated on ``b x 1 x d`` points in degrees
-and returns ``b`` values, larger is better; a one-shot acquisition (BoTorch's knowledge
+and returns ``b`` real floating-point values, larger is better (``+inf`` is refused; NaN and
+``-inf`` read as the worst); a one-shot acquisition (BoTorch's knowledge
 gradients) on ``b x q_aug x d``, the candidate with its fantasy points (:mod:`rusopt_mobo.one_shot`). :func:`build_acquisition` checks that contract, and
 the loops check every call while they maximise a plug-in (:func:`checked_acquisition`). Before
 their first evaluation the loops build the acquisition once on three placeholder points
@@ -506,8 +507,8 @@ def build_acquisition(
         PluginError: if a plug-in factory raises, returns something that is not an
             ``AcquisitionFunction``, or an acquisition that does not map a ``2 x 1 x d`` batch
             of in-bounds points (``2 x q_aug x d`` for a one-shot acquisition, the candidate
-            and its fantasy points: :mod:`rusopt_mobo.one_shot`) to a finite tensor of shape
-            ``(2,)``.
+            and its fantasy points: :mod:`rusopt_mobo.one_shot`) to a finite, real
+            floating-point tensor of shape ``(2,)``.
     """
     factory = check_acquisition_options(name, options, multi_objective=None)
     builtin = _is_builtin(factory)
@@ -551,6 +552,7 @@ def build_acquisition(
             f"acquisition plug-in {name!r} returned {got} on a {batch} batch; "
             "expected a tensor of shape (2,)"
         )
+    _check_real(values, name, batch)
     if not bool(torch.isfinite(values).all()):
         raise PluginError(
             f"acquisition plug-in {name!r} returned non-finite values {values.tolist()} "
@@ -559,12 +561,24 @@ def build_acquisition(
     return acqf
 
 
+def _check_real(values: Tensor, name: str, batch: str) -> None:
+    # A bool or complex tensor passes the shape check but breaks the maximiser's topk (a
+    # traceback after the initial readings), and an integer one has no gradient to polish on.
+    if not values.is_floating_point():
+        raise PluginError(
+            f"acquisition plug-in {name!r} returned a tensor of dtype {values.dtype} on a {batch} "
+            "batch; expected real floating-point values"
+        )
+
+
 class _CheckedPlugin(AcquisitionFunction):
     r"""A plug-in acquisition whose every call is checked against the factory contract.
 
     :func:`build_acquisition` probes a plug-in on 2 points; the maximiser then calls it on up to
-    4096 at once, where a plug-in may still raise or return the wrong shape. This wrapper turns
-    either into a one-line :class:`~rusopt_mobo.errors.PluginError`.
+    4096 at once, where a plug-in may still raise, return the wrong shape, a tensor that is not
+    real floating point, or ``+inf`` (which would win every maximisation). This wrapper turns each
+    into a one-line :class:`~rusopt_mobo.errors.PluginError`; NaN and ``-inf`` read as the worst
+    value, as they do for a built-in.
     """
 
     def __init__(self, acqf: AcquisitionFunction, name: str) -> None:
@@ -581,11 +595,21 @@ class _CheckedPlugin(AcquisitionFunction):
                 f"acquisition plug-in {self.name!r} failed on a {' x '.join(map(str, X.shape))} "
                 f"batch: {one_line(exc)}"
             ) from exc
+        batch = " x ".join(map(str, X.shape))
         if not isinstance(values, Tensor) or values.shape != X.shape[:-2]:
             got = f"shape {tuple(values.shape)}" if isinstance(values, Tensor) else type(values).__name__
             raise PluginError(
                 f"acquisition plug-in {self.name!r} returned {got} on a "
-                f"{' x '.join(map(str, X.shape))} batch; expected shape {tuple(X.shape[:-2])}"
+                f"{batch} batch; expected shape {tuple(X.shape[:-2])}"
+            )
+        _check_real(values, self.name, batch)
+        # +inf would win every maximisation wherever it appears (NaN and -inf only lose), so the
+        # run would sample there whatever the model says.
+        positive_inf = torch.isposinf(values.detach())
+        if bool(positive_inf.any()):
+            raise PluginError(
+                f"acquisition plug-in {self.name!r} returned +inf at {int(positive_inf.sum())} of "
+                f"{positive_inf.numel()} points of a {batch} batch; expected finite values"
             )
         return values
 

@@ -126,6 +126,35 @@ def test_a_plugin_that_breaks_on_the_maximisers_batches_is_a_plugin_error(plugin
         run_bo(_Counting(), SPACE, budget=6, acquisition="shape")
 
 
+@pytest.mark.parametrize(
+    "values, message, readings",
+    [
+        # +inf would win every maximisation: the run would sample there whatever the model says.
+        (lambda X: torch.where(X[..., 0, 0] < -13.0, torch.inf, -(X[..., 0, 0] - 4.0) ** 2),
+         r"plug-in 'odd' returned \+inf at \d+ of 1001 points of a 1001 x 1 x 1 batch; expected finite values$", 3),
+        # bool and complex tensors broke the maximiser's topk with a traceback.
+        (lambda X: X[..., 0, 0] > 3.0,
+         r"plug-in 'odd' returned a tensor of dtype torch.bool on a 2 x 1 x d batch; expected real floating-point", 0),
+        (lambda X: X[..., 0, 0].to(torch.complex128),
+         r"plug-in 'odd' returned a tensor of dtype torch.complex128 on a 2 x 1 x d batch; expected real", 0),
+        (lambda X: X[..., 0, 0] if X.shape[0] <= 3 else (X[..., 0, 0] > 0).long(),
+         r"plug-in 'odd' returned a tensor of dtype torch.int64 on a 1001 x 1 x 1 batch; expected real", 3),
+    ],
+)
+def test_a_plugin_with_values_no_maximiser_can_use_is_a_plugin_error(plugin_names, values, message, readings):
+    """Found by the trial build when the contract's 2 points show it, else by the first maximisation."""
+    class _Values(AcquisitionFunction):
+        def forward(self, X):
+            return values(X)
+
+    plugin_names.append("odd")
+    register_acquisition("odd", lambda model, X, Y, bounds: _Values(model))
+    objective = _Counting()
+    with pytest.raises(PluginError, match=message) as info:
+        run_bo(objective, SPACE, budget=6, acquisition="odd")
+    assert objective.calls == readings == len(getattr(info.value, "partial_history", ()))
+
+
 def test_the_trial_build_does_not_change_a_run(monkeypatch):
     """It runs under fork_rng: the same seed gives the same history with it and without it."""
     space = SearchSpace("both", (-10.0, 10.0))
