@@ -23,7 +23,8 @@ def load_plugin(spec: str) -> ModuleType:
 
     A file is imported under its stem (``my_acq.py`` becomes module ``my_acq``), or, when that
     name is taken by another module (a plug-in file called ``json.py``), under the stem and a
-    hash of its path, so the other module is left alone; a module that is already imported is
+    hash of its path, so the other module is left alone; a module that is already imported, by
+    this spec or by the other kind (the file ``lab/acq.py`` after the module ``lab.acq``), is
     returned as is, so loading twice registers once.
 
     Args:
@@ -43,6 +44,11 @@ def load_plugin(spec: str) -> ModuleType:
             if not os.path.isfile(spec):
                 raise PluginError(f"plug-in {spec!r}: no such file")
             path = os.path.abspath(spec)
+            # Loaded before under another name (a dotted module name, or a path through a
+            # symlink): importing it again would register its acquisitions twice.
+            loaded = _loaded_from(path)
+            if loaded is not None:
+                return loaded
             name = os.path.splitext(os.path.basename(spec))[0]
             loaded = sys.modules.get(name)
             if loaded is not None and getattr(loaded, "__file__", None) != path:
@@ -63,6 +69,11 @@ def load_plugin(spec: str) -> ModuleType:
                 del sys.modules[name]
                 raise
             return module
+        if spec not in sys.modules:
+            found = importlib.util.find_spec(spec)
+            loaded = _loaded_from(found.origin) if found is not None and found.origin else None
+            if loaded is not None:  # the same file, loaded before by its path
+                return loaded
         return importlib.import_module(spec)
     except PluginError:
         raise
@@ -76,3 +87,13 @@ def load_plugin(spec: str) -> ModuleType:
     # the plug-in's exit code (0 reads as success) and no result.
     except (Exception, SystemExit) as exc:
         raise PluginError(f"plug-in {spec!r} failed to import: {one_line(exc)}") from exc
+
+
+def _loaded_from(path: str) -> ModuleType | None:
+    """The imported module whose file is ``path`` (after resolving symlinks), if there is one."""
+    target = os.path.realpath(path)
+    for module in list(sys.modules.values()):
+        file = getattr(module, "__file__", None)
+        if isinstance(file, str) and os.path.realpath(file) == target:
+            return module
+    return None

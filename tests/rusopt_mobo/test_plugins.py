@@ -46,6 +46,21 @@ def test_load_by_module_name_registers(plugin_dir):
     assert load_plugin("lab_greedy") is module  # a second load registers nothing twice
 
 
+@pytest.mark.parametrize("first", ["name", "path", "symlink"])
+def test_one_file_loaded_by_name_and_by_path_registers_once(plugin_dir, first):
+    package = plugin_dir / "lab_pkg"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "acq.py").write_text(PLUGIN.format(name="lab_once"))
+    (plugin_dir / "link.py").symlink_to(package / "acq.py")
+    specs = {"name": "lab_pkg.acq", "path": str(package / "acq.py"), "symlink": str(plugin_dir / "link.py")}
+    module = load_plugin(specs[first])
+    # Before: the second load imported the file again and its registration was refused.
+    for spec in specs.values():
+        assert load_plugin(spec) is module
+    assert get_acquisition_factory("lab_once") is module.greedy
+
+
 def test_load_by_file_path(plugin_dir):
     path = plugin_dir / "sub" / "by_path.py"
     path.parent.mkdir()
