@@ -606,6 +606,16 @@ class MeshScene(_MeshSurface):
         p = np.asarray(self.point_m, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise SceneError(f"contact point must be three finite numbers X Y Z in metres, got {self.point_m}")
+        # The bounding box first: a point far outside it (1e308) would overflow trimesh's
+        # closest-point arithmetic, and its gap to the box already bounds the distance below.
+        lo, hi = self.mesh.bounds
+        gap = float(np.max(np.maximum(lo - p, p - hi)))
+        if gap > MAX_POINT_OFFSET_M:
+            raise SceneError(
+                f"contact point [{', '.join(f'{v:.6g}' for v in p)}] m lies outside the bounds of the "
+                f"mesh {self.source!r} by {gap:.4g} m; allowed: within "
+                f"{MAX_POINT_OFFSET_M * 1e3:.0f} mm of its surface"
+            )
         _, dist, _ = trimesh.proximity.closest_point(self.mesh, p[None, :])
         if float(dist[0]) > MAX_POINT_OFFSET_M:
             raise SceneError(

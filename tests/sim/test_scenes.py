@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -151,8 +152,17 @@ def test_a_face_over_the_edge_of_an_open_mesh_is_refused_before_a_reading():
 
 def test_mesh_scene_rejects_a_point_off_the_mesh():
     sphere = trimesh.creation.icosphere(radius=0.1)
-    with pytest.raises(SceneError, match="from the mesh"):
+    # Inside the bounding box, at the centre: the closest-point distance (to a flat facet of the
+    # icosphere, under its 100 mm radius).
+    with pytest.raises(SceneError, match=r"is 99.5 mm from the mesh"):
+        MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.0))
+    with pytest.raises(SceneError, match=r"lies outside the bounds of the mesh .* by 0.2 m; allowed: within 5 mm"):
         MeshScene(mesh=sphere, point_m=(0.0, 0.0, 0.3))
+    # Far outside: no overflow warning, and the point as given (it read [inf, 0.0, 0.0]).
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(SceneError, match=r"contact point \[1e\+308, 0, 0\] m lies outside the bounds"):
+            MeshScene(mesh=sphere, point_m=(1e308, 0.0, 0.0))
 
 
 def test_mesh_scene_refuses_a_point_on_the_underside_of_a_closed_mesh():
