@@ -53,7 +53,7 @@ from sim.errors import BodyError, SceneError
 from sim.frames import R_NOMINAL, rot_x, rot_y
 from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, vertical_footprint_normal
 from sim.regions import Region, place_region, skin_point_below
-from sim.scenes import MAX_POINT_OFFSET_M, MESH_COLLISIONS, _MeshSurface
+from sim.scenes import MAX_POINT_OFFSET_M, MESH_COLLISIONS, _MeshSurface, bounds_gap_m
 
 COLLISIONS = (*MESH_COLLISIONS, "trimesh", "vhacd")
 ALIGNS = (None, "in-plane", "out-plane")
@@ -119,6 +119,12 @@ class BodyScene(_MeshSurface):
             p = np.asarray(self.point_m, dtype=float)
             if p.shape != (3,) or not np.all(np.isfinite(p)):
                 raise BodyError(f"contact point must be three finite numbers X Y Z in metres, got {self.point_m}")
+            gap = bounds_gap_m(mesh, p)
+            if gap > MAX_POINT_OFFSET_M:
+                raise BodyError(
+                    f"contact point [{', '.join(f'{v:.6g}' for v in p)}] m lies outside the body's "
+                    f"bounds by {gap:.4g} m; allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm of its skin"
+                )
             dist = _distance_to_mesh(mesh, p)
             if dist > MAX_POINT_OFFSET_M:
                 raise BodyError(

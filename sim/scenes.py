@@ -269,6 +269,16 @@ def check_patch_reach(radius_m: float, probe: ProbeGeometry) -> None:
         )
 
 
+def bounds_gap_m(mesh: trimesh.Trimesh, point: np.ndarray) -> float:
+    """How far ``point`` lies outside the mesh's axis-aligned bounds along the worst axis, metres.
+
+    A lower bound on its distance to the mesh (0 inside the box), checked before a closest-point
+    query: a point far outside (1e308) would overflow trimesh's arithmetic and read as inf.
+    """
+    lo, hi = mesh.bounds
+    return float(np.max(np.maximum(lo - point, point - hi)))
+
+
 @dataclass
 class _MeshSurface(Scene):
     """PyBullet build for triangle-mesh surfaces: a convex hull of the surface near the contact.
@@ -606,10 +616,7 @@ class MeshScene(_MeshSurface):
         p = np.asarray(self.point_m, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise SceneError(f"contact point must be three finite numbers X Y Z in metres, got {self.point_m}")
-        # The bounding box first: a point far outside it (1e308) would overflow trimesh's
-        # closest-point arithmetic, and its gap to the box already bounds the distance below.
-        lo, hi = self.mesh.bounds
-        gap = float(np.max(np.maximum(lo - p, p - hi)))
+        gap = bounds_gap_m(self.mesh, p)
         if gap > MAX_POINT_OFFSET_M:
             raise SceneError(
                 f"contact point [{', '.join(f'{v:.6g}' for v in p)}] m lies outside the bounds of the "

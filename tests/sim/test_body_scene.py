@@ -10,6 +10,7 @@ deg on H1; the README's Bodies section has the comparison, ``benchmarks/body_col
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -82,8 +83,16 @@ def test_a_given_point_on_the_skin_and_off_it(bodies):
     on = BodyScene(body=body, region="ribs").contact_point_m
     scene = BodyScene(body=body, point_m=tuple(on + [0.0, 0.0, 0.002]))
     assert np.allclose(scene.contact_point_m, on, atol=1e-6)
-    with pytest.raises(BodyError, match="off the body's skin"):
+    # Inside the body's bounds, 30 mm above the skin: the distance to the skin.
+    with pytest.raises(BodyError, match=r"is 30 mm off the body's skin"):
+        BodyScene(body=body, point_m=tuple(on + [0.0, 0.0, 0.03]))
+    with pytest.raises(BodyError, match=r"lies outside the body's bounds by 0\.\d+ m; allowed: within 5 mm"):
         BodyScene(body=body, point_m=(0.0, 0.0, 0.8))
+    # Far outside: the point as given, no overflow (it read [inf, 0.0, 0.0] and inf mm).
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(BodyError, match=r"\[1e\+308, 0, 0\] m lies outside the body's bounds"):
+            BodyScene(body=body, point_m=(1e308, 0.0, 0.0))
 
 
 @pytest.mark.parametrize("kw, message", [({"collision": "cloth"}, "unknown body collision"), ({"ground_truth": "x"}, "unknown ground truth"), ({"region": "knee"}, "unknown region")])

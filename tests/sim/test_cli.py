@@ -31,7 +31,7 @@ REPO = Path(__file__).resolve().parents[2]
         (["--surface", "body", "--region", ""], "unknown region ''"),
         (["--surface", "body", "--phenotype", "weight=1.5"], r"phenotype weight=1.5 is out of range; allowed: [0, 1]"),
         (["--surface", "body", "--phenotype", "belly=0.2"], "unknown phenotype key 'belly'"),
-        (["--surface", "body", "--point", "0", "0.6", "0.2"], "off the body's skin"),
+        (["--surface", "body", "--point", "0", "0.6", "0.2"], "lies outside the body's bounds"),
         (["--surface", "body", "--region", "ribs", "--point", "0", "0", "0.2"], "not both"),
         (["--surface", "planar", "--body", "H1"], "--body applies to --surface body"),
         (["--surface", "body", "--nominal", "aligned"], "--nominal aligned needs a 1-D search"),
