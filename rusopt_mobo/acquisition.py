@@ -206,6 +206,9 @@ def is_multi_objective(name: str) -> bool:
 
 def _finite_option(name: str, key: str, value: Any, *, minimum: float | None = None) -> float:
     try:
+        # float() takes "2" and True; an option meant as a number should be one.
+        if isinstance(value, (str, bytes, bool)):
+            raise TypeError
         number = float(value)
     except (TypeError, ValueError):
         number = math.nan

@@ -56,6 +56,11 @@ class SearchSpace:
                 f"unknown rotation {self.rotation!r}; allowed: {', '.join(ROTATIONS)}"
             )
         try:
+            # float() takes "12" and True; a string of two digits would unpack as two limits.
+            if isinstance(self.limits_deg, (str, bytes)) or any(
+                isinstance(v, (str, bytes, bool)) for v in self.limits_deg
+            ):
+                raise TypeError
             lo, hi = (float(v) for v in self.limits_deg)
         except (TypeError, ValueError):
             raise InvalidSearchSpaceError(

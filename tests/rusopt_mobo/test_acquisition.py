@@ -2,6 +2,7 @@
 
 import sys
 
+import numpy as np
 import pytest
 import torch
 from botorch.acquisition import (
@@ -152,6 +153,14 @@ def test_builtin_options_are_checked(fitted):
         build_acquisition("paper_ei", model, X, Y, BOUNDS_1D, xi=float("nan"))
     with pytest.raises(AcquisitionError, match="'logei' does not take option.*beta"):
         check_acquisition_options("logei", {"beta": 1.0})
+    # float() takes these; they ran as beta 2 and xi 1.
+    with pytest.raises(AcquisitionError, match=r"beta of acquisition 'ucb' must be a finite number >= 0.0; got '2'"):
+        build_acquisition("ucb", model, X, Y, BOUNDS_1D, beta="2")
+    with pytest.raises(AcquisitionError, match=r"xi of acquisition 'paper_ei' must be a finite number; got True"):
+        build_acquisition("paper_ei", model, X, Y, BOUNDS_1D, xi=True)
+    # numpy and 0-d torch numbers are numbers.
+    build_acquisition("ucb", model, X, Y, BOUNDS_1D, beta=np.float32(2.0))
+    build_acquisition("paper_ei", model, X, Y, BOUNDS_1D, xi=torch.tensor(0.45))
 
 
 def test_no_numerics_warning_for_the_deliberate_ei(fitted, recwarn):

@@ -54,6 +54,10 @@ def test_limits_normalised_to_floats_and_frozen():
         ("in-plane", (1, 2, 3), "two numbers"),
         ("in-plane", ("a", "b"), "two numbers"),
         ("in-plane", None, "two numbers"),
+        # Strings and bools that float() would take: "12" read as the limits (1, 2).
+        ("both", "12", "two numbers"),
+        ("in-plane", ("-10", "10"), "two numbers"),
+        ("in-plane", (False, True), "two numbers"),
     ],
 )
 def test_invalid_spaces_raise_one_line_typed_errors(rotation, limits, fragment):
