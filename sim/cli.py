@@ -11,6 +11,7 @@ import argparse
 import math
 import os
 import re
+import signal
 import sys
 from typing import NoReturn
 
@@ -344,17 +345,37 @@ def simulator_from_args(args: argparse.Namespace, scene: Scene, seed: int = 0):
     return make_simulator(args.robot, scene, probe_from_args(args), control_from_args(args), noise_from_args(args), seed=seed, gui=args.gui)
 
 
-def run_cli(prog: str, main, argv=None, errors: tuple[type[BaseException], ...] = (SimError,)) -> int:
+def run_cli(
+    prog: str, main, argv=None, errors: tuple[type[BaseException], ...] = (SimError,), interrupted_note: str = ""
+) -> int:
     """Run ``main(argv)`` mapping every error of the typed hierarchies in ``errors`` (default
-    :class:`~sim.errors.SimError`) to one line on stderr and exit code 2."""
+    :class:`~sim.errors.SimError`) to one line on stderr and exit code 2.
+
+    Ctrl-C (and SIGTERM, which is turned into the same interrupt so that a study stops its
+    workers) ends with ``prog: interrupted`` (``terminated``) and ``interrupted_note`` on one line
+    and exit code 130 (143 for SIGTERM); a study with a results store notes that it resumes.
+    """
+    terminated = []
+
+    def on_sigterm(signum, frame):
+        terminated.append(signum)
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, on_sigterm)
+    except ValueError:  # not the main thread: leave SIGTERM alone
+        previous = None
     try:
         return main(argv)
     except errors as exc:
         fail(prog, str(exc))
     except KeyboardInterrupt:
-        # One line, not the traceback of wherever the study was waiting; what a study stored stays.
-        print(f"{prog}: interrupted; runs already stored are kept (a study resumes when rerun with the same command)", file=sys.stderr)
-        raise SystemExit(130) from None
+        # One line, not the traceback of wherever the study was waiting.
+        print(f"{prog}: {'terminated' if terminated else 'interrupted'}{interrupted_note}", file=sys.stderr)
+        raise SystemExit(143 if terminated else 130) from None
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 def check_writable_file(prog: str, flag: str, path: str | None) -> None:

@@ -43,7 +43,7 @@ from studies.overhead import measure_overhead
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore
-from studies.study_cli import add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.benchmark"
 #: The smallest budget every method answers at (skopt's minimiser refuses fewer calls; the defaults start at 5).
@@ -151,4 +151,4 @@ def _print(summary: dict, out: str) -> None:
 
 
 if __name__ == "__main__":
-    sys.exit(run_cli(PROG, main, errors=(SimError, RusoptError, StudyError)))
+    sys.exit(run_cli(PROG, main, errors=(SimError, RusoptError, StudyError), interrupted_note=RESUME_NOTE))

@@ -29,6 +29,7 @@ import multiprocessing
 import os
 import signal
 import socket
+import threading
 import time
 import traceback
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -152,6 +153,21 @@ def _init_worker() -> None:
     configure_torch()
     # Ctrl-C is the study's to handle (it stops the pool): a worker would print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A study killed outright (SIGKILL, a crash) cannot stop its pool: its workers would finish
+    # their runs for no one and then block on the dead call queue. Each exits once its parent
+    # is gone (it is re-parented).
+    parent = os.getppid()
+    threading.Thread(target=_exit_when_orphaned, args=(parent,), name="orphan-watch", daemon=True).start()
+
+
+#: How often a worker checks that the study that started it is still there, seconds.
+ORPHAN_POLL_S = 1.0
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(ORPHAN_POLL_S)
+    os._exit(1)
 
 
 def execute(

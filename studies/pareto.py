@@ -56,7 +56,7 @@ from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, run_key
-from studies.study_cli import add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.pareto"
 DEFAULT_OUT = os.path.join("results", "pareto")
@@ -304,7 +304,7 @@ def _print_table(summary: dict, out: str) -> None:
 
 def run(argv: list[str] | None = None) -> int:
     """``main`` with every typed error mapped to one line on stderr and exit code 2."""
-    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError))
+    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError), interrupted_note=RESUME_NOTE)
 
 
 if __name__ == "__main__":

@@ -50,7 +50,7 @@ from studies.prior_run import check_plan, run_prior_config, scene_for
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, run_key
-from studies.study_cli import add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.priors"
 DEFAULT_OUT = os.path.join("results", "priors")
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(argv: list[str] | None = None) -> int:
     """``main`` with every typed error mapped to one line on stderr and exit code 2."""
-    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError))
+    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError), interrupted_note=RESUME_NOTE)
 
 
 if __name__ == "__main__":

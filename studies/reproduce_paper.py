@@ -40,7 +40,7 @@ from studies.paper_run import run_paper_config
 from studies.runner import run_study
 from studies.runtime import bodies_unavailable, configure_torch
 from studies.store import ResultStore
-from studies.study_cli import add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.reproduce_paper"
 DEFAULT_OUT = os.path.join("results", "reproduce_paper")
@@ -147,7 +147,7 @@ def _print_tables(summary: dict, out: str) -> None:
 
 def run(argv: list[str] | None = None) -> int:
     """``main`` with every typed error mapped to one line on stderr and exit code 2."""
-    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError))
+    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError), interrupted_note=RESUME_NOTE)
 
 
 if __name__ == "__main__":

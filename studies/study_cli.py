@@ -18,6 +18,10 @@ from studies.errors import StoreError, StudyConfigError, StudyError
 from studies.executors import DEFAULT_EXECUTOR, EXECUTORS
 
 
+#: What a study with a results store adds to ``interrupted`` (``sim.cli.run_cli``'s ``interrupted_note``).
+RESUME_NOTE = "; runs already stored are kept (a study resumes when rerun with the same command)"
+
+
 def add_executor_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
     """Add ``--executor``, ``--workers``, ``--address`` (see :mod:`studies.executors`) and ``--retry-failed``."""
     parser.add_argument("--executor", choices=EXECUTORS, default=DEFAULT_EXECUTOR, help=f"how runs are executed (default: {DEFAULT_EXECUTOR})")
@@ -62,10 +66,57 @@ def prepare_out(out: str, study: str | None = None) -> str:
         raise StoreError(f"--out {out!r} cannot be created: {exc.strerror}") from None
     if not os.access(out, os.W_OK | os.X_OK):
         raise StoreError(f"--out {out!r} is not writable")
+    # A file the study rewrites (its store, summary.json, a plot) that is read-only would fail
+    # only after the runs were computed: refuse it now.
+    for name in sorted(os.listdir(out)):
+        path = os.path.join(out, name)
+        if os.path.isfile(path) and not os.access(path, os.W_OK):
+            raise StoreError(f"--out {out!r}: {name} is not writable; make it writable or give another directory")
     owner = study_of(out)
     if study is not None and owner is not None and owner != study:
         raise StoreError(f"--out {out!r} holds the outputs of studies.{owner}; give another directory (writing here would overwrite them)")
+    _lock_out(out)
     return out
+
+
+#: The lock file in ``--out`` that one study process holds while it writes there.
+LOCK_FILE = ".lock"
+_HELD_LOCKS: dict[str, Any] = {}
+
+
+def _lock_out(out: str) -> None:
+    """Hold ``out``'s lock until this process exits; refuse it if another process holds it.
+
+    Two runs of a study on one ``--out`` would both compute every missing run (the store
+    dedupes rows, not work) and overwrite each other's summary. A lock the process already holds
+    (a study called twice in one interpreter) is kept.
+    """
+    key = os.path.realpath(out)
+    if key in _HELD_LOCKS:
+        return
+    try:
+        import fcntl
+    except ImportError:  # no flock (Windows): run unlocked
+        return
+    path = os.path.join(out, LOCK_FILE)
+    try:
+        stream = open(path, "a+")
+    except OSError as exc:
+        raise StoreError(f"--out {out!r}: cannot open its lock file {LOCK_FILE}: {exc.strerror}") from None
+    try:
+        fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        stream.seek(0)
+        holder = stream.read().strip() or "unknown"
+        stream.close()
+        raise StoreError(
+            f"--out {out!r} is in use by another study process (pid {holder}); wait for it to end or give another directory"
+        ) from None
+    stream.seek(0)
+    stream.truncate()
+    stream.write(str(os.getpid()))
+    stream.flush()
+    _HELD_LOCKS[key] = stream
 
 
 def check_budget(budget: int, method: str, dim: int = 1) -> None:
