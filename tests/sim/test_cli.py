@@ -8,8 +8,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import cv2
@@ -108,3 +110,18 @@ def test_a_cache_folder_that_is_a_file_is_one_line_and_exit_2(tmp_path, variable
     assert proc.returncode == 2 and proc.stdout == "" and "Traceback" not in proc.stderr, proc.stderr
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{PROG}: error: ") and f"set {variable} to a writable folder" in lines[0], lines
+
+
+@pytest.mark.parametrize("signum, word, code", [(signal.SIGINT, "interrupted", 130), (signal.SIGTERM, "terminated", 143)])
+def test_an_interrupt_or_sigterm_is_one_line_with_its_exit_code(capsys, signum, word, code):
+    def main(argv):
+        os.kill(os.getpid(), signum)
+        time.sleep(5)  # the signal arrives before this ends
+        raise AssertionError("not interrupted")
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(SystemExit) as info:
+        run_cli("prog", main, [], interrupted_note="; a note")
+    assert info.value.code == code
+    assert capsys.readouterr().err == f"prog: {word}; a note\n"
+    assert signal.getsignal(signal.SIGTERM) is before  # the handler is the caller's again

@@ -3,14 +3,22 @@
 from __future__ import annotations
 
 import importlib.util
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
 from studies.errors import ExecutorError
-from studies.executors import Task, execute
+from studies.executors import ORPHAN_POLL_S, Task, execute
 from studies.paper_protocol import Settings, study_plan
 from studies.paper_run import run_paper_config
 from studies.store import run_key
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _tasks(n: int = 3) -> list[Task]:
@@ -127,3 +135,48 @@ def test_readings_that_cannot_be_recorded_still_leave_the_failure_stored() -> No
     status, result, error, attempts, _, partial = attempt(_fails_with_unreadable_readings, {}, retries=0)
     assert (status, result, attempts, partial) == ("failed", None, 1, None)
     assert error.startswith("ValueError: broke mid-run")
+
+
+ORPHANED_STUDY = '''
+import os, signal, sys, threading, time
+from studies.executors import Task, execute
+
+def slow_run(config):
+    with open(config["pid_file"], "w") as stream:
+        stream.write(str(os.getpid()))
+    time.sleep(120)
+    return {}
+
+def kill_self_once_running(pid_file):
+    while not os.path.exists(pid_file) or not open(pid_file).read():
+        time.sleep(0.05)
+    os.kill(os.getpid(), signal.SIGKILL)  # killed outright: nothing can stop the pool
+
+if __name__ == "__main__":
+    threading.Thread(target=kill_self_once_running, args=(sys.argv[1],), daemon=True).start()
+    from orphaned_study import slow_run as run  # importable by the spawned worker
+    list(execute(run, [Task("k", {"pid_file": sys.argv[1]})], executor="process", workers=1))
+'''
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stream:
+            return stream.read().split(")")[-1].split()[0] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads process states from /proc")
+def test_a_worker_exits_when_its_study_is_killed_outright(tmp_path) -> None:
+    # Before: the worker ran its run to the end for no one, then blocked on the dead queue.
+    (tmp_path / "orphaned_study.py").write_text(ORPHANED_STUDY)
+    pid_file = tmp_path / "worker.pid"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), str(tmp_path)]))
+    study = subprocess.run([sys.executable, str(tmp_path / "orphaned_study.py"), str(pid_file)], env=env, timeout=120)
+    assert study.returncode == -signal.SIGKILL
+    worker = int(pid_file.read_text())
+    deadline = time.monotonic() + 10 * ORPHAN_POLL_S + 5
+    while _alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(worker)

@@ -3,11 +3,18 @@
 from __future__ import annotations
 
 import importlib
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
-from studies.errors import StudyConfigError
+import studies.study_cli as study_cli
+from studies.errors import StoreError, StudyConfigError
 from studies.study_cli import check_run_seeds
+
+REPO = Path(__file__).resolve().parents[2]
 
 TOP = str(2**63 - 1)  # the largest --seed any CLI takes
 
@@ -38,3 +45,38 @@ def test_a_study_whose_second_run_would_pass_2_to_the_63_exits_2_before_running(
     assert info.value.code == 2 and err.count("\n") == 1
     assert "SEED + run index) reach 9223372036854775808" in err
     assert not (tmp_path / "out").exists()  # refused before anything is written
+
+
+# --out: read-only files and a second process on the same directory (session 28)
+# ---------------------------------------------------------------------------------------------
+
+
+def test_a_read_only_file_in_out_is_refused_before_any_run(tmp_path, monkeypatch):
+    # Root may write a file whatever its mode, so the test makes os.access say read-only.
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    real_access = study_cli.os.access
+    monkeypatch.setattr(study_cli.os, "access", lambda p, mode: False if str(p).endswith("summary.json") else real_access(p, mode))
+    with pytest.raises(StoreError, match=r"summary.json is not writable; make it writable or give another directory"):
+        study_cli.prepare_out(str(out), "priors")
+
+
+def test_a_second_process_on_the_same_out_is_refused_while_the_first_holds_it(tmp_path):
+    out = str(tmp_path / "out")
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from studies.study_cli import prepare_out; "
+         "prepare_out(sys.argv[1], 'priors'); print('held', flush=True); time.sleep(60)", out],
+        cwd=REPO, stdout=subprocess.PIPE, text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(StoreError, match=rf"--out '{out}' is in use by another study process \(pid {holder.pid}\)"):
+            study_cli._lock_out(out)
+    finally:
+        holder.kill()
+        holder.wait()
+    # The lock goes with its process, however it ended; this process takes it and keeps it.
+    study_cli.prepare_out(out, "priors")
+    study_cli.prepare_out(out, "priors")
+    assert os.path.realpath(out) in study_cli._HELD_LOCKS
