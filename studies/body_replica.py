@@ -42,16 +42,25 @@ from sim.robot import ROBOTS
 from sim.tissue import DEFAULT_FRICTION, TissueContact
 from studies.methods import METHODS, get_method
 from studies.normalization import run_normalization
-from studies.progress import progress_bar
 from studies.errors import StudyError
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, check_run_seeds, prepare_out
+from studies.study_cli import (
+    RESUME_NOTE,
+    add_executor_arguments,
+    check_budget,
+    check_executor_arguments,
+    check_run_seeds,
+    prepare_out,
+    run_grid_in_store,
+)
 
 PROG = "python -m studies.body_replica"
 STUDY = "body_replica"
 #: The paper's body result (abstract and §V-C): mean +/- SD over 60 runs, share below 3 deg.
 PAPER_MEAN_DEG, PAPER_SD_DEG, PAPER_SHARE_BELOW_3 = 2.1, 1.3, 0.75
 ROTATIONS = ("in-plane", "out-plane")
+#: The results store's protocol: bump it when a run's result would change.
+PROTOCOL_VERSION = "1"
 
 
 def build_parser() -> OneLineArgumentParser:
@@ -67,15 +76,23 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--ground-truth", choices=GROUND_TRUTHS, default="ray", help="ground-truth normal (default: ray)")
     p.add_argument("--robot", choices=ROBOTS, default="none", help="arm holding the probe (default: none, the free probe)")
     p.add_argument("--quick", action="store_true", help="2 seeds per body and rotation")
+    add_executor_arguments(p.add_argument_group("execution"))
     p.add_argument("--json", action="store_true", help="print summary.json (no progress bar)")
     return p
 
 
-def summarise(errors: list[float]) -> dict:
-    """Mean, SD, share below 3 deg and extremes of a list of angular errors (degrees)."""
-    e = np.asarray(errors, dtype=float)
+def summarise(errors: list[float | None]) -> dict:
+    """Mean, SD, share below 3 deg and extremes of a list of angular errors (degrees).
+
+    ``None`` is a run that failed: counted in ``failed``, left out of the statistics (which are
+    ``None`` when no run finished).
+    """
+    e = np.asarray([x for x in errors if x is not None], dtype=float)
+    if e.size == 0:
+        return {"runs": 0, "failed": len(errors), "mean_deg": None, "sd_deg": None, "share_below_3deg": None, "max_deg": None}
     return {
         "runs": int(e.size),
+        "failed": len(errors) - int(e.size),
         "mean_deg": round(float(e.mean()), 3),
         "sd_deg": round(float(e.std(ddof=1)) if e.size > 1 else 0.0, 3),
         "share_below_3deg": round(float((e < 3.0).mean()), 3),
@@ -83,41 +100,70 @@ def summarise(errors: list[float]) -> dict:
     }
 
 
+#: The columns of ``runs.csv``, in order.
+FIELDS = ("body", "rotation", "seed", "angular_error_deg", "in_plane_deg", "out_plane_deg", "failed_evaluations", "wall_s", "failed")
+
+
+def run_body_config(config: dict) -> dict:
+    """One run (a worker's entry point): its row, with the angular error and the pose found."""
+    probe = get_probe("linear")
+    rotation = config["rotation"]
+    scene = BodyScene(
+        tissue=TissueContact(friction=config["friction"]), body=load_body(config["body"]), region=config["region"],
+        align=rotation, ground_truth=config["ground_truth"],
+    )
+    space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
+    method = get_method(config["method"], dim=1, probe=probe, rotation=rotation)
+    rec = run_normalization(
+        scene, probe, space, method, budget=config["budget"], seed=config["seed"], control=ControlConfig(), robot=config["robot"]
+    )
+    return {
+        "body": config["body"],
+        "rotation": rotation,
+        "seed": config["seed"],
+        "angular_error_deg": rec["angular_error_deg"],
+        "in_plane_deg": rec["best_angles_deg"]["in_plane"],
+        "out_plane_deg": rec["best_angles_deg"]["out_plane"],
+        "failed_evaluations": rec["failed_evaluations"],
+        "wall_s": rec["wall_s"],
+        "failed": "",
+    }
+
+
+def failed_row(config: dict, error: str) -> dict:
+    """The row of a run that raised (every reading failed, say), as the store keeps it."""
+    return {
+        "body": config["body"], "rotation": config["rotation"], "seed": config["seed"], "angular_error_deg": None,
+        "in_plane_deg": None, "out_plane_deg": None, "failed_evaluations": None, "wall_s": None, "failed": error,
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.region = canonical_region(args.region)  # the records name the region one way
+    check_executor_arguments(args)
     configure_torch()
     check_budget(args.budget, args.method)
     seeds = list(range(args.seed, args.seed + (2 if args.quick else args.seeds)))
     check_run_seeds(seeds)
     prepare_out(args.out, STUDY)
-    probe = get_probe("linear")
-    tissue = TissueContact(friction=args.friction)
     t0 = time.perf_counter()
-    rows = []
-    total = len(args.bodies) * len(ROTATIONS) * len(seeds)
-    with progress_bar(total=total, desc=f"{args.method} on bodies", disable=args.json) as bar:
-        for name in args.bodies:
-            body = load_body(name)
-            for rotation in ROTATIONS:
-                scene = BodyScene(tissue=tissue, body=body, region=args.region, align=rotation, ground_truth=args.ground_truth)
-                space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
-                method = get_method(args.method, dim=1, probe=probe, rotation=rotation)
-                for seed in seeds:
-                    rec = run_normalization(scene, probe, space, method, budget=args.budget, seed=seed, control=ControlConfig(), robot=args.robot)
-                    rows.append(
-                        {
-                            "body": name,
-                            "rotation": rotation,
-                            "seed": seed,
-                            "angular_error_deg": rec["angular_error_deg"],
-                            "in_plane_deg": rec["best_angles_deg"]["in_plane"],
-                            "out_plane_deg": rec["best_angles_deg"]["out_plane"],
-                            "failed_evaluations": rec["failed_evaluations"],
-                            "wall_s": rec["wall_s"],
-                        }
-                    )
-                    bar.update(1)
+    bodies = list(dict.fromkeys(args.bodies))
+    for name in bodies:
+        load_body(name)  # generated and cached once here, not by each worker at once
+    configs = [
+        {
+            "body": name, "region": args.region, "rotation": rotation, "seed": seed, "method": args.method, "budget": args.budget,
+            "friction": args.friction, "ground_truth": args.ground_truth, "robot": args.robot,
+        }
+        for name in bodies
+        for rotation in ROTATIONS
+        for seed in seeds
+    ]
+    rows, stats = run_grid_in_store(
+        run_body_config, configs, args.out, args, study=STUDY, protocol_version=PROTOCOL_VERSION, desc=f"{args.method} on bodies",
+        failed_row=failed_row,
+    )
     errors = [r["angular_error_deg"] for r in rows]
     summary = {
         "study": STUDY,
@@ -134,19 +180,23 @@ def main(argv: list[str] | None = None) -> int:
         "all": summarise(errors),
         "cells": {
             f"{b}/{rot}": summarise([r["angular_error_deg"] for r in rows if r["body"] == b and r["rotation"] == rot])
-            for b in args.bodies
+            for b in bodies
             for rot in ROTATIONS
         },
+        "failed": sum(1 for r in rows if r["failed"]),
+        "store": {"reused": stats.reused, "ran": stats.ran},
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     with open(os.path.join(args.out, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     with open(os.path.join(args.out, "runs.csv"), "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=FIELDS)
         w.writeheader()
         w.writerows(rows)
     _plot(rows, args, os.path.join(args.out, "errors.png"))
     _report(summary, os.path.join(args.out, "report.md"))
+    if summary["failed"] == len(rows):
+        raise StudyError(f"every one of the {len(rows)} runs failed (the first: {rows[0]['failed']}); the table and runs.csv are in {args.out}")
     if args.json:
         print(json.dumps(summary))
     else:
@@ -166,7 +216,11 @@ def _report(summary: dict, path: str) -> None:
         "|---|---|---|---|---|---|",
     ]
     for k, s in list(summary["cells"].items()) + [("all", summary["all"])]:
-        lines.append(f"| {k} | {s['runs']} | {s['mean_deg']:.2f} | {s['sd_deg']:.2f} | {100 * s['share_below_3deg']:.0f} % | {s['max_deg']:.2f} |")
+        if s["mean_deg"] is None:
+            lines.append(f"| {k} | 0 ({s['failed']} failed) | n/a | n/a | n/a | n/a |")
+            continue
+        runs = f"{s['runs']}" + (f" ({s['failed']} failed)" if s["failed"] else "")
+        lines.append(f"| {k} | {runs} | {s['mean_deg']:.2f} | {s['sd_deg']:.2f} | {100 * s['share_below_3deg']:.0f} % | {s['max_deg']:.2f} |")
     lines += ["", f"Paper: {PAPER_MEAN_DEG} +/- {PAPER_SD_DEG} deg over 60 runs, more than {100 * PAPER_SHARE_BELOW_3:.0f} % below 3 deg.", ""]
     with open(path, "w") as fh:
         fh.write("\n".join(lines))
@@ -180,10 +234,10 @@ def _plot(rows: list[dict], args, path: str) -> None:
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6))
     labels, data = [], []
-    for b in args.bodies:
+    for b in dict.fromkeys(args.bodies):
         for rot in ROTATIONS:
             labels.append(f"{b}\n{rot}")
-            data.append([r["angular_error_deg"] for r in rows if r["body"] == b and r["rotation"] == rot])
+            data.append([r["angular_error_deg"] for r in rows if r["body"] == b and r["rotation"] == rot and r["angular_error_deg"] is not None])
     ax.boxplot(data)
     ax.set_xticks(range(1, len(labels) + 1), labels)
     ax.axhline(PAPER_MEAN_DEG, color="C3", ls="--", label=f"paper mean {PAPER_MEAN_DEG} deg")
@@ -198,7 +252,7 @@ def _plot(rows: list[dict], args, path: str) -> None:
 
 def cli(argv: list[str] | None = None) -> int:
     """:func:`main` with every typed error as one line on stderr and exit code 2."""
-    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError))
+    return run_cli(PROG, main, argv, errors=(SimError, RusoptError, StudyError), interrupted_note=RESUME_NOTE)
 
 
 if __name__ == "__main__":

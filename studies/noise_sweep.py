@@ -32,15 +32,27 @@ from studies.errors import StudyConfigError, StudyError
 from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
-from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, check_limits, check_run_seeds, mean_sd_text, prepare_out, write_grid_outputs
+from studies.study_cli import (
+    RESUME_NOTE,
+    add_executor_arguments,
+    check_budget,
+    check_executor_arguments,
+    check_limits,
+    check_run_seeds,
+    mean_sd_text,
+    prepare_out,
+    run_grid_in_store,
+    write_grid_outputs,
+)
 
 PROG = "python -m studies.noise_sweep"
 STUDY = "noise_sweep"
 METHODS = ("paper", "best")
 ROTATIONS = ("in-plane", "out-plane")
 SURFACES = ("planar", "tilted", "rough")
+#: The results store's protocol: bump it when a run's result would change.
+PROTOCOL_VERSION = "1"
 #: The largest force noise SD the study takes, N (a tenth of the protocol's 5 N).
 MAX_NOISE_N = 0.5
 
@@ -60,7 +72,7 @@ def _scene(surface: str, limits_deg: tuple[float, float], rotation: str, seed: i
     return RoughPhantom(seed=run, tissue=tissue)
 
 
-def run_grid(
+def study_plan(
     noises_n: list[float],
     methods: list[str],
     probes: list[str],
@@ -72,33 +84,57 @@ def run_grid(
     budget: int,
     limits_deg: tuple[float, float],
     friction: float,
-    progress: bool = True,
 ) -> list[dict]:
-    """One row per run: the method's angular error at one sensor noise level."""
-    configure_torch()
-    rows = []
-    total = len(noises_n) * len(methods) * len(probes) * len(rotations) * len(surfaces) * seeds
-    with progress_bar(total, "noise sweep", disable=not progress) as bar:
-        for method_name in methods:
-            for probe_name in probes:
-                probe = get_probe(probe_name)
-                for rotation in rotations:
-                    space = SearchSpace(rotation=rotation, limits_deg=limits_deg)
-                    method = get_method(method_name, dim=1, probe=probe, rotation=rotation)
-                    for surface in surfaces:
-                        for noise in noises_n:
-                            for r in range(seeds):
-                                seed = base_seed + r
-                                row = {"method": method_name, "probe": probe_name, "rotation": rotation, "surface": surface, "noise_n": noise, "seed": seed}
-                                scene = _scene(surface, limits_deg, rotation, seed, r, friction)
-                                try:
-                                    out = run_normalization(scene, probe, space, method, budget=budget, seed=seed, noise=noise_model(noise))
-                                    row.update(angular_error_deg=out["angular_error_deg"], failed_readings=out["failed_evaluations"], failed="")
-                                except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
-                                    row.update(angular_error_deg=None, failed_readings=None, failed=str(exc))
-                                rows.append(row)
-                                bar.update(1)
-    return rows
+    """The grid's runs, one configuration each (the results store's key), in the table's order."""
+    return [
+        {
+            "method": method,
+            "probe": probe,
+            "rotation": rotation,
+            "surface": surface,
+            "noise_n": noise,
+            "seed": base_seed + r,
+            "run": r,
+            "budget": budget,
+            "limits_deg": list(limits_deg),
+            "friction": friction,
+        }
+        for method in methods
+        for probe in probes
+        for rotation in rotations
+        for surface in surfaces
+        for noise in noises_n
+        for r in range(seeds)
+    ]
+
+
+#: The columns of ``runs.csv``, in order.
+FIELDS = ("method", "probe", "rotation", "surface", "noise_n", "seed", "angular_error_deg", "failed_readings", "failed")
+
+
+def _row(config: dict) -> dict:
+    return {k: config[k] for k in FIELDS[:6]}
+
+
+def run_noise_config(config: dict) -> dict:
+    """One run of the grid (a worker's entry point): its row, with the angular error."""
+    probe = get_probe(config["probe"])
+    limits = tuple(config["limits_deg"])
+    space = SearchSpace(rotation=config["rotation"], limits_deg=limits)
+    method = get_method(config["method"], dim=1, probe=probe, rotation=config["rotation"])
+    scene = _scene(config["surface"], limits, config["rotation"], config["seed"], config["run"], config["friction"])
+    row = _row(config)
+    try:
+        out = run_normalization(scene, probe, space, method, budget=config["budget"], seed=config["seed"], noise=noise_model(config["noise_n"]))
+        row.update(angular_error_deg=out["angular_error_deg"], failed_readings=out["failed_evaluations"], failed="")
+    except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
+        row.update(angular_error_deg=None, failed_readings=None, failed=str(exc))
+    return row
+
+
+def failed_row(config: dict, error: str) -> dict:
+    """The row of a run that raised (stored as failed by the executor)."""
+    return {**_row(config), "angular_error_deg": None, "failed_readings": None, "failed": error}
 
 
 def summarise(rows: list[dict]) -> list[dict]:
@@ -171,24 +207,36 @@ def plot(cells: list[dict], path: str, *, budget: int, limits_deg: tuple[float, 
 def build_parser() -> OneLineArgumentParser:
     """The study's flags."""
     p = OneLineArgumentParser(prog=PROG, description="Measure how sensor noise degrades the replica and the default method.")
-    p.add_argument("--noise-n", nargs="+", type=nonnegative_float, default=[0.0, 0.01, 0.03, 0.1, 0.2], metavar="SD", help=f"force noise SDs per axis, N, within [0, {MAX_NOISE_N:g}]; the moment SD scales with each (default: 0 0.01 0.03 0.1 0.2)")
+    p.add_argument("--noise-n", nargs="+", type=nonnegative_float, default=None, metavar="SD", help=f"force noise SDs per axis, N, within [0, {MAX_NOISE_N:g}]; the moment SD scales with each (default: 0 0.01 0.03 0.1 0.2; --quick 0 0.1)")
     p.add_argument("--method", nargs="+", choices=METHODS, default=list(METHODS), help="methods (default: paper best)")
-    p.add_argument("--probe", nargs="+", choices=PROBES, default=list(PROBES), help="probes (default: both)")
-    p.add_argument("--rotation", nargs="+", choices=ROTATIONS, default=list(ROTATIONS), help="searched rotations, one at a time (default: both)")
-    p.add_argument("--surface", nargs="+", choices=SURFACES, default=list(SURFACES), help="phantoms (default: all three)")
-    p.add_argument("--seeds", type=positive_int, default=5, help="runs per cell (default: 5)")
+    p.add_argument("--probe", nargs="+", choices=PROBES, default=None, help="probes (default: both; --quick linear)")
+    p.add_argument("--rotation", nargs="+", choices=ROTATIONS, default=None, help="searched rotations, one at a time (default: both; --quick in-plane)")
+    p.add_argument("--surface", nargs="+", choices=SURFACES, default=None, help="phantoms (default: all three; --quick planar rough)")
+    p.add_argument("--seeds", type=positive_int, default=None, help="runs per cell (default: 5; --quick 2)")
     p.add_argument("--seed", type=seed_int, default=0, help="run r has seed SEED + r (default: 0)")
-    p.add_argument("--budget", type=positive_int, default=30, help="readings per run (default: 30, the replica protocol's)")
+    p.add_argument("--budget", type=positive_int, default=None, help="readings per run (default: 30, the replica protocol's; --quick 12)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
     p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
     p.add_argument("--out", default=os.path.join("results", "noise_sweep"), help="output directory (default: results/noise_sweep)")
+    p.add_argument("--quick", action="store_true", help=f"a small grid: {QUICK_TEXT}")
+    add_executor_arguments(p.add_argument_group("execution"))
     p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
     return p
+
+
+#: ``--quick``'s grid, where a flag does not set it: both methods, 16 runs.
+QUICK = {"noise_n": [0.0, 0.1], "probe": ["linear"], "rotation": ["in-plane"], "surface": ["planar", "rough"], "seeds": 2, "budget": 12}
+FULL = {"noise_n": [0.0, 0.01, 0.03, 0.1, 0.2], "probe": list(PROBES), "rotation": list(ROTATIONS), "surface": list(SURFACES), "seeds": 5, "budget": 30}
+QUICK_TEXT = "noise 0 and 0.1 N, linear probe, in-plane, planar and rough, 2 seeds, budget 12"
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)
+    for key, value in (QUICK if args.quick else FULL).items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
+    check_executor_arguments(args)
     bad = [n for n in args.noise_n if n > MAX_NOISE_N]
     if bad:
         raise StudyConfigError(f"--noise-n must be within [0, {MAX_NOISE_N:g}] N, got {bad[0]:g}")
@@ -197,20 +245,23 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.method:
         check_budget(args.budget, name)
     check_run_seeds([args.seed + args.seeds - 1])
+    configure_torch()
     out_dir = prepare_out(args.out, STUDY)
-    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
-    rows = run_grid(
+    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json", "executor", "workers", "address", "retry_failed")}
+    configs = study_plan(
         sorted(set(args.noise_n)),
-        args.method,
-        args.probe,
-        args.rotation,
-        args.surface,
+        list(dict.fromkeys(args.method)),
+        list(dict.fromkeys(args.probe)),
+        list(dict.fromkeys(args.rotation)),
+        list(dict.fromkeys(args.surface)),
         seeds=args.seeds,
         base_seed=args.seed,
         budget=args.budget,
         limits_deg=(lo, hi),
         friction=args.friction,
-        progress=not args.json,
+    )
+    rows, stats = run_grid_in_store(
+        run_noise_config, configs, out_dir, args, study=STUDY, protocol_version=PROTOCOL_VERSION, desc="noise sweep", failed_row=failed_row
     )
     cells = summarise(rows)
     plot(cells, os.path.join(out_dir, "noise_sweep.png"), budget=args.budget, limits_deg=(lo, hi))
@@ -220,15 +271,19 @@ def main(argv: list[str] | None = None) -> int:
         mean = mean_sd_text(c)
         worst = "n/a" if c["max_deg"] is None else f"{c['max_deg']:.2f}"
         lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['surface']} | {c['noise_n']:g} | {mean} | {worst} | {c['failed']} |")
-    summary = write_grid_outputs(out_dir, STUDY, settings, rows, cells, "\n".join(lines) + "\n\n![noise sweep](noise_sweep.png)\n")
+    summary = write_grid_outputs(
+        out_dir, STUDY, settings, rows, cells, "\n".join(lines) + "\n\n![noise sweep](noise_sweep.png)\n", stats=stats, fields=FIELDS
+    )
     if args.json:
         print(json.dumps(summary))
+    else:
+        print(f"wrote {out_dir}/summary.json, report.md, runs.csv, noise_sweep.png ({stats.reused} runs reused, {stats.ran} run)")
     return 0
 
 
 def cli(argv: list[str] | None = None) -> int:
     """:func:`main` with every typed error as one line on stderr and exit code 2."""
-    return run_cli(PROG, main, argv, errors=(SimError, StudyError, RusoptError))
+    return run_cli(PROG, main, argv, errors=(SimError, StudyError, RusoptError), interrupted_note=RESUME_NOTE)
 
 
 if __name__ == "__main__":

@@ -11,11 +11,16 @@ import argparse
 import csv
 import json
 import os
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from sim.cli import positive_int
 from studies.errors import StoreError, StudyConfigError, StudyError
-from studies.executors import DEFAULT_EXECUTOR, EXECUTORS
+from studies.executors import DEFAULT_EXECUTOR, EXECUTORS, RunFn
+from studies.runner import StudyStats, run_study
+from studies.store import ResultStore, run_key
+
+#: The results store's file in a study's ``--out``.
+STORE_FILE = "results.sqlite"
 
 
 #: What a study with a results store adds to ``interrupted`` (``sim.cli.run_cli``'s ``interrupted_note``).
@@ -162,22 +167,78 @@ def check_limits(limits: Sequence[float]) -> tuple[float, float]:
     return lo, hi
 
 
+def run_grid_in_store(
+    fn: RunFn,
+    configs: Sequence[dict[str, Any]],
+    out_dir: str,
+    args: argparse.Namespace,
+    *,
+    study: str,
+    protocol_version: str,
+    desc: str,
+    failed_row: Callable[[dict[str, Any], str], dict[str, Any]],
+) -> tuple[list[dict[str, Any]], StudyStats]:
+    """Run a grid study's configurations through its results store, with the executor flags.
+
+    The store (``--out``/:data:`STORE_FILE`) keeps each run as it finishes, so a killed study
+    resumes where it stopped and a rerun computes only what is missing (:func:`studies.runner.run_study`).
+
+    Args:
+        fn: module-level ``config -> row`` (one run; a run the engine could not finish is a row
+            with its ``failed`` set, not an exception).
+        configs: the study's runs, in the order of its table.
+        out_dir: ``--out``, prepared (:func:`prepare_out`).
+        args: the parsed flags: ``--executor``, ``--workers``, ``--address``, ``--retry-failed``
+            (:func:`add_executor_arguments`) and ``--json`` (no progress bar).
+        study, protocol_version: the store's study and protocol (a store of another is refused;
+            bump the version when a run's result would change).
+        desc: the progress bar's label.
+        failed_row: the row of a run that raised (a bug, not a failed reading), from its
+            configuration and the stored error.
+
+    Returns:
+        The rows in the order of ``configs``, and what the store did.
+    """
+    with ResultStore(os.path.join(out_dir, STORE_FILE), study=study, protocol_version=protocol_version) as store:
+        stats = run_study(
+            fn, configs, store, executor=args.executor, workers=args.workers, address=args.address,
+            quiet=args.json, desc=desc, retry_failed=args.retry_failed,
+        )
+        stored = [store.get(run_key(c)) for c in configs]
+    rows = [
+        s.result if s is not None and s.status == "ok" else failed_row(c, s.error if s is not None else "not run")
+        for c, s in zip(configs, stored)
+    ]
+    return rows, stats
+
+
 def write_grid_outputs(
-    out_dir: str, study: str, settings: dict[str, Any], rows: list[dict[str, Any]], cells: list[dict[str, Any]], report: str
+    out_dir: str,
+    study: str,
+    settings: dict[str, Any],
+    rows: list[dict[str, Any]],
+    cells: list[dict[str, Any]],
+    report: str,
+    stats: StudyStats | None = None,
+    fields: Sequence[str] | None = None,
 ) -> dict[str, Any]:
     """Write a grid study's ``runs.csv`` (one row per run), ``summary.json`` and ``report.md``.
 
     Returns:
-        The summary: ``study``, ``settings``, ``cells`` and ``failed`` (runs whose ``failed`` is
-        set).
+        The summary: ``study``, ``settings``, ``cells``, ``failed`` (runs whose ``failed`` is
+        set) and, given ``stats``, ``store``: the runs ``reused`` from the store and ``ran`` now.
+        ``fields`` orders the CSV's columns (the store returns a row's keys sorted); default
+        the first row's order.
 
     Raises:
         StudyError: every run failed (after the files are written): a table of ``n/a`` is no
             result, and the CLI exits 2 as ``studies.normalize`` does when every reading fails.
     """
     summary = {"study": study, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
+    if stats is not None:
+        summary["store"] = {"reused": stats.reused, "ran": stats.ran}
     with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=list(fields or rows[0]))
         w.writeheader()
         w.writerows(rows)
     with open(os.path.join(out_dir, "summary.json"), "w") as fh:

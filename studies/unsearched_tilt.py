@@ -37,14 +37,26 @@ from studies.errors import StudyConfigError, StudyError
 from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
-from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import check_budget, check_limits, check_run_seeds, mean_sd_text, prepare_out, write_grid_outputs
+from studies.study_cli import (
+    RESUME_NOTE,
+    add_executor_arguments,
+    check_budget,
+    check_executor_arguments,
+    check_limits,
+    check_run_seeds,
+    mean_sd_text,
+    prepare_out,
+    run_grid_in_store,
+    write_grid_outputs,
+)
 
 PROG = "python -m studies.unsearched_tilt"
 STUDY = "unsearched_tilt"
 METHODS = ("paper", "best")
 ROTATIONS = ("in-plane", "out-plane")
+#: The results store's protocol: bump it when a run's result would change.
+PROTOCOL_VERSION = "1"
 #: The largest unsearched tilt the study takes, degrees (beyond it the question is a 2-D search's).
 MAX_UNSEARCHED_DEG = 10.0
 
@@ -64,7 +76,11 @@ def predicted_error_deg(delta_deg: float, force_n: float, lam: float) -> float:
     return math.hypot(shift, delta_deg)
 
 
-def run_grid(
+#: The columns of ``runs.csv``, in order.
+FIELDS = ("method", "probe", "rotation", "unsearched_deg", "seed", "tilt_deg", "angular_error_deg", "error_floor_deg", "failed")
+
+
+def study_plan(
     deltas_deg: list[float],
     methods: list[str],
     probes: list[str],
@@ -77,35 +93,51 @@ def run_grid(
     friction: float,
     lam: float,
     force_n: float,
-    progress: bool = True,
 ) -> list[dict]:
-    """One row per run: the method's angular error on a phantom tilted ``delta`` off the searched line."""
-    configure_torch()
-    rows = []
-    control = ControlConfig(force_n=force_n)
-    total = len(deltas_deg) * len(methods) * len(probes) * len(rotations) * seeds
-    with progress_bar(total, "unsearched tilt", disable=not progress) as bar:
-        for method_name in methods:
-            for probe_name in probes:
-                probe = get_probe(probe_name)
-                for rotation in rotations:
-                    space = SearchSpace(rotation=rotation, limits_deg=limits_deg)
-                    method = get_method(method_name, dim=1, lam=lam, probe=probe, rotation=rotation)
-                    for delta in deltas_deg:
-                        for r in range(seeds):
-                            seed = base_seed + r
-                            searched = tilt_for_run(limits_deg, rotation, seed)
-                            tilt = (searched[0], delta) if rotation == "in-plane" else (delta, searched[1])
-                            row = {"method": method_name, "probe": probe_name, "rotation": rotation, "unsearched_deg": delta, "seed": seed, "tilt_deg": list(tilt)}
-                            try:
-                                scene = TiltedPhantom(tilt_deg=tilt, tissue=TissueContact(friction=friction))
-                                out = run_normalization(scene, probe, space, method, budget=budget, seed=seed, control=control)
-                                row.update(angular_error_deg=out["angular_error_deg"], error_floor_deg=out["error_floor_deg"], failed="")
-                            except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
-                                row.update(angular_error_deg=None, error_floor_deg=None, failed=str(exc))
-                            rows.append(row)
-                            bar.update(1)
-    return rows
+    """The grid's runs, one configuration each (the results store's key), in the table's order."""
+    configs = []
+    for method in methods:
+        for probe in probes:
+            for rotation in rotations:
+                for delta in deltas_deg:
+                    for r in range(seeds):
+                        seed = base_seed + r
+                        searched = tilt_for_run(limits_deg, rotation, seed)
+                        tilt = (searched[0], delta) if rotation == "in-plane" else (delta, searched[1])
+                        configs.append(
+                            {
+                                "method": method, "probe": probe, "rotation": rotation, "unsearched_deg": delta,
+                                "seed": seed, "tilt_deg": list(tilt), "budget": budget, "limits_deg": list(limits_deg),
+                                "friction": friction, "lambda": lam, "force_n": force_n,
+                            }
+                        )
+    return configs
+
+
+def _row(config: dict) -> dict:
+    return {k: config[k] for k in FIELDS[:6]}
+
+
+def run_tilt_config(config: dict) -> dict:
+    """One run of the grid (a worker's entry point): its row, with the angular error."""
+    probe = get_probe(config["probe"])
+    space = SearchSpace(rotation=config["rotation"], limits_deg=tuple(config["limits_deg"]))
+    method = get_method(config["method"], dim=1, lam=config["lambda"], probe=probe, rotation=config["rotation"])
+    row = _row(config)
+    try:
+        scene = TiltedPhantom(tilt_deg=tuple(config["tilt_deg"]), tissue=TissueContact(friction=config["friction"]))
+        out = run_normalization(
+            scene, probe, space, method, budget=config["budget"], seed=config["seed"], control=ControlConfig(force_n=config["force_n"])
+        )
+        row.update(angular_error_deg=out["angular_error_deg"], error_floor_deg=out["error_floor_deg"], failed="")
+    except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
+        row.update(angular_error_deg=None, error_floor_deg=None, failed=str(exc))
+    return row
+
+
+def failed_row(config: dict, error: str) -> dict:
+    """The row of a run that raised (stored as failed by the executor)."""
+    return {**_row(config), "angular_error_deg": None, "error_floor_deg": None, "failed": error}
 
 
 def summarise(rows: list[dict], *, force_n: float, lam: float) -> list[dict]:
@@ -173,25 +205,37 @@ def plot(cells: list[dict], path: str, *, force_n: float, lam: float, budget: in
 def build_parser() -> OneLineArgumentParser:
     """The study's flags."""
     p = OneLineArgumentParser(prog=PROG, description="Measure how a tilt on the unsearched axis moves a 1-D search's result.")
-    p.add_argument("--unsearched-deg", nargs="+", type=finite_float, default=[0.0, 0.1, 0.25, 0.5, 1.0], metavar="DELTA", help="tilts on the unsearched axis, degrees, within [-10, 10] (default: 0 0.1 0.25 0.5 1)")
+    p.add_argument("--unsearched-deg", nargs="+", type=finite_float, default=None, metavar="DELTA", help="tilts on the unsearched axis, degrees, within [-10, 10] (default: 0 0.1 0.25 0.5 1; --quick 0 0.5)")
     p.add_argument("--method", nargs="+", choices=METHODS, default=list(METHODS), help="methods (default: paper best)")
-    p.add_argument("--probe", nargs="+", choices=PROBES, default=list(PROBES), help="probes (default: both)")
-    p.add_argument("--rotation", nargs="+", choices=ROTATIONS, default=list(ROTATIONS), help="searched rotations (default: both, one at a time)")
-    p.add_argument("--seeds", type=positive_int, default=5, help="runs per cell (default: 5)")
+    p.add_argument("--probe", nargs="+", choices=PROBES, default=None, help="probes (default: both; --quick linear)")
+    p.add_argument("--rotation", nargs="+", choices=ROTATIONS, default=None, help="searched rotations (default: both, one at a time; --quick in-plane)")
+    p.add_argument("--seeds", type=positive_int, default=None, help="runs per cell (default: 5; --quick 2)")
     p.add_argument("--seed", type=seed_int, default=0, help="run r has seed SEED + r (default: 0)")
-    p.add_argument("--budget", type=positive_int, default=30, help="readings per run (default: 30, the replica protocol's)")
+    p.add_argument("--budget", type=positive_int, default=None, help="readings per run (default: 30, the replica protocol's; --quick 12)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
     p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
     p.add_argument("--lambda", dest="lam", type=positive_float, default=0.3, help="eq. 6's lambda for the replica and the prediction, > 0 (default: 0.3)")
     p.add_argument("--force", type=positive_float, default=ControlConfig().force_n, help="desired force f_d, N (default: 5)")
     p.add_argument("--out", default=os.path.join("results", "unsearched_tilt"), help="output directory (default: results/unsearched_tilt)")
+    p.add_argument("--quick", action="store_true", help=f"a small grid: {QUICK_TEXT}")
+    add_executor_arguments(p.add_argument_group("execution"))
     p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
     return p
+
+
+#: ``--quick``'s grid, where a flag does not set it: both methods, 8 runs.
+QUICK = {"unsearched_deg": [0.0, 0.5], "probe": ["linear"], "rotation": ["in-plane"], "seeds": 2, "budget": 12}
+FULL = {"unsearched_deg": [0.0, 0.1, 0.25, 0.5, 1.0], "probe": list(PROBES), "rotation": list(ROTATIONS), "seeds": 5, "budget": 30}
+QUICK_TEXT = "delta 0 and 0.5 deg, linear probe, in-plane, 2 seeds, budget 12"
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)
+    for key, value in (QUICK if args.quick else FULL).items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
+    check_executor_arguments(args)
     bad = [d for d in args.unsearched_deg if abs(d) > MAX_UNSEARCHED_DEG]
     if bad:
         raise StudyConfigError(f"--unsearched-deg must be within [-{MAX_UNSEARCHED_DEG:g}, {MAX_UNSEARCHED_DEG:g}] deg, got {bad[0]:g}")
@@ -201,13 +245,14 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.method:
         check_budget(args.budget, name)
     check_run_seeds([args.seed + args.seeds - 1])
+    configure_torch()
     out_dir = prepare_out(args.out, STUDY)
-    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json")}
-    rows = run_grid(
+    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json", "executor", "workers", "address", "retry_failed")}
+    configs = study_plan(
         sorted(set(args.unsearched_deg)),
-        args.method,
-        args.probe,
-        args.rotation,
+        list(dict.fromkeys(args.method)),
+        list(dict.fromkeys(args.probe)),
+        list(dict.fromkeys(args.rotation)),
         seeds=args.seeds,
         base_seed=args.seed,
         budget=args.budget,
@@ -215,7 +260,9 @@ def main(argv: list[str] | None = None) -> int:
         friction=args.friction,
         lam=args.lam,
         force_n=args.force,
-        progress=not args.json,
+    )
+    rows, stats = run_grid_in_store(
+        run_tilt_config, configs, out_dir, args, study=STUDY, protocol_version=PROTOCOL_VERSION, desc="unsearched tilt", failed_row=failed_row
     )
     cells = summarise(rows, force_n=args.force, lam=args.lam)
     plot(cells, os.path.join(out_dir, "unsearched_tilt.png"), force_n=args.force, lam=args.lam, budget=args.budget)
@@ -225,15 +272,19 @@ def main(argv: list[str] | None = None) -> int:
         mean = mean_sd_text(c)
         floor = "n/a" if c["floor_deg"] is None else f"{c['floor_deg']:.2f}"
         lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {floor} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |")
-    summary = write_grid_outputs(out_dir, STUDY, settings, rows, cells, "\n".join(lines) + "\n\n![unsearched tilt](unsearched_tilt.png)\n")
+    summary = write_grid_outputs(
+        out_dir, STUDY, settings, rows, cells, "\n".join(lines) + "\n\n![unsearched tilt](unsearched_tilt.png)\n", stats=stats, fields=FIELDS
+    )
     if args.json:
         print(json.dumps(summary))
+    else:
+        print(f"wrote {out_dir}/summary.json, report.md, runs.csv, unsearched_tilt.png ({stats.reused} runs reused, {stats.ran} run)")
     return 0
 
 
 def cli(argv: list[str] | None = None) -> int:
     """:func:`main` with every typed error as one line on stderr and exit code 2."""
-    return run_cli(PROG, main, argv, errors=(SimError, StudyError, RusoptError))
+    return run_cli(PROG, main, argv, errors=(SimError, StudyError, RusoptError), interrupted_note=RESUME_NOTE)
 
 
 if __name__ == "__main__":

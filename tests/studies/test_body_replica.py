@@ -13,7 +13,30 @@ pytest.importorskip("anny")
 
 def test_summarise_counts_the_share_below_3_degrees():
     s = summarise([1.0, 2.0, 4.0, 2.9])
-    assert s == {"runs": 4, "mean_deg": 2.475, "sd_deg": 1.279, "share_below_3deg": 0.75, "max_deg": 4.0}
+    assert s == {"runs": 4, "failed": 0, "mean_deg": 2.475, "sd_deg": 1.279, "share_below_3deg": 0.75, "max_deg": 4.0}
+    # A failed run (None) is counted, not averaged.
+    assert summarise([1.0, None, 4.0, 2.9, 2.0]) == {**s, "failed": 1}
+    assert summarise([None]) == {"runs": 0, "failed": 1, "mean_deg": None, "sd_deg": None, "share_below_3deg": None, "max_deg": None}
+
+
+def test_runs_that_fail_are_stored_and_every_run_failing_exits_2_after_the_outputs(tmp_path, monkeypatch, capsys):
+    import studies.body_replica as body_replica
+    from sim.errors import MeasurementError
+
+    def fails(*args, **kwargs):
+        raise MeasurementError("every one of the 4 force readings failed")
+
+    monkeypatch.setattr(body_replica, "run_normalization", fails)  # in this process: --executor serial
+    out = tmp_path / "br"
+    argv = ["--bodies", "H0", "--seeds", "1", "--budget", "4", "--executor", "serial", "--out", str(out), "--json"]
+    with pytest.raises(SystemExit) as info:
+        body_replica.cli(argv)
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err.count("\n") == 1
+    assert "every one of the 2 runs failed (the first: MeasurementError: every one of the 4 force readings failed" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["failed"] == 2 and summary["all"]["runs"] == 0 and summary["store"] == {"reused": 0, "ran": 2}
+    assert "| H0/in-plane | 0 (1 failed) | n/a |" in (out / "report.md").read_text()
 
 
 @pytest.mark.slow

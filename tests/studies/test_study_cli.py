@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import subprocess
 import sys
@@ -80,3 +81,33 @@ def test_a_second_process_on_the_same_out_is_refused_while_the_first_holds_it(tm
     study_cli.prepare_out(out, "priors")
     study_cli.prepare_out(out, "priors")
     assert os.path.realpath(out) in study_cli._HELD_LOCKS
+
+
+# The grid studies keep their runs in a results store (session 28; before, a rerun computed all)
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "study, argv, runs",
+    [
+        ("noise_sweep", ["--noise-n", "0", "0.05", "--method", "best", "--probe", "linear", "--rotation", "in-plane", "--surface", "planar", "--seeds", "1", "--budget", "4"], 2),
+        ("unsearched_tilt", ["--unsearched-deg", "0.5", "--method", "best", "--probe", "linear", "--rotation", "in-plane", "--seeds", "2", "--budget", "4"], 2),
+        ("body_replica", ["--bodies", "H0", "--seeds", "1", "--budget", "4"], 2),
+    ],
+)
+def test_a_grid_study_rerun_reuses_its_stored_runs_whatever_the_executor(study, argv, runs, tmp_path, capsys):
+    if study == "body_replica":
+        pytest.importorskip("anny")
+    module = importlib.import_module(f"studies.{study}")
+    out = tmp_path / "out"
+    assert module.main([*argv, "--out", str(out), "--json", "--executor", "process", "--workers", "2"]) == 0
+    first = json.loads(capsys.readouterr().out)
+    table = (out / "runs.csv").read_text()
+    assert first["store"] == {"reused": 0, "ran": runs} and table.count("\n") == runs + 1
+    assert module.main([*argv, "--out", str(out), "--json", "--executor", "serial"]) == 0
+    again = json.loads(capsys.readouterr().out)
+    assert again["store"] == {"reused": runs, "ran": 0}
+    assert (out / "runs.csv").read_text() == table  # the same rows, from the store
+    # A changed flag is another run: nothing of the first is reused for it.
+    assert module.main([*argv[:-1], "5", "--out", str(out), "--json", "--executor", "serial"]) == 0
+    assert json.loads(capsys.readouterr().out)["store"] == {"reused": 0, "ran": runs}
