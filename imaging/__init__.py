@@ -12,6 +12,8 @@ The core depends on ``sim`` for geometry only (scenes, probes, frames, ray engin
 image at its settled pose.
 """
 
+# First: a Ctrl-C while ``python -m imaging.X`` imports is one line, not a traceback (sim/__init__.py).
+import sim  # noqa: F401
 from imaging.anatomy import Anatomy, anatomy_for, register_anatomy, registered_anatomies, unregister_anatomy
 from imaging.bmode import BModeImage, BModeRenderer, BModeSettings
 from imaging.confidence import SOLVERS, ConfidenceMap, confidence_map
