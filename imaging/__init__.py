@@ -58,3 +58,5 @@ __all__ = [
     "unregister_anatomy",
     "unregister_score",
 ]
+
+del sim  # imported first for its side effect (above), not as an attribute of imaging
