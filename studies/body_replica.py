@@ -15,7 +15,9 @@ Examples::
 
 Writes ``summary.json`` (per body and rotation: mean, SD, share below 3 deg, the paper's
 2.1 +/- 1.3 deg and > 75 % beside), ``runs.csv``, ``report.md`` and ``errors.png`` (box plot, the
-paper's figure) in ``--out``; ``--json`` prints the summary.
+paper's figure) in ``--out``, with ``results.sqlite``, which keeps each run as it finishes (a
+killed study resumes when rerun; ``--executor``/``--workers`` as every stored study); ``--json``
+prints the summary.
 """
 
 from __future__ import annotations

@@ -10,7 +10,9 @@ rough one (height-field seed = run) are the paper's phantoms; run ``r`` of a cel
 ``--seed + r``, the same at every noise level, so the cells differ by the noise only.
 
 Writes ``noise_sweep.png`` (mean error vs noise SD per method and probe, one panel per surface
-and rotation), ``runs.csv``, ``summary.json`` and ``report.md`` in ``--out``.
+and rotation), ``runs.csv``, ``summary.json``, ``report.md`` and ``results.sqlite`` (each run as
+it finishes: a killed sweep resumes when rerun, :func:`studies.study_cli.run_grid_in_store`) in
+``--out``; ``--quick`` runs a 16-run grid, ``--executor``/``--workers`` as every stored study.
 """
 
 from __future__ import annotations

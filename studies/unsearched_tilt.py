@@ -13,8 +13,9 @@ Each run is a tilted phantom with the replica protocol's seeded tilt on the sear
 (:func:`studies.paper_protocol.tilt_for_run`, inside the limits) and ``delta`` on the other, a 1-D
 search over ``--limits`` with ``--budget`` readings; run ``r`` has seed ``--seed + r``. Writes
 ``unsearched_tilt.png`` (mean error vs ``delta`` with the error eq. 6's optimum predicts and the
-searched space's floor), ``runs.csv``,
-``summary.json`` and ``report.md`` in ``--out``.
+searched space's floor), ``runs.csv``, ``summary.json``, ``report.md`` and ``results.sqlite``
+(each run as it finishes: a killed study resumes when rerun) in ``--out``; ``--quick`` runs an
+8-run grid, ``--executor``/``--workers`` as every stored study.
 """
 
 from __future__ import annotations
