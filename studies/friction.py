@@ -139,7 +139,7 @@ def main(argv=None) -> int:
     p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
     args = p.parse_args(argv)
     try:
-        prepare_out(args.out, STUDY)
+        prepare_out(args.out, STUDY, lock=False)  # a 7 s sweep with no store to share
     except StudyError as exc:
         fail(PROG, str(exc))
     tilts = np.arange(-20, 20.1, 4.0 if args.quick else 1.0)

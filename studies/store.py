@@ -91,6 +91,58 @@ class StoredRun:
         return None if self.partial is None else self.partial.get("evaluations")
 
 
+#: The lock file in ``--out`` that one study process holds while it computes there.
+LOCK_FILE = ".lock"
+_HELD_LOCKS: dict[str, Any] = {}
+
+
+def lock_out_dir(out: str) -> None:
+    """Take ``out``'s lock for this process, or refuse if another process holds it.
+
+    Two runs of a study on one ``--out`` would both compute every missing run (the store dedupes
+    rows, not work) and overwrite each other's summary. A study takes the lock before its first
+    run (:func:`studies.study_cli.prepare_out`); its :class:`ResultStore` releases it on close,
+    so a study called in-process (a notebook) does not hold it after it returns. A lock this
+    process already holds is kept; without ``fcntl`` (Windows) nothing is locked.
+
+    Raises:
+        StoreError: another process holds the lock (its pid named), or the lock file cannot be opened.
+    """
+    key = os.path.realpath(out)
+    if key in _HELD_LOCKS:
+        return
+    try:
+        import fcntl
+    except ImportError:
+        return
+    path = os.path.join(out, LOCK_FILE)
+    try:
+        stream = open(path, "a+")
+    except OSError as exc:
+        raise StoreError(f"--out {out!r}: cannot open its lock file {LOCK_FILE}: {exc.strerror}") from None
+    try:
+        fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        stream.seek(0)
+        holder = stream.read().strip() or "unknown"
+        stream.close()
+        raise StoreError(
+            f"--out {out!r} is in use by another study process (pid {holder}); wait for it to end or give another directory"
+        ) from None
+    stream.seek(0)
+    stream.truncate()
+    stream.write(str(os.getpid()))
+    stream.flush()
+    _HELD_LOCKS[key] = stream
+
+
+def release_out_dir(out: str) -> None:
+    """Release ``out``'s lock if this process holds it (closing the file releases the flock)."""
+    stream = _HELD_LOCKS.pop(os.path.realpath(out), None)
+    if stream is not None:
+        stream.close()
+
+
 class ResultStore:
     """A study's SQLite results store (see the module docstring).
 
@@ -211,8 +263,10 @@ class ResultStore:
         return int(self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
 
     def close(self) -> None:
-        """Close the database (every ``put`` is already committed)."""
+        """Close the database (every ``put`` is already committed) and release its directory's
+        lock (:func:`lock_out_dir`) if this process holds it."""
         self._db.close()
+        release_out_dir(os.path.dirname(os.path.abspath(self.path)))
 
     def __enter__(self) -> "ResultStore":
         return self

@@ -17,7 +17,7 @@ from sim.cli import positive_int
 from studies.errors import StoreError, StudyConfigError, StudyError
 from studies.executors import DEFAULT_EXECUTOR, EXECUTORS, RunFn
 from studies.runner import StudyStats, run_study
-from studies.store import ResultStore, run_key
+from studies.store import ResultStore, lock_out_dir, run_key
 
 #: The results store's file in a study's ``--out``.
 STORE_FILE = "results.sqlite"
@@ -53,7 +53,7 @@ def study_of(out: str) -> str | None:
     return study if isinstance(study, str) else None
 
 
-def prepare_out(out: str, study: str | None = None) -> str:
+def prepare_out(out: str, study: str | None = None, *, lock: bool = True) -> str:
     """Create the study's output directory and check it is writable and not another study's.
 
     Args:
@@ -61,6 +61,8 @@ def prepare_out(out: str, study: str | None = None) -> str:
         study: the study about to write there (its ``summary.json``'s ``"study"``); a directory
             holding another study's summary is refused, since the same file names would overwrite
             it. ``None`` skips that check.
+        lock: take the directory's lock (:func:`studies.store.lock_out_dir`), which the study's
+            results store releases when it closes; a study without a store passes ``False``.
 
     Raises:
         StoreError: in one line, naming the directory.
@@ -80,48 +82,9 @@ def prepare_out(out: str, study: str | None = None) -> str:
     owner = study_of(out)
     if study is not None and owner is not None and owner != study:
         raise StoreError(f"--out {out!r} holds the outputs of studies.{owner}; give another directory (writing here would overwrite them)")
-    _lock_out(out)
+    if lock:
+        lock_out_dir(out)
     return out
-
-
-#: The lock file in ``--out`` that one study process holds while it writes there.
-LOCK_FILE = ".lock"
-_HELD_LOCKS: dict[str, Any] = {}
-
-
-def _lock_out(out: str) -> None:
-    """Hold ``out``'s lock until this process exits; refuse it if another process holds it.
-
-    Two runs of a study on one ``--out`` would both compute every missing run (the store
-    dedupes rows, not work) and overwrite each other's summary. A lock the process already holds
-    (a study called twice in one interpreter) is kept.
-    """
-    key = os.path.realpath(out)
-    if key in _HELD_LOCKS:
-        return
-    try:
-        import fcntl
-    except ImportError:  # no flock (Windows): run unlocked
-        return
-    path = os.path.join(out, LOCK_FILE)
-    try:
-        stream = open(path, "a+")
-    except OSError as exc:
-        raise StoreError(f"--out {out!r}: cannot open its lock file {LOCK_FILE}: {exc.strerror}") from None
-    try:
-        fcntl.flock(stream.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        stream.seek(0)
-        holder = stream.read().strip() or "unknown"
-        stream.close()
-        raise StoreError(
-            f"--out {out!r} is in use by another study process (pid {holder}); wait for it to end or give another directory"
-        ) from None
-    stream.seek(0)
-    stream.truncate()
-    stream.write(str(os.getpid()))
-    stream.flush()
-    _HELD_LOCKS[key] = stream
 
 
 def check_budget(budget: int, method: str, dim: int = 1) -> None:

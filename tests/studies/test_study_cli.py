@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 
+import studies.store as store
 import studies.study_cli as study_cli
 from studies.errors import StoreError, StudyConfigError
 from studies.study_cli import check_run_seeds
@@ -73,14 +74,18 @@ def test_a_second_process_on_the_same_out_is_refused_while_the_first_holds_it(tm
     try:
         assert holder.stdout.readline().strip() == "held"
         with pytest.raises(StoreError, match=rf"--out '{out}' is in use by another study process \(pid {holder.pid}\)"):
-            study_cli._lock_out(out)
+            study_cli.prepare_out(out, "priors")
     finally:
         holder.kill()
         holder.wait()
-    # The lock goes with its process, however it ended; this process takes it and keeps it.
+    # The lock goes with its process, however it ended; this process takes it (twice is once) ...
     study_cli.prepare_out(out, "priors")
     study_cli.prepare_out(out, "priors")
-    assert os.path.realpath(out) in study_cli._HELD_LOCKS
+    assert os.path.realpath(out) in store._HELD_LOCKS
+    # ... and the study's store releases it on close, so an in-process study does not keep it.
+    with store.ResultStore(os.path.join(out, study_cli.STORE_FILE), study="priors", protocol_version="1"):
+        pass
+    assert os.path.realpath(out) not in store._HELD_LOCKS
 
 
 # The grid studies keep their runs in a results store (session 28; before, a rerun computed all)
@@ -104,6 +109,7 @@ def test_a_grid_study_rerun_reuses_its_stored_runs_whatever_the_executor(study, 
     first = json.loads(capsys.readouterr().out)
     table = (out / "runs.csv").read_text()
     assert first["store"] == {"reused": 0, "ran": runs} and table.count("\n") == runs + 1
+    assert os.path.realpath(out) not in store._HELD_LOCKS  # released when the study returned
     assert module.main([*argv, "--out", str(out), "--json", "--executor", "serial"]) == 0
     again = json.loads(capsys.readouterr().out)
     assert again["store"] == {"reused": runs, "ran": 0}
