@@ -43,13 +43,12 @@ from studies.overhead import measure_overhead
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore
-from studies.study_cli import RESUME_NOTE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.benchmark"
 #: The smallest budget every method answers at (skopt's minimiser refuses fewer calls; the defaults start at 5).
 MIN_BUDGET = 5
 DEFAULT_OUT = os.path.join("results", "benchmark")
-STORE_FILE = "results.sqlite"
 
 
 def build_parser() -> OneLineArgumentParser:

@@ -56,11 +56,10 @@ from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, run_key
-from studies.study_cli import RESUME_NOTE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.pareto"
 DEFAULT_OUT = os.path.join("results", "pareto")
-STORE_FILE = "results.sqlite"
 N_THUMBNAILS = 4
 
 

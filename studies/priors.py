@@ -50,7 +50,7 @@ from studies.prior_run import check_plan, run_prior_config, scene_for
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, run_key
-from studies.study_cli import RESUME_NOTE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.priors"
 DEFAULT_OUT = os.path.join("results", "priors")
@@ -58,7 +58,6 @@ DEFAULT_SEEDS = 10
 r"""Runs per surface and condition. The runs' SDs are about as large as their means and the
 sphere's dominate them: at 5 seeds the expert-versus-none ordering of evaluations to 1 deg
 flipped with the seed set (seeds 0-4: 7.8 vs 6.7, seeds 5-9: 6.5 vs 10.5, at commit a383694)."""
-STORE_FILE = "results.sqlite"
 QUICK_SURFACES = ("planar", "tilted")
 
 
