@@ -42,6 +42,8 @@ from studies.study_cli import (
     check_executor_arguments,
     check_limits,
     check_run_seeds,
+    fill_grid_defaults,
+    grid_settings,
     mean_sd_text,
     prepare_out,
     run_grid_in_store,
@@ -235,9 +237,7 @@ QUICK_TEXT = "noise 0 and 0.1 N, linear probe, in-plane, planar and rough, 2 see
 def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)
-    for key, value in (QUICK if args.quick else FULL).items():
-        if getattr(args, key) is None:
-            setattr(args, key, value)
+    fill_grid_defaults(args, QUICK, FULL)
     check_executor_arguments(args)
     bad = [n for n in args.noise_n if n > MAX_NOISE_N]
     if bad:
@@ -249,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     check_run_seeds([args.seed + args.seeds - 1])
     configure_torch()
     out_dir = prepare_out(args.out, STUDY)
-    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json", "executor", "workers", "address", "retry_failed")}
+    settings = grid_settings(args)
     configs = study_plan(
         sorted(set(args.noise_n)),
         list(dict.fromkeys(args.method)),

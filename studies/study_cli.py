@@ -130,6 +130,20 @@ def check_limits(limits: Sequence[float]) -> tuple[float, float]:
     return lo, hi
 
 
+def fill_grid_defaults(args: argparse.Namespace, quick: dict[str, Any], full: dict[str, Any]) -> None:
+    """Give each grid flag left unset (``None``) its ``--quick`` value, or the full grid's."""
+    for key, value in (quick if args.quick else full).items():
+        if getattr(args, key) is None:
+            setattr(args, key, value)
+
+
+def grid_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The flags that decide a grid study's numbers, for its ``summary.json`` (not where it
+    writes, nor how its runs are executed: the executors give the same numbers)."""
+    skip = {"out", "json", "executor", "workers", "address", "retry_failed"}
+    return {k: v for k, v in vars(args).items() if k not in skip}
+
+
 def run_grid_in_store(
     fn: RunFn,
     configs: Sequence[dict[str, Any]],

@@ -46,6 +46,8 @@ from studies.study_cli import (
     check_executor_arguments,
     check_limits,
     check_run_seeds,
+    fill_grid_defaults,
+    grid_settings,
     mean_sd_text,
     prepare_out,
     run_grid_in_store,
@@ -233,9 +235,7 @@ QUICK_TEXT = "delta 0 and 0.5 deg, linear probe, in-plane, 2 seeds, budget 12"
 def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)
-    for key, value in (QUICK if args.quick else FULL).items():
-        if getattr(args, key) is None:
-            setattr(args, key, value)
+    fill_grid_defaults(args, QUICK, FULL)
     check_executor_arguments(args)
     bad = [d for d in args.unsearched_deg if abs(d) > MAX_UNSEARCHED_DEG]
     if bad:
@@ -248,7 +248,7 @@ def main(argv: list[str] | None = None) -> int:
     check_run_seeds([args.seed + args.seeds - 1])
     configure_torch()
     out_dir = prepare_out(args.out, STUDY)
-    settings = {k: v for k, v in vars(args).items() if k not in ("out", "json", "executor", "workers", "address", "retry_failed")}
+    settings = grid_settings(args)
     configs = study_plan(
         sorted(set(args.unsearched_deg)),
         list(dict.fromkeys(args.method)),
