@@ -57,11 +57,12 @@ class SearchSpace:
             )
         try:
             # float() takes "12" and True; a string of two digits would unpack as two limits.
-            if isinstance(self.limits_deg, (str, bytes)) or any(
-                isinstance(v, (str, bytes, bool)) for v in self.limits_deg
-            ):
+            if isinstance(self.limits_deg, (str, bytes)):
                 raise TypeError
-            lo, hi = (float(v) for v in self.limits_deg)
+            values = tuple(self.limits_deg)  # once: an iterator is read a single time
+            if any(isinstance(v, (str, bytes, bool)) for v in values):
+                raise TypeError
+            lo, hi = (float(v) for v in values)
         except (TypeError, ValueError):
             raise InvalidSearchSpaceError(
                 f"limits_deg must be two numbers (lo, hi); got {self.limits_deg!r}"

@@ -363,8 +363,9 @@ def run_cli(
 
     try:
         previous = signal.signal(signal.SIGTERM, on_sigterm)
+        installed = True
     except ValueError:  # not the main thread: leave SIGTERM alone
-        previous = None
+        installed = False
     try:
         return main(argv)
     except errors as exc:
@@ -374,8 +375,8 @@ def run_cli(
         print(f"{prog}: {'terminated' if terminated else 'interrupted'}{interrupted_note}", file=sys.stderr)
         raise SystemExit(143 if terminated else 130) from None
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        if installed:  # None: the handler was set outside Python; the default is the nearest
+            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def check_writable_file(prog: str, flag: str, path: str | None) -> None:

@@ -272,8 +272,9 @@ def check_patch_reach(radius_m: float, probe: ProbeGeometry) -> None:
 def bounds_gap_m(mesh: trimesh.Trimesh, point: np.ndarray) -> float:
     """How far ``point`` lies outside the mesh's axis-aligned bounds along the worst axis, metres.
 
-    A lower bound on its distance to the mesh (0 inside the box), checked before a closest-point
-    query: a point far outside (1e308) would overflow trimesh's arithmetic and read as inf.
+    A lower bound on its distance to the mesh when positive (inside the box it is negative or
+    0), checked before a closest-point query: a point far outside (1e308) would overflow
+    trimesh's arithmetic and read as inf.
     """
     lo, hi = mesh.bounds
     return float(np.max(np.maximum(lo - point, point - hi)))

@@ -42,7 +42,7 @@ from studies.errors import StudyError
 from studies.overhead import measure_overhead
 from studies.runner import run_study
 from studies.runtime import configure_torch
-from studies.store import ResultStore
+from studies.store import ResultStore, releasing_out_locks
 from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.benchmark"
@@ -87,6 +87,7 @@ def _settings(args) -> Settings:
     return replace(s, headline_budget=headline)
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     check_executor_arguments(args)

@@ -35,7 +35,7 @@ from sim.bodies import load_body
 from sim.body_scene import BodyScene
 from sim.cli import OneLineArgumentParser, nonnegative_float, positive_int, run_cli, seed_int
 from sim.control import ControlConfig
-from sim.errors import SimError
+from sim.errors import MeasurementError, SimError
 from sim.ground_truth import GROUND_TRUTHS
 from sim.phenotypes import NAMED_BODIES
 from sim.probes import get_probe
@@ -46,6 +46,7 @@ from studies.methods import METHODS, get_method
 from studies.normalization import run_normalization
 from studies.errors import StudyError
 from studies.runtime import configure_torch
+from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
     add_executor_arguments,
@@ -116,9 +117,12 @@ def run_body_config(config: dict) -> dict:
     )
     space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
     method = get_method(config["method"], dim=1, probe=probe, rotation=rotation)
-    rec = run_normalization(
-        scene, probe, space, method, budget=config["budget"], seed=config["seed"], control=ControlConfig(), robot=config["robot"]
-    )
+    try:
+        rec = run_normalization(
+            scene, probe, space, method, budget=config["budget"], seed=config["seed"], control=ControlConfig(), robot=config["robot"]
+        )
+    except MeasurementError as exc:  # the same seed fails the same way: counted, not retried
+        return failed_row(config, str(exc))
     return {
         "body": config["body"],
         "rotation": rotation,
@@ -140,6 +144,7 @@ def failed_row(config: dict, error: str) -> dict:
     }
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.region = canonical_region(args.region)  # the records name the region one way

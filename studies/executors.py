@@ -155,13 +155,17 @@ def _init_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     # A study killed outright (SIGKILL, a crash) cannot stop its pool: its workers would finish
     # their runs for no one and then block on the dead call queue. Each exits once its parent
-    # is gone (it is re-parented).
-    parent = os.getppid()
-    threading.Thread(target=_exit_when_orphaned, args=(parent,), name="orphan-watch", daemon=True).start()
+    # is gone (POSIX re-parents it; on Windows the watch never fires). Once a process: a Ray
+    # worker calls this for every task it runs.
+    global _WATCHING
+    if not _WATCHING:
+        _WATCHING = True
+        threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), name="orphan-watch", daemon=True).start()
 
 
 #: How often a worker checks that the study that started it is still there, seconds.
 ORPHAN_POLL_S = 1.0
+_WATCHING = False
 
 
 def _exit_when_orphaned(parent: int) -> None:
@@ -258,6 +262,9 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
     if started_here and address is not None:
         _check_reachable(address)
     if started_here:
+        # ray.init installs its own SIGTERM handler (sys.exit(15), no message); the study's
+        # (sim.cli.run_cli: one line, exit 143, like Ctrl-C) is put back.
+        sigterm = signal.getsignal(signal.SIGTERM)
         try:
             if address is None:
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
@@ -265,6 +272,11 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
                 ray.init(address=address, log_to_driver=False, configure_logging=False)
         except Exception as exc:  # noqa: BLE001 - Ray raises many types for "cannot connect"
             raise ExecutorError(f"cannot start or reach Ray (address {address!r}): {' '.join(str(exc).split())}") from None
+        if sigterm is not None:
+            try:
+                signal.signal(signal.SIGTERM, sigterm)
+            except ValueError:  # not the main thread
+                pass
     remote = ray.remote(num_cpus=1, max_retries=0)(_ray_attempt)
     try:
         fn_ref = ray.put(fn)

@@ -35,6 +35,7 @@ from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.runtime import configure_torch
+from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
     add_executor_arguments,
@@ -234,6 +235,7 @@ FULL = {"noise_n": [0.0, 0.01, 0.03, 0.1, 0.2], "probe": list(PROBES), "rotation
 QUICK_TEXT = "noise 0 and 0.1 N, linear probe, in-plane, planar and rough, 2 seeds, budget 12"
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)

@@ -55,7 +55,7 @@ from studies.pareto_report import build_summary, render_report
 from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
-from studies.store import ResultStore, run_key
+from studies.store import ResultStore, releasing_out_locks, run_key
 from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.pareto"
@@ -144,6 +144,7 @@ def settings_from_args(args) -> Settings:
     return settings
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     check_executor_arguments(args)

@@ -49,7 +49,7 @@ from studies.prior_report import build_summary, render_report, write_runs_csv
 from studies.prior_run import check_plan, run_prior_config, scene_for
 from studies.runner import run_study
 from studies.runtime import configure_torch
-from studies.store import ResultStore, run_key
+from studies.store import ResultStore, releasing_out_locks, run_key
 from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.priors"
@@ -156,6 +156,7 @@ def _settings_record(settings: Settings) -> dict:
     return record
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     configure_torch()

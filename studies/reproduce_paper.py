@@ -39,7 +39,7 @@ from studies.paper_report import build_summary, cell_runs, render_report, write_
 from studies.paper_run import run_paper_config
 from studies.runner import run_study
 from studies.runtime import bodies_unavailable, configure_torch
-from studies.store import ResultStore
+from studies.store import ResultStore, releasing_out_locks
 from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
 
 PROG = "python -m studies.reproduce_paper"
@@ -58,6 +58,7 @@ def build_parser() -> OneLineArgumentParser:
     return p
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     check_executor_arguments(args)

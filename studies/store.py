@@ -24,13 +24,14 @@ Example:
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
 import sqlite3
 import time
 from dataclasses import dataclass
-from typing import Any, Iterator
+from typing import Any, Callable, Iterator
 
 from studies.errors import StoreError
 
@@ -101,9 +102,10 @@ def lock_out_dir(out: str) -> None:
 
     Two runs of a study on one ``--out`` would both compute every missing run (the store dedupes
     rows, not work) and overwrite each other's summary. A study takes the lock before its first
-    run (:func:`studies.study_cli.prepare_out`); its :class:`ResultStore` releases it on close,
-    so a study called in-process (a notebook) does not hold it after it returns. A lock this
-    process already holds is kept; without ``fcntl`` (Windows) nothing is locked.
+    run (:func:`studies.study_cli.prepare_out`) and keeps it until its ``main`` returns or raises
+    (:func:`releasing_out_locks`), outputs written, so a study called in-process (a notebook)
+    does not hold it afterwards. A lock this process already holds is kept; without ``fcntl``
+    (Windows) nothing is locked.
 
     Raises:
         StoreError: another process holds the lock (its pid named), or the lock file cannot be opened.
@@ -141,6 +143,22 @@ def release_out_dir(out: str) -> None:
     stream = _HELD_LOCKS.pop(os.path.realpath(out), None)
     if stream is not None:
         stream.close()
+
+
+def releasing_out_locks(main: Callable[..., int]) -> Callable[..., int]:
+    """Decorate a study's ``main`` so that the ``--out`` locks it took are released when it
+    returns or raises (a refusal after :func:`studies.study_cli.prepare_out` included)."""
+
+    @functools.wraps(main)
+    def wrapped(*args: Any, **kwargs: Any) -> int:
+        before = set(_HELD_LOCKS)
+        try:
+            return main(*args, **kwargs)
+        finally:
+            for key in set(_HELD_LOCKS) - before:
+                release_out_dir(key)
+
+    return wrapped
 
 
 class ResultStore:
@@ -263,10 +281,8 @@ class ResultStore:
         return int(self._db.execute("SELECT COUNT(*) FROM runs").fetchone()[0])
 
     def close(self) -> None:
-        """Close the database (every ``put`` is already committed) and release its directory's
-        lock (:func:`lock_out_dir`) if this process holds it."""
+        """Close the database (every ``put`` is already committed)."""
         self._db.close()
-        release_out_dir(os.path.dirname(os.path.abspath(self.path)))
 
     def __enter__(self) -> "ResultStore":
         return self

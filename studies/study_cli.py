@@ -62,7 +62,8 @@ def prepare_out(out: str, study: str | None = None, *, lock: bool = True) -> str
             holding another study's summary is refused, since the same file names would overwrite
             it. ``None`` skips that check.
         lock: take the directory's lock (:func:`studies.store.lock_out_dir`), which the study's
-            results store releases when it closes; a study without a store passes ``False``.
+            ``main`` releases when it ends (:func:`studies.store.releasing_out_locks`); a study
+            without a store passes ``False``.
 
     Raises:
         StoreError: in one line, naming the directory.

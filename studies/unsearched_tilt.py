@@ -39,6 +39,7 @@ from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
 from studies.runtime import configure_torch
+from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
     add_executor_arguments,
@@ -232,6 +233,7 @@ FULL = {"unsearched_deg": [0.0, 0.1, 0.25, 0.5, 1.0], "probe": list(PROBES), "ro
 QUICK_TEXT = "delta 0 and 0.5 deg, linear probe, in-plane, 2 seeds, budget 12"
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)

@@ -121,3 +121,9 @@ def test_sobol_design_is_seeded_inside_the_box_and_spread() -> None:
     for axis in range(2):
         assert int((a[:, axis] < 0).sum()) == 4
     assert space.sample_sobol(0, seed=0).shape == (0, 2)
+
+
+def test_limits_may_be_any_iterable_of_two_numbers():
+    # Read once: the string check must not use up an iterator (it raised before it was mended).
+    assert SearchSpace("in-plane", iter((-15, 15))).limits_deg == (-15.0, 15.0)
+    assert SearchSpace("in-plane", [-15, 15.5]).limits_deg == (-15.0, 15.5)

@@ -33,7 +33,7 @@ def test_runs_that_fail_are_stored_and_every_run_failing_exits_2_after_the_outpu
         body_replica.cli(argv)
     err = capsys.readouterr().err
     assert info.value.code == 2 and err.count("\n") == 1
-    assert "every one of the 2 runs failed (the first: MeasurementError: every one of the 4 force readings failed" in err
+    assert "every one of the 2 runs failed (the first: every one of the 4 force readings failed" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["failed"] == 2 and summary["all"]["runs"] == 0 and summary["store"] == {"reused": 0, "ran": 2}
     assert "| H0/in-plane | 0 (1 failed) | n/a |" in (out / "report.md").read_text()

@@ -82,10 +82,27 @@ def test_a_second_process_on_the_same_out_is_refused_while_the_first_holds_it(tm
     study_cli.prepare_out(out, "priors")
     study_cli.prepare_out(out, "priors")
     assert os.path.realpath(out) in store._HELD_LOCKS
-    # ... and the study's store releases it on close, so an in-process study does not keep it.
-    with store.ResultStore(os.path.join(out, study_cli.STORE_FILE), study="priors", protocol_version="1"):
-        pass
+    store.release_out_dir(out)
     assert os.path.realpath(out) not in store._HELD_LOCKS
+
+
+def test_a_study_releases_its_lock_when_it_returns_or_raises(tmp_path):
+    # In-process (a notebook): a refusal after prepare_out (a store of another study, say) left
+    # the lock held until the interpreter ended, and another process was refused the directory.
+    out = str(tmp_path / "out")
+
+    @store.releasing_out_locks
+    def main(fail: bool) -> int:
+        study_cli.prepare_out(out, "priors")
+        assert os.path.realpath(out) in store._HELD_LOCKS  # held while the study runs
+        if fail:
+            raise StoreError("refused after prepare_out")
+        return 0
+
+    assert main(False) == 0 and os.path.realpath(out) not in store._HELD_LOCKS
+    with pytest.raises(StoreError, match="refused after prepare_out"):
+        main(True)
+    assert os.path.realpath(out) not in store._HELD_LOCKS and main.__name__ == "main"
 
 
 # The grid studies keep their runs in a results store (session 28; before, a rerun computed all)
