@@ -323,6 +323,25 @@ def control_from_args(args: argparse.Namespace) -> ControlConfig:
     return ControlConfig(force_n=args.force)
 
 
+def check_sensor_below_force(noise_n: float, bias_n, force_n: float, force_text: str) -> None:
+    """Refuse a ``--noise-n`` SD or ``--bias-n`` as large as the desired force.
+
+    Args:
+        noise_n: the force noise SD per axis, N.
+        bias_n: the force bias ``(bx, by, bz)``, N.
+        force_n: the desired force, N.
+        force_text: how the message names the force (``"--force 5 N"``).
+
+    Raises:
+        ConfigError: the readings would no longer show which way the contact pushes.
+    """
+    if noise_n >= force_n:
+        raise ConfigError(f"--noise-n {noise_n:g}: the sensor noise SD must be below the desired force ({force_text})")
+    bias = math.hypot(*bias_n)
+    if bias >= force_n:
+        raise ConfigError(f"--bias-n {' '.join(f'{b:g}' for b in bias_n)}: the bias ({bias:.3g} N) must be smaller than the desired force ({force_text})")
+
+
 def noise_from_args(args: argparse.Namespace) -> NoiseModel:
     """The sensor model of ``--noise-n`` and ``--bias-n``.
 
@@ -330,11 +349,7 @@ def noise_from_args(args: argparse.Namespace) -> NoiseModel:
         ConfigError: a noise SD or bias as large as the desired force ``--force``: the readings
             would no longer show which way the contact pushes.
     """
-    if args.noise_n >= args.force:
-        raise ConfigError(f"--noise-n {args.noise_n:g}: the sensor noise SD must be below the desired force (--force {args.force:g} N)")
-    bias = math.hypot(*args.bias_n)
-    if bias >= args.force:
-        raise ConfigError(f"--bias-n {' '.join(f'{b:g}' for b in args.bias_n)}: the bias ({bias:.3g} N) must be smaller than the desired force (--force {args.force:g} N)")
+    check_sensor_below_force(args.noise_n, args.bias_n, args.force, f"--force {args.force:g} N")
     return NoiseModel(force_sd_n=args.noise_n, torque_sd_nm=args.noise_n * NoiseModel.torque_sd_nm / NoiseModel.force_sd_n, force_bias_n=tuple(args.bias_n))
 
 

@@ -34,20 +34,14 @@ from studies.errors import StudyConfigError, StudyError
 from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
-from studies.runtime import configure_torch
 from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
     add_executor_arguments,
-    check_budget,
-    check_executor_arguments,
-    check_limits,
-    check_run_seeds,
     fill_grid_defaults,
-    grid_settings,
     mean_sd_text,
-    prepare_out,
     run_grid_in_store,
+    start_grid_study,
     write_grid_outputs,
 )
 
@@ -128,17 +122,16 @@ def run_noise_config(config: dict) -> dict:
     space = SearchSpace(rotation=config["rotation"], limits_deg=limits)
     method = get_method(config["method"], dim=1, probe=probe, rotation=config["rotation"])
     scene = _scene(config["surface"], limits, config["rotation"], config["seed"], config["run"], config["friction"])
-    row = _row(config)
     try:
         out = run_normalization(scene, probe, space, method, budget=config["budget"], seed=config["seed"], noise=noise_model(config["noise_n"]))
-        row.update(angular_error_deg=out["angular_error_deg"], failed_readings=out["failed_evaluations"], failed="")
     except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
-        row.update(angular_error_deg=None, failed_readings=None, failed=str(exc))
-    return row
+        return failed_row(config, str(exc))
+    return {**_row(config), "angular_error_deg": out["angular_error_deg"], "failed_readings": out["failed_evaluations"], "failed": ""}
 
 
 def failed_row(config: dict, error: str) -> dict:
-    """The row of a run that raised (stored as failed by the executor)."""
+    """The row of a run that failed: its readings (``MeasurementError``), or with an exception
+    the executor stored."""
     return {**_row(config), "angular_error_deg": None, "failed_readings": None, "failed": error}
 
 
@@ -240,18 +233,10 @@ def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)
     fill_grid_defaults(args, QUICK, FULL)
-    check_executor_arguments(args)
     bad = [n for n in args.noise_n if n > MAX_NOISE_N]
     if bad:
         raise StudyConfigError(f"--noise-n must be within [0, {MAX_NOISE_N:g}] N, got {bad[0]:g}")
-    lo, hi = check_limits(args.limits)
-    TissueContact(friction=args.friction)  # refused with one line before any output is made
-    for name in args.method:
-        check_budget(args.budget, name)
-    check_run_seeds([args.seed + args.seeds - 1])
-    configure_torch()
-    out_dir = prepare_out(args.out, STUDY)
-    settings = grid_settings(args)
+    (lo, hi), out_dir, settings = start_grid_study(args, STUDY)
     configs = study_plan(
         sorted(set(args.noise_n)),
         list(dict.fromkeys(args.method)),

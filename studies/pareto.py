@@ -46,7 +46,7 @@ from rusopt_mobo import (
 )
 from rusopt_mobo.mobo import acquisition_inputs
 from rusopt_mobo.preflight import preflight
-from sim.cli import OneLineArgumentParser, finite_float, nonnegative_float, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, check_sensor_below_force, finite_float, nonnegative_float, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from studies import pareto_protocol
 from studies.errors import StudyConfigError, StudyError
@@ -135,8 +135,7 @@ def settings_from_args(args) -> Settings:
         short = quick(settings)
         settings = replace(settings, seeds=args.seeds or short.seeds, budget=args.budget or short.budget)
     check_run_seeds([settings.base_seed + settings.seeds - 1])
-    if settings.noise_n >= settings.force_n:
-        raise StudyConfigError(f"--noise-n {settings.noise_n:g}: the sensor noise SD must be below the desired force ({settings.force_n:g} N)")
+    check_sensor_below_force(settings.noise_n, (0.0, 0.0, 0.0), settings.force_n, f"{settings.force_n:g} N")
     if settings.sweep_points < 2:
         raise StudyConfigError(f"--sweep-points {settings.sweep_points}: need at least 2")
     if settings.budget <= settings.n_init:

@@ -14,9 +14,11 @@ import os
 from typing import Any, Callable, Iterable, Sequence
 
 from sim.cli import positive_int
+from sim.tissue import TissueContact
 from studies.errors import StoreError, StudyConfigError, StudyError
 from studies.executors import DEFAULT_EXECUTOR, EXECUTORS, RunFn
 from studies.runner import StudyStats, run_study
+from studies.runtime import configure_torch
 from studies.store import ResultStore, lock_out_dir, run_key
 
 #: The results store's file in a study's ``--out``.
@@ -136,6 +138,30 @@ def fill_grid_defaults(args: argparse.Namespace, quick: dict[str, Any], full: di
     for key, value in (quick if args.quick else full).items():
         if getattr(args, key) is None:
             setattr(args, key, value)
+
+
+def start_grid_study(args: argparse.Namespace, study: str) -> tuple[tuple[float, float], str, dict[str, Any]]:
+    """The checks every grid study makes of its shared flags, then its ``--out``.
+
+    ``--executor``/``--address``, ``--limits``, ``--friction``, ``--budget`` for each
+    ``--method``, the last run's seed; then torch's threads and the output directory, so a
+    refusal writes nothing.
+
+    Returns:
+        ``(limits_deg, out_dir, settings)``: the checked limits, the prepared ``--out`` and the
+        :func:`grid_settings` for ``summary.json``.
+
+    Raises:
+        StudyError, ConfigError: in one line, naming the flag.
+    """
+    check_executor_arguments(args)
+    limits = check_limits(args.limits)
+    TissueContact(friction=args.friction)
+    for name in args.method:
+        check_budget(args.budget, name)
+    check_run_seeds([args.seed + args.seeds - 1])
+    configure_torch()
+    return limits, prepare_out(args.out, study), grid_settings(args)
 
 
 def grid_settings(args: argparse.Namespace) -> dict[str, Any]:

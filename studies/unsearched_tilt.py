@@ -38,20 +38,14 @@ from studies.errors import StudyConfigError, StudyError
 from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
-from studies.runtime import configure_torch
 from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
     add_executor_arguments,
-    check_budget,
-    check_executor_arguments,
-    check_limits,
-    check_run_seeds,
     fill_grid_defaults,
-    grid_settings,
     mean_sd_text,
-    prepare_out,
     run_grid_in_store,
+    start_grid_study,
     write_grid_outputs,
 )
 
@@ -127,20 +121,19 @@ def run_tilt_config(config: dict) -> dict:
     probe = get_probe(config["probe"])
     space = SearchSpace(rotation=config["rotation"], limits_deg=tuple(config["limits_deg"]))
     method = get_method(config["method"], dim=1, lam=config["lambda"], probe=probe, rotation=config["rotation"])
-    row = _row(config)
     try:
         scene = TiltedPhantom(tilt_deg=tuple(config["tilt_deg"]), tissue=TissueContact(friction=config["friction"]))
         out = run_normalization(
             scene, probe, space, method, budget=config["budget"], seed=config["seed"], control=ControlConfig(force_n=config["force_n"])
         )
-        row.update(angular_error_deg=out["angular_error_deg"], error_floor_deg=out["error_floor_deg"], failed="")
     except MeasurementError as exc:  # a run the engine could not finish is counted, not lost
-        row.update(angular_error_deg=None, error_floor_deg=None, failed=str(exc))
-    return row
+        return failed_row(config, str(exc))
+    return {**_row(config), "angular_error_deg": out["angular_error_deg"], "error_floor_deg": out["error_floor_deg"], "failed": ""}
 
 
 def failed_row(config: dict, error: str) -> dict:
-    """The row of a run that raised (stored as failed by the executor)."""
+    """The row of a run that failed: its readings (``MeasurementError``), or with an exception
+    the executor stored."""
     return {**_row(config), "angular_error_deg": None, "error_floor_deg": None, "failed": error}
 
 
@@ -238,19 +231,11 @@ def main(argv: list[str] | None = None) -> int:
     """Run the grid and write the outputs (see the module docstring); returns the exit code."""
     args = build_parser().parse_args(argv)
     fill_grid_defaults(args, QUICK, FULL)
-    check_executor_arguments(args)
     bad = [d for d in args.unsearched_deg if abs(d) > MAX_UNSEARCHED_DEG]
     if bad:
         raise StudyConfigError(f"--unsearched-deg must be within [-{MAX_UNSEARCHED_DEG:g}, {MAX_UNSEARCHED_DEG:g}] deg, got {bad[0]:g}")
-    lo, hi = check_limits(args.limits)
-    TissueContact(friction=args.friction)  # refused with one line before any output is made
-    ControlConfig(force_n=args.force)
-    for name in args.method:
-        check_budget(args.budget, name)
-    check_run_seeds([args.seed + args.seeds - 1])
-    configure_torch()
-    out_dir = prepare_out(args.out, STUDY)
-    settings = grid_settings(args)
+    ControlConfig(force_n=args.force)  # refused with one line before any output is made
+    (lo, hi), out_dir, settings = start_grid_study(args, STUDY)
     configs = study_plan(
         sorted(set(args.unsearched_deg)),
         list(dict.fromkeys(args.method)),
