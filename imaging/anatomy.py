@@ -16,6 +16,7 @@ Example::
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import Callable
 
@@ -113,8 +114,9 @@ def anatomy_for(scene: object) -> Anatomy:
 
 
 def _load_builtins() -> None:
-    import imaging.bladder_phantom  # noqa: F401  (registers the phantoms)
+    # Imported for their registrations only.
+    importlib.import_module("imaging.bladder_phantom")
     try:
-        import imaging.body_anatomy  # noqa: F401  (registers bodies, when sim.bodies exists)
+        importlib.import_module("imaging.body_anatomy")  # needs sim.bodies
     except ImportError:
         pass
