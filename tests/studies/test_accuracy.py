@@ -1,47 +1,27 @@
-"""Accuracy of the normalisers on the paper's phantoms (slow: tens of BO runs).
+"""Accuracy of the normalisers on the paper's phantoms and on curved meshes (slow: tens of BO runs).
 
-The replica's cells follow the paper's protocol at limits [-15, 15]: 5 seeds per cell, the tilted
-phantom tilted by a seeded angle in [-10, 10] deg on the searched axis (0 on the other) so that
-the true normal lies inside the limits. Target: the paper's level, mean <= 3.5 deg per cell.
+The protocols (scenes, seeds, budgets) are :mod:`studies.accuracy`'s, which
+``python benchmarks/accuracy_cells.py`` prints as tables. Target: the paper's level, mean
+<= 3.5 deg per cell.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
-import trimesh
 
-from rusopt_mobo import SearchSpace
-from sim.probes import get_probe
-from sim.scenes import MeshScene, PlanarPhantom, RoughPhantom, TiltedPhantom
-from studies.methods import get_method
-from studies.normalization import run_normalization
-from studies.runtime import configure_torch
-
-SEEDS = range(5)
-BUDGET = 30
-
-
-def protocol_scene(surface: str, rotation: str, seed: int):
-    if surface == "planar":
-        return PlanarPhantom()
-    if surface == "rough":
-        return RoughPhantom(seed=seed)
-    tilt = float(np.random.default_rng(1000 + seed).uniform(-10.0, 10.0))
-    return TiltedPhantom(tilt_deg=(tilt, 0.0) if rotation == "in-plane" else (0.0, tilt))
-
-
-def cell_errors(method_name: str, surface: str, rotation: str, probe_name: str) -> list[float]:
-    configure_torch()
-    space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
-    probe = get_probe(probe_name)
-    method = get_method(method_name, dim=space.dim, probe=probe, rotation=space.rotation)
-    return [
-        run_normalization(protocol_scene(surface, rotation, s), probe, space, method, budget=BUDGET, seed=s)["angular_error_deg"]
-        for s in SEEDS
-    ]
+from studies.accuracy import (
+    SEEDS,
+    SHAPES,
+    TARGET_DEG,
+    cell_errors,
+    curved_mesh,
+    curved_mesh_errors,
+    curved_mesh_scene,
+    phantom_2d_errors,
+    phantom_2d_scene,
+    protocol_scene,
+)
 
 
 @pytest.mark.slow
@@ -66,23 +46,15 @@ def cell_errors(method_name: str, surface: str, rotation: str, probe_name: str) 
 )
 def test_replica_reaches_the_papers_level(surface, rotation, probe):
     errors = cell_errors("paper", surface, rotation, probe)
-    assert np.mean(errors) <= 3.5, errors
+    assert np.mean(errors) <= TARGET_DEG, errors
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("probe", ["linear", "convex"])
 @pytest.mark.parametrize("surface", ["tilted", "rough"])
 def test_default_method_in_2d_on_phantoms(surface, probe):
-    configure_torch()
-    space = SearchSpace(rotation="both", limits_deg=(-15.0, 15.0))
-    p = get_probe(probe)
-    method = get_method("best", dim=2, probe=p)
-    errors = []
-    for s in SEEDS:
-        rng = np.random.default_rng(2000 + s)
-        scene = TiltedPhantom(tilt_deg=tuple(rng.uniform(-10.0, 10.0, 2))) if surface == "tilted" else RoughPhantom(seed=s)
-        errors.append(run_normalization(scene, p, space, method, budget=40, seed=s)["angular_error_deg"])
-    assert np.mean(errors) <= 3.5, errors
+    errors = phantom_2d_errors(surface, probe)
+    assert np.mean(errors) <= TARGET_DEG, errors
 
 
 @pytest.mark.slow
@@ -90,27 +62,37 @@ def test_default_method_in_2d_on_phantoms(surface, probe):
 def test_default_method_in_2d_on_curved_meshes(shape):
     """A flat probe on a convex mesh: the force stays nearly axial while the face is misaligned,
     so this checks the centre-of-pressure term."""
-    configure_torch()
-    if shape == "sphere":
-        radius = 0.15
-        mesh = trimesh.creation.icosphere(subdivisions=5, radius=radius)
-    else:
-        radius = 0.12
-        mesh = trimesh.creation.cylinder(radius=radius, height=0.4, sections=256)
-        mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, (1.0, 0.0, 0.0)))
-    mesh.apply_translation((0.0, 0.0, -radius))
-    space = SearchSpace(rotation="both", limits_deg=(-15.0, 15.0))
-    probe = get_probe("linear")
-    method = get_method("best", dim=2, probe=probe)
-    errors = []
+    errors = curved_mesh_errors(shape)
+    assert np.mean(errors) <= TARGET_DEG, errors
+
+
+# The protocols themselves, fast: what each scene is, so a change to them shows here first.
+
+
+def test_tilted_protocol_scene_tilts_the_searched_axis_only_within_ten_degrees():
+    for rotation, axis in (("in-plane", 0), ("out-plane", 1)):
+        tilts = [protocol_scene("tilted", rotation, s).tilt_deg for s in SEEDS]
+        assert all(abs(t[axis]) <= 10.0 and t[1 - axis] == 0.0 for t in tilts), tilts
+        assert len({t[axis] for t in tilts}) == len(SEEDS)  # a seeded angle per run
+    assert protocol_scene("tilted", "in-plane", 3).tilt_deg == protocol_scene("tilted", "in-plane", 3).tilt_deg
+    assert protocol_scene("rough", "in-plane", 2).seed == 2
+    with pytest.raises(ValueError, match="unknown surface"):
+        protocol_scene("mesh", "in-plane", 0)
+
+
+def test_phantom_2d_scene_tilts_both_axes():
+    tilts = [phantom_2d_scene("tilted", s).tilt_deg for s in SEEDS]
+    assert all(max(abs(t[0]), abs(t[1])) <= 10.0 and t[0] != 0.0 and t[1] != 0.0 for t in tilts), tilts
+
+
+@pytest.mark.parametrize("shape", SHAPES)
+def test_curved_mesh_points_lie_on_the_surface_with_the_normal_three_to_nine_degrees_off(shape):
+    mesh, radius = curved_mesh(shape)
+    assert mesh.bounds[1][2] == pytest.approx(0.0, abs=1e-9)
     for s in SEEDS:
-        rng = np.random.default_rng(3000 + s)
-        # A point whose normal is 3-9 deg off vertical, in a seeded direction.
-        tilt, azimuth = math.radians(rng.uniform(3.0, 9.0)), rng.uniform(0.0, 2 * math.pi)
-        x, y = radius * math.sin(tilt) * math.cos(azimuth), radius * math.sin(tilt) * math.sin(azimuth)
-        if shape == "cylinder":
-            x, y = radius * math.sin(tilt) * (1 if math.cos(azimuth) > 0 else -1), 0.05 * math.sin(azimuth)
-        z = math.sqrt(radius**2 - x**2 - (y**2 if shape == "sphere" else 0.0)) - radius
-        scene = MeshScene(mesh=mesh, point_m=(x, y, z))
-        errors.append(run_normalization(scene, probe, space, method, budget=40, seed=s)["angular_error_deg"])
-    assert np.mean(errors) <= 3.5, errors
+        scene = curved_mesh_scene(shape, s, mesh)
+        point = np.asarray(scene.point_m)
+        centre = np.array([0.0, point[1] if shape == "cylinder" else 0.0, -radius])
+        assert np.linalg.norm(point - centre) == pytest.approx(radius, rel=1e-9)
+        off_vertical = np.degrees(np.arccos(np.clip(scene.true_normal()[2], -1.0, 1.0)))
+        assert 2.5 <= off_vertical <= 9.5, (s, off_vertical)  # 3-9 deg, to a facet's width
