@@ -16,9 +16,12 @@ whole friction budget on the row that barely slips, at right angles to the slip.
 tangential degrees of freedom the friction rows are well posed and kinetic friction opposes the
 slip, as Coulomb's law has it (4.9 deg at most at the tested poses; it was 25-82 deg off at poses
 off the axes). At 40 kN/m the carriage gives 4-27 um under the lateral load of a 5 N press at
-poses up to 15 deg (the normal force's lateral part, friction and the carriage's weight: the loop
-has no gravity feed-forward, which changed the readings by under 0.5 mN when tried); the contact
-sticks instead of sliding only within about 0.6 deg of the normal (mu = 0.05).
+poses up to 15 deg (the normal force's lateral part and friction); the contact sticks instead of
+sliding only within about 0.6 deg of the normal (mu = 0.05). The loop has a gravity feed-forward
+too (since session 29), as a robot's gravity compensation has: without it the carriage's weight
+sagged the loop during the approach, and where the contact then stuck, friction kept part of that
+weight (0.12 N of lateral force at the normal of a phantom tilted 10 deg, at mu 0.05 to 0.5;
+readings that slide did not change).
 """
 
 from __future__ import annotations

@@ -379,11 +379,14 @@ class ArmSimulator(ClientOwner):
         lateral_qs = np.zeros((w, 2))
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the stage's (q, dq) per axis, reset above
+        # The stage's loop carries the weight it moves (ProbeSimulator.measure says why).
+        m_x, m_y = X_CARRIAGE_MASS_KG + WRIST_STAGE_MASS_KG + m_probe, WRIST_STAGE_MASS_KG + m_probe
+        weight_ff = (-m_x * float(GRAVITY @ r[:, 0]), -m_y * float(GRAVITY @ r[:, 1]))
         joints = (*self.lateral_joints, self.sensor_joint)
         steps, settled, flushed_at, flushes, worst_deg = 0, False, None, 0, 0.0
         for steps in range(1, cfg.max_steps + 1):
             self._servo(q)
-            c.setJointMotorControlArray(rig, self.lateral_joints, pybullet.TORQUE_CONTROL, forces=[-k_lat * x - c_lat * dx for x, dx in lateral])
+            c.setJointMotorControlArray(rig, self.lateral_joints, pybullet.TORQUE_CONTROL, forces=[g - k_lat * x - c_lat * dx for g, (x, dx) in zip(weight_ff, lateral)])
             c.stepSimulation()
             x_state, y_state, (_, _, reaction, motor) = c.getJointStates(rig, joints)
             fz = motor + weight[2]

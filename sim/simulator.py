@@ -131,6 +131,12 @@ class ProbeSimulator(ClientOwner):
         v = 0.0  # the approach leaves the probe at rest
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the carriage's (q, dq) per axis, reset above
+        # The loop carries the weight of what each lateral joint moves, as a robot's gravity
+        # compensation does: without it the carriage sagged during the approach and a sticking
+        # contact kept part of that weight as friction (0.12 N at the normal of a phantom tilted
+        # 10 deg, at any mu from 0.05 up).
+        m_x, m_y = X_CARRIAGE_MASS_KG + CARRIAGE_MASS_KG + m_total, CARRIAGE_MASS_KG + m_total
+        weight_ff = (-m_x * float(GRAVITY @ r[:, 0]), -m_y * float(GRAVITY @ r[:, 1]))
         joints = (*_LATERAL, _PRISMATIC, _SENSOR)
         # The client's calls looked up once: each attribute of a BulletClient is a new partial.
         set_axial, set_lateral, step, joint_states, contact_points = (
@@ -138,7 +144,7 @@ class ProbeSimulator(ClientOwner):
         )
         for steps in range(1, cfg.max_steps + 1):
             set_axial(rig, _PRISMATIC, pybullet.TORQUE_CONTROL, force=f_ff - cfg.damping_n_s_per_m * v)
-            set_lateral(rig, _LATERAL, pybullet.TORQUE_CONTROL, forces=[-k_lat * q - c_lat * dq for q, dq in lateral])
+            set_lateral(rig, _LATERAL, pybullet.TORQUE_CONTROL, forces=[g - k_lat * q - c_lat * dq for g, (q, dq) in zip(weight_ff, lateral)])
             step()
             # One state query a step: the carriage, the axial joint and the sensor.
             x_state, y_state, (qpos, v, *_), (_, _, reaction, motor) = joint_states(rig, joints)

@@ -129,6 +129,25 @@ def test_kinetic_friction_opposes_the_slip_off_the_axes(probe, mu, coulomb):
     sim.close()
 
 
+@pytest.mark.parametrize("probe", ["linear", "convex"])
+@pytest.mark.parametrize("mu", [0.05, 0.5])
+def test_a_probe_at_the_normal_of_a_tilted_phantom_reads_no_lateral_force(probe, mu):
+    """Held at the normal and pressed along it, the probe has nothing to push sideways: the
+    lateral force is the flat phantom's at the normal (none) whatever the tilt, the friction or the
+    direction of gravity. Without the position loop's weight feed-forward the carriage sagged during the
+    approach and the sticking contact kept 0.12 N of it at a 10 deg tilt (0.45 N at 40 deg)."""
+    level = ProbeSimulator(PlanarPhantom(tissue=TissueContact(friction=mu)), get_probe(probe), noise=NOISELESS)
+    flat = level.measure(0.0, 0.0).true_force_n
+    level.close()
+    assert np.hypot(flat[0], flat[1]) < 1e-3, flat
+    for tilt in ((10.0, 0.0), (0.0, -10.0), (40.0, 0.0), (25.0, 25.0)):
+        sim = ProbeSimulator(TiltedPhantom(tilt_deg=tilt, tissue=TissueContact(friction=mu)), get_probe(probe), noise=NOISELESS)
+        f = sim.measure(*tilt).true_force_n
+        sim.close()
+        assert np.hypot(f[0], f[1]) < 1e-3, (tilt, f)
+        assert f[2] == pytest.approx(5.0, rel=0.01), (tilt, f)  # f_d, within the settle tolerance
+
+
 def test_unsearched_lateral_force_on_the_rough_phantom_is_small():
     """A 1-D in-plane tilt slides the probe along x; the friction stays along x, so the unsearched
     f_y is the rough facet's share (it was the full mu f_d = 0.25 N before the position loop)."""
