@@ -53,7 +53,7 @@ from sim.errors import BodyError, SceneError
 from sim.frames import R_NOMINAL, rot_x, rot_y
 from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, vertical_footprint_normal
 from sim.regions import Region, place_region, skin_point_below
-from sim.scenes import MAX_POINT_OFFSET_M, MESH_COLLISIONS, _MeshSurface, bounds_gap_m
+from sim.scenes import MAX_POINT_OFFSET_M, MESH_COLLISIONS, _MeshSurface, beyond_mm, bounds_gap_m
 
 COLLISIONS = (*MESH_COLLISIONS, "trimesh", "vhacd")
 ALIGNS = (None, "in-plane", "out-plane")
@@ -128,7 +128,7 @@ class BodyScene(_MeshSurface):
             dist = _distance_to_mesh(mesh, p)
             if dist > MAX_POINT_OFFSET_M:
                 raise BodyError(
-                    f"contact point {p.round(4).tolist()} m is {dist * 1e3:.0f} mm off the body's skin; "
+                    f"contact point {p.round(4).tolist()} m is {beyond_mm(dist)} mm off the body's skin; "
                     f"allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm of it"
                 )
             contact = skin_point_below(mesh, p[:2], self._engine, what="contact point")

@@ -269,6 +269,16 @@ def check_patch_reach(radius_m: float, probe: ProbeGeometry) -> None:
         )
 
 
+def beyond_mm(distance_m: float, limit_m: float = MAX_POINT_OFFSET_M) -> str:
+    """``distance_m`` in millimetres with as many decimals as it takes to read above ``limit_m``
+    (5.04 mm against a 5 mm limit is "5.04", not "5.0")."""
+    for decimals in range(1, 7):
+        text = f"{distance_m * 1e3:.{decimals}f}"
+        if float(text) > limit_m * 1e3:
+            return text
+    return f"{distance_m * 1e3:.6g}"
+
+
 def bounds_gap_m(mesh: trimesh.Trimesh, point: np.ndarray) -> float:
     """How far ``point`` lies outside the mesh's axis-aligned bounds along the worst axis, metres.
 
@@ -627,7 +637,7 @@ class MeshScene(_MeshSurface):
         _, dist, _ = trimesh.proximity.closest_point(self.mesh, p[None, :])
         if float(dist[0]) > MAX_POINT_OFFSET_M:
             raise SceneError(
-                f"contact point {p.round(4).tolist()} m is {dist[0] * 1e3:.1f} mm from the mesh {self.source!r}; "
+                f"contact point {p.round(4).tolist()} m is {beyond_mm(float(dist[0]))} mm from the mesh {self.source!r}; "
                 f"allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm of its surface"
             )
         down = np.array([0.0, 0.0, -1.0])
@@ -641,7 +651,7 @@ class MeshScene(_MeshSurface):
         snap = float(abs(hit[2] - p[2]))
         if snap > MAX_POINT_OFFSET_M:
             raise SceneError(
-                f"contact point {p.round(4).tolist()} m is {snap * 1e3:.1f} mm {'below' if hit[2] > p[2] else 'above'} the surface "
+                f"contact point {p.round(4).tolist()} m is {beyond_mm(snap)} mm {'below' if hit[2] > p[2] else 'above'} the surface "
                 f"of {self.source!r} along the vertical (the probe's axis); allowed: within {MAX_POINT_OFFSET_M * 1e3:.0f} mm "
                 "(a point on a steep side? give one on the upper, skin side)"
             )

@@ -11,7 +11,7 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import angle_between_deg, angles_for_axis, probe_axis, probe_rotation
-from sim.scenes import PATCH_RADIUS_M, MeshScene, RoughPhantom, TiltedPhantom
+from sim.scenes import PATCH_RADIUS_M, MeshScene, RoughPhantom, TiltedPhantom, beyond_mm
 from sim.tissue import TissueContact
 
 
@@ -148,6 +148,14 @@ def test_a_face_over_the_edge_of_an_open_mesh_is_refused_before_a_reading():
     MeshScene(mesh=sheet, point_m=(0.0, 0.145, 0.0)).check_probe(linear)
     with pytest.raises(SceneError, match="hang over the edge"):
         MeshScene(mesh=sheet, point_m=(0.0, 0.149, 0.0)).check_probe(linear)
+
+
+def test_an_off_mesh_distance_never_reads_as_the_limit():
+    """5.04 mm from the surface against the 5 mm limit: the message says 5.04, not 5.0."""
+    box = trimesh.creation.box(extents=(0.1, 0.1, 0.1))
+    with pytest.raises(SceneError, match=r"is 5\.04 mm from the mesh .*; allowed: within 5 mm"):
+        MeshScene(mesh=box, point_m=(0.0, 0.0, 0.05 - 0.00504))
+    assert beyond_mm(0.0051) == "5.1" and beyond_mm(0.005000004) == "5.000004" and beyond_mm(0.0994) == "99.4"
 
 
 def test_mesh_scene_rejects_a_point_off_the_mesh():
