@@ -69,6 +69,9 @@ def load_plugin(spec: str) -> ModuleType:
                 del sys.modules[name]
                 raise
             return module
+        if os.sep in spec or (os.altsep and os.altsep in spec) or os.path.isfile(spec):
+            # A path, but not to a .py file: as a module name it would read "not found".
+            raise PluginError(f"plug-in {spec!r} is a path but not a .py file; give a module name or a path ending in .py")
         if spec not in sys.modules:
             found = importlib.util.find_spec(spec)
             loaded = _loaded_from(found.origin) if found is not None and found.origin else None

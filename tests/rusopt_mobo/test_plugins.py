@@ -82,6 +82,16 @@ def test_a_plugin_file_named_like_a_module_leaves_that_module_alone(plugin_dir):
     assert load_plugin(str(path)) is module  # still registers once
 
 
+def test_a_path_that_is_not_a_py_file_is_named_as_such(plugin_dir, monkeypatch):
+    monkeypatch.chdir(plugin_dir)
+    text_file = plugin_dir / "plug.txt"
+    text_file.write_text(PLUGIN.format(name="txt_named"))
+    for spec in (str(text_file), "plug.txt", "somewhere/acq"):  # an existing file, relative too
+        with pytest.raises(PluginError, match=r"is a path but not a \.py file; give a module name or a path ending in \.py"):
+            load_plugin(spec)
+    assert "txt_named" not in available_acquisitions()
+
+
 @pytest.mark.parametrize(
     "source, spec, message",
     [
