@@ -22,21 +22,12 @@ import time
 
 import numpy as np
 
+from sim.cli import positive_int
 from studies.accuracy import SEEDS, SHAPES, SURFACES, SURFACES_2D, TARGET_DEG, cell_errors, curved_mesh_errors, phantom_2d_errors
 from studies.progress import progress_bar
 
 ROTATIONS = ("in-plane", "out-plane")
 PROBES = ("linear", "convex")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--surfaces", nargs="+", default=None, help=f"replica: {' '.join(SURFACES)}; phantoms-2d: {' '.join(SURFACES_2D)}; meshes-2d: {' '.join(SHAPES)} (default: all)")
     p.add_argument("--rotations", nargs="+", choices=ROTATIONS, default=list(ROTATIONS), help="replica only")
     p.add_argument("--probes", nargs="+", choices=PROBES, default=list(PROBES), help="replica and phantoms-2d")
-    p.add_argument("--seeds", type=_positive_int, default=len(SEEDS), help="seeds 0..N-1 (default: 5)")
+    p.add_argument("--seeds", type=positive_int, default=len(SEEDS), help="seeds 0..N-1 (default: 5)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 

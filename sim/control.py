@@ -20,8 +20,9 @@ poses up to 15 deg (the normal force's lateral part and friction); the contact s
 sliding only within about 0.6 deg of the normal (mu = 0.05). The loop has a gravity feed-forward
 too (since session 29), as a robot's gravity compensation has: without it the carriage's weight
 sagged the loop during the approach, and where the contact then stuck, friction kept part of that
-weight (0.12 N of lateral force at the normal of a phantom tilted 10 deg, at mu 0.05 to 0.5;
-readings that slide did not change).
+weight (0.12 N of lateral force at the normal of a phantom tilted 10 deg, at mu 0.05, 0.2 and
+0.5; the sliding readings compared before and after, four of them, were the same to the printed
+digit).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.engine import GRAVITY
 from sim.errors import ConfigError
 
 
@@ -102,6 +104,21 @@ class ControlConfig:
         """
         still = np.ptp(axial_m) < self.settle_position_m and np.ptp(lateral_m, axis=0).max() < self.settle_lateral_m
         return bool(still and abs(axial_force_n - self.force_n) < self.settle_force_tol * self.force_n)
+
+
+def lateral_weight_feedforward(rotation: np.ndarray, mass_x_kg: float, mass_y_kg: float) -> tuple[float, float]:
+    """The forces the lateral joints apply to carry the weight they move, N.
+
+    Without them the loop sagged under the carriage's weight during the approach, and a contact
+    that then stuck kept part of that weight as friction (module docstring).
+
+    Args:
+        rotation: ``3 x 3`` probe orientation in the world; its ``x`` and ``y`` columns are the
+            lateral joints' axes.
+        mass_x_kg: the mass the outer (``x``) joint moves, kg.
+        mass_y_kg: the mass the inner (``y``) joint moves, kg.
+    """
+    return (-mass_x_kg * float(GRAVITY @ rotation[:, 0]), -mass_y_kg * float(GRAVITY @ rotation[:, 1]))
 
 
 def check_lateral_loop(control: ControlConfig, mass_kg: float) -> None:

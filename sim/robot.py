@@ -52,7 +52,7 @@ import trimesh
 
 from sim import contact_normals
 from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
-from sim.control import ControlConfig, check_lateral_loop
+from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedforward
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.clearance import LinkSamples
 from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
@@ -379,9 +379,7 @@ class ArmSimulator(ClientOwner):
         lateral_qs = np.zeros((w, 2))
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the stage's (q, dq) per axis, reset above
-        # The stage's loop carries the weight it moves (ProbeSimulator.measure says why).
-        m_x, m_y = X_CARRIAGE_MASS_KG + WRIST_STAGE_MASS_KG + m_probe, WRIST_STAGE_MASS_KG + m_probe
-        weight_ff = (-m_x * float(GRAVITY @ r[:, 0]), -m_y * float(GRAVITY @ r[:, 1]))
+        weight_ff = lateral_weight_feedforward(r, X_CARRIAGE_MASS_KG + WRIST_STAGE_MASS_KG + m_probe, WRIST_STAGE_MASS_KG + m_probe)
         joints = (*self.lateral_joints, self.sensor_joint)
         steps, settled, flushed_at, flushes, worst_deg = 0, False, None, 0, 0.0
         for steps in range(1, cfg.max_steps + 1):

@@ -22,7 +22,7 @@ import trimesh
 
 from sim import contact_normals
 from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
-from sim.control import ControlConfig, check_lateral_loop
+from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedforward
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.footprint import PosedCollision
@@ -131,12 +131,8 @@ class ProbeSimulator(ClientOwner):
         v = 0.0  # the approach leaves the probe at rest
         k_lat, c_lat = cfg.lateral_stiffness_n_per_m, cfg.lateral_damping_n_s_per_m
         lateral = [(0.0, 0.0), (0.0, 0.0)]  # the carriage's (q, dq) per axis, reset above
-        # The loop carries the weight of what each lateral joint moves, as a robot's gravity
-        # compensation does: without it the carriage sagged during the approach and a sticking
-        # contact kept part of that weight as friction (0.12 N at the normal of a phantom tilted
-        # 10 deg, at any mu from 0.05 up).
-        m_x, m_y = X_CARRIAGE_MASS_KG + CARRIAGE_MASS_KG + m_total, CARRIAGE_MASS_KG + m_total
-        weight_ff = (-m_x * float(GRAVITY @ r[:, 0]), -m_y * float(GRAVITY @ r[:, 1]))
+        # The loop carries the weight each lateral joint moves, as a robot's gravity compensation does.
+        weight_ff = lateral_weight_feedforward(r, X_CARRIAGE_MASS_KG + CARRIAGE_MASS_KG + m_total, CARRIAGE_MASS_KG + m_total)
         joints = (*_LATERAL, _PRISMATIC, _SENSOR)
         # The client's calls looked up once: each attribute of a BulletClient is a new partial.
         set_axial, set_lateral, step, joint_states, contact_points = (

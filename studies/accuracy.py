@@ -40,7 +40,9 @@ BUDGET_2D = 40
 TARGET_DEG = 3.5
 SURFACES = ("planar", "tilted", "rough")
 SURFACES_2D = ("tilted", "rough")
-SHAPES = ("sphere", "cylinder")
+#: The curved meshes' radii, metres.
+SHAPE_RADIUS_M = {"sphere": 0.15, "cylinder": 0.12}
+SHAPES = tuple(SHAPE_RADIUS_M)
 
 
 def protocol_scene(surface: str, rotation: str, seed: int) -> Scene:
@@ -67,30 +69,34 @@ def phantom_2d_scene(surface: str, seed: int) -> Scene:
 
 def curved_mesh(shape: str) -> tuple[trimesh.Trimesh, float]:
     """The convex mesh of the 2-D mesh check and its radius (m), its top at ``z = 0``."""
+    radius = _radius(shape)
     if shape == "sphere":
-        radius = 0.15
         mesh = trimesh.creation.icosphere(subdivisions=5, radius=radius)
-    elif shape == "cylinder":
-        radius = 0.12
+    else:
         mesh = trimesh.creation.cylinder(radius=radius, height=0.4, sections=256)
         mesh.apply_transform(trimesh.transformations.rotation_matrix(math.pi / 2, (1.0, 0.0, 0.0)))
-    else:
-        raise ValueError(f"unknown shape {shape!r}; expected one of {SHAPES}")
     mesh.apply_translation((0.0, 0.0, -radius))
     return mesh, radius
 
 
+def _radius(shape: str) -> float:
+    if shape not in SHAPE_RADIUS_M:
+        raise ValueError(f"unknown shape {shape!r}; expected one of {SHAPES}")
+    return SHAPE_RADIUS_M[shape]
+
+
 def curved_mesh_scene(shape: str, seed: int, mesh: trimesh.Trimesh | None = None) -> MeshScene:
     """Run ``seed``'s scene on :func:`curved_mesh`: a point whose normal is 3-9 deg off vertical,
-    in a seeded direction (on the cylinder, tilted across its axis and moved along it)."""
-    base, radius = curved_mesh(shape)
+    in a seeded direction (on the cylinder, tilted across its axis and moved along it); ``mesh``
+    is :func:`curved_mesh`'s, built here if not given."""
+    radius = _radius(shape)
     rng = np.random.default_rng(3000 + seed)
     tilt, azimuth = math.radians(rng.uniform(3.0, 9.0)), rng.uniform(0.0, 2 * math.pi)
     x, y = radius * math.sin(tilt) * math.cos(azimuth), radius * math.sin(tilt) * math.sin(azimuth)
     if shape == "cylinder":
         x, y = radius * math.sin(tilt) * (1 if math.cos(azimuth) > 0 else -1), 0.05 * math.sin(azimuth)
     z = math.sqrt(radius**2 - x**2 - (y**2 if shape == "sphere" else 0.0)) - radius
-    return MeshScene(mesh=base if mesh is None else mesh, point_m=(x, y, z))
+    return MeshScene(mesh=curved_mesh(shape)[0] if mesh is None else mesh, point_m=(x, y, z))
 
 
 def _errors(scenes: Iterable[tuple[int, Callable[[], Scene]]], probe_name: str, space: SearchSpace, method_name: str, budget: int, on_run: Callable[[], None] | None) -> list[float]:

@@ -32,8 +32,8 @@ def test_table_has_a_row_per_cell(capsys, load_benchmark):
     [
         (["--check", "meshes-2d", "--surfaces", "planar"], "--surfaces planar: not in --check meshes-2d"),
         (["--check", "phantoms-2d", "--surfaces", "planar"], "not in --check phantoms-2d's tilted, rough"),
-        (["--seeds", "0"], "expected a positive integer, got 0"),
-        (["--seeds", "two"], "expected a positive integer, got 'two'"),
+        (["--seeds", "0"], "argument --seeds: '0' must be >= 1"),
+        (["--seeds", "two"], "argument --seeds: 'two' is not an integer"),
     ],
 )
 def test_bad_flags_exit_2_with_one_line(flags, message, capsys, load_benchmark):
