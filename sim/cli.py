@@ -16,6 +16,7 @@ import sys
 from typing import NoReturn
 
 from sim.control import ControlConfig
+from sim.engine import check_display
 from sim.errors import ConfigError, SceneError, SimError
 from sim.ground_truth import GROUND_TRUTHS
 from sim.probes import PROBES, ProbeGeometry, get_probe
@@ -35,10 +36,14 @@ class OneLineArgumentParser(argparse.ArgumentParser):
     """An ``ArgumentParser`` whose errors are one line on stderr and exit code 2.
 
     Any negative number literal Python's ``float`` reads (``-1e3``, ``-inf``) is taken as a value,
-    so the flag's own type check can name what is wrong with it.
+    so the flag's own type check can name what is wrong with it. Flags are not abbreviated
+    (``allow_abbrev=False``): a prefix of a flag is an unknown argument.
     """
 
     def __init__(self, *args, **kwargs) -> None:
+        # A flag is its exact name: "--limit" is not taken for "--limits", and a flag added later
+        # cannot change what an abbreviation meant.
+        kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
@@ -93,6 +98,20 @@ def _int_at_least(text: str, minimum: int) -> int:
 def positive_int(text: str) -> int:
     """argparse type: an integer >= 1."""
     return _int_at_least(text, 1)
+
+
+#: The most readings ``--budget`` takes. The GP is refitted at every reading at a cost that grows
+#: with the square to the cube of the readings (one fit at 1000 points took 15.6 s on this
+#: 2-core machine, under load), so a larger budget is hours of work, not a typo to run.
+MAX_BUDGET = 1000
+
+
+def budget_int(text: str) -> int:
+    """argparse type: a budget of readings, an integer in [1, :data:`MAX_BUDGET`]."""
+    value = _int_at_least(text, 1)
+    if value > MAX_BUDGET:
+        raise argparse.ArgumentTypeError(f"{text!r} is more than {MAX_BUDGET} readings (the GP is refitted at every reading); allowed: 1 to {MAX_BUDGET}")
+    return value
 
 
 def seed_int(text: str) -> int:
@@ -248,9 +267,12 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     Raises:
         SceneError: inconsistent or bad scene flags (with a one-line message), among them a
             ``--patch-radius-mm`` narrower than the probe's reach (before the scene is built).
+        ConfigError: ``--gui`` without a display (:func:`sim.engine.check_display`).
     """
     tissue = TissueContact(friction=args.friction, stiffness_n_per_m=args.stiffness, damping_n_s_per_m=args.damping)
     _check_render_dir(args)
+    # Before the scene and the progress bar, not at the first reading.
+    check_display(getattr(args, "gui", False))
     body_flags = [f for f, v in (("--body", args.body), ("--region", args.region), ("--phenotype", args.phenotype)) if v is not None]
     body_flags += [f for f, v, d in (("--nominal", args.nominal, "auto"), ("--body-collision", args.body_collision, None)) if v != d]
     if args.surface != "rough" and args.surface_seed != 0:

@@ -65,15 +65,24 @@ with _silenced_fds():
     from pybullet_utils import bullet_client
 
 
+def check_display(gui: bool) -> None:
+    """Refuse ``gui`` on a Linux machine without a display.
+
+    Raises:
+        ConfigError: ``gui`` and neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is set (PyBullet
+            would exit the process, or hang, instead of raising).
+    """
+    if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("--gui needs a display: DISPLAY is not set (use --render DIR for PNG frames instead)")
+
+
 def connect(gui: bool = False):
     """A new PyBullet client (headless unless ``gui``), without the engine's banner on stdout.
 
     Raises:
-        ConfigError: ``gui`` on a machine without a display (PyBullet would exit the process,
-            or hang, instead of raising).
+        ConfigError: ``gui`` on a machine without a display (:func:`check_display`).
     """
-    if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ConfigError("--gui needs a display: DISPLAY is not set (use --render DIR for PNG frames instead)")
+    check_display(gui)
     with _silenced_fds():
         return bullet_client.BulletClient(connection_mode=pybullet.GUI if gui else pybullet.DIRECT)
 

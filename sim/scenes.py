@@ -684,10 +684,19 @@ class MeshScene(_MeshSurface):
             raise SceneError(f"mesh file {path!r} does not exist")
         if not os.path.splitext(path)[1]:
             raise SceneError(f"cannot read mesh file {path!r}: it has no extension (.obj, .stl, .ply, .off, .glb ...) to tell its format")
+        formats = trimesh.available_formats()
+        if not any(path.lower().endswith("." + f) for f in formats):
+            raise SceneError(
+                f"cannot read mesh file {path!r}: trimesh does not read {os.path.splitext(path)[1]!r} files; "
+                "allowed: .obj, .stl, .ply, .off, .glb, .gltf (or a .zip / .tar.gz of one)"
+            )
         try:
             loaded = trimesh.load(path, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many types for unreadable files
-            raise SceneError(f"cannot read mesh file {path!r}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+            # Its message alone ("index 2 is out of bounds ...") does not say it was the parse.
+            detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            kind = os.path.splitext(path)[1].lstrip(".").upper()
+            raise SceneError(f"cannot read mesh file {path!r}: it does not parse as {kind} (trimesh: {detail})") from None
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
             raise SceneError(f"mesh file {path!r} holds no triangles")
         bad = int(np.count_nonzero(~np.isfinite(loaded.vertices).all(axis=1)))

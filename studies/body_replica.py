@@ -33,7 +33,7 @@ import numpy as np
 from rusopt_mobo import RusoptError, SearchSpace
 from sim.bodies import load_body
 from sim.body_scene import BodyScene
-from sim.cli import OneLineArgumentParser, nonnegative_float, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, nonnegative_float, positive_int, run_cli, seed_int
 from sim.control import ControlConfig
 from sim.errors import MeasurementError, SimError
 from sim.ground_truth import GROUND_TRUTHS
@@ -74,7 +74,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--method", choices=METHODS, default="paper", help="paper (the replica, default) or best")
     p.add_argument("--seeds", type=positive_int, default=10, help="runs per body and rotation, seeds SEED..SEED+N-1 (default: 10)")
     p.add_argument("--seed", type=seed_int, default=0, help="first seed (default: 0)")
-    p.add_argument("--budget", type=positive_int, default=30, help="force readings per run (default: 30)")
+    p.add_argument("--budget", type=budget_int, default=30, help="force readings per run (default: 30)")
     p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"probe-skin friction (default: {DEFAULT_FRICTION})")
     p.add_argument("--ground-truth", choices=GROUND_TRUTHS, default="ray", help="ground-truth normal (default: ray)")
     p.add_argument("--robot", choices=ROBOTS, default="none", help="arm holding the probe (default: none, the free probe)")

@@ -24,7 +24,7 @@ import sys
 import numpy as np
 
 from rusopt_mobo import RusoptError, SearchSpace
-from sim.cli import OneLineArgumentParser, finite_float, nonnegative_float, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, finite_float, nonnegative_float, positive_int, run_cli, seed_int
 from sim.errors import MeasurementError, SimError
 from sim.probes import PROBES, get_probe
 from sim.scenes import PlanarPhantom, RoughPhantom, TiltedPhantom
@@ -212,7 +212,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--surface", nargs="+", choices=SURFACES, default=None, help="phantoms (default: all three; --quick planar rough)")
     p.add_argument("--seeds", type=positive_int, default=None, help="runs per cell (default: 5; --quick 2)")
     p.add_argument("--seed", type=seed_int, default=0, help="run r has seed SEED + r (default: 0)")
-    p.add_argument("--budget", type=positive_int, default=None, help="readings per run (default: 30, the replica protocol's; --quick 12)")
+    p.add_argument("--budget", type=budget_int, default=None, help="readings per run (default: 30, the replica protocol's; --quick 12)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
     p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
     p.add_argument("--out", default=os.path.join("results", "noise_sweep"), help="output directory (default: results/noise_sweep)")

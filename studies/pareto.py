@@ -46,7 +46,7 @@ from rusopt_mobo import (
 )
 from rusopt_mobo.mobo import acquisition_inputs
 from rusopt_mobo.preflight import preflight
-from sim.cli import OneLineArgumentParser, check_sensor_below_force, finite_float, nonnegative_float, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, check_sensor_below_force, finite_float, nonnegative_float, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from studies import pareto_protocol
 from studies.errors import StudyConfigError, StudyError
@@ -69,7 +69,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--quick", action="store_true", help="2 seeds x 12 evaluations, the same code path")
     p.add_argument("--seed", type=seed_int, default=0, help="base seed: seed s of every method is SEED + s (default: 0)")
     p.add_argument("--seeds", type=positive_int, default=None, help=f"seeds per method (default: {Settings.seeds}; 2 with --quick)")
-    p.add_argument("--budget", type=positive_int, default=None, help=f"evaluations per run, each a force reading and an image (default: {Settings.budget}; 12 with --quick)")
+    p.add_argument("--budget", type=budget_int, default=None, help=f"evaluations per run, each a force reading and an image (default: {Settings.budget}; 12 with --quick)")
     p.add_argument("--q", type=positive_int, default=1, help="candidates per BO iteration (default: 1)")
     p.add_argument("--rotation", choices=("out-plane", "in-plane", "both"), default=Settings.rotation, help=f"searched angle(s) (default: {Settings.rotation})")
     p.add_argument("--limits", nargs=2, type=finite_float, default=Settings.limits_deg, metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")

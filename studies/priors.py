@@ -39,7 +39,7 @@ from rusopt_mobo import (
     select_demonstrations,
 )
 from rusopt_mobo.priors import PRIOR_KINDS
-from sim.cli import OneLineArgumentParser, finite_float, positive_float, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, finite_float, positive_float, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from sim.probes import PROBES
 from studies.errors import StudyConfigError, StudyError
@@ -84,7 +84,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--surfaces", nargs="+", type=_surface, default=None, metavar="SURFACE", help=f"surfaces: {', '.join(SURFACES)}, body:NAME[:REGION] (default: all four phantoms/mesh)")
     p.add_argument("--seed", type=seed_int, default=0, help="base seed: run r has seed SEED + r (default: 0)")
     p.add_argument("--seeds", type=positive_int, default=None, help=f"runs per surface and condition (default: {DEFAULT_SEEDS}; --quick: 2)")
-    p.add_argument("--budget", type=positive_int, default=None, help=f"force readings per run, every condition (default: {d.budget}; --quick: 20)")
+    p.add_argument("--budget", type=budget_int, default=None, help=f"force readings per run, every condition (default: {d.budget}; --quick: 20)")
     p.add_argument("--rotation", choices=("in-plane", "out-plane", "both"), default=d.rotation, help="searched angle(s) (default: both)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=d.limits_deg, metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
     p.add_argument("--probe", choices=PROBES, default=d.probe, help="probe (default: linear)")

@@ -29,7 +29,7 @@ import time
 from dataclasses import replace
 
 from rusopt_mobo import RusoptError
-from sim.cli import OneLineArgumentParser, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, run_cli, seed_int
 from sim.errors import SimError
 from studies import paper_protocol
 from studies.errors import StudyError
@@ -52,7 +52,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--quick", action="store_true", help="a reduced protocol (a subset of cells, one run each), same code path")
     p.add_argument("--tables", nargs="+", choices=TABLES, default=list(TABLES), help="which tables to run (default: all); the others still render with the paper's values")
     p.add_argument("--seed", type=seed_int, default=0, help="base seed: run r of every cell has seed SEED + r (default: 0)")
-    p.add_argument("--budget", type=positive_int, default=Settings.budget, help=f"force readings per run (default: {Settings.budget})")
+    p.add_argument("--budget", type=budget_int, default=Settings.budget, help=f"force readings per run (default: {Settings.budget})")
     add_executor_arguments(p)
     p.add_argument("--json", action="store_true", help="print summary.json on stdout (no tables, no progress bar)")
     return p

@@ -229,6 +229,24 @@ def test_mesh_file_errors(tmp_path):
         MeshScene.from_file(str(bad), (0, 0, 0))
 
 
+def test_a_format_trimesh_does_not_read_is_named_with_the_allowed_ones(tmp_path):
+    path = tmp_path / "scan.foo"
+    path.write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
+    with pytest.raises(SceneError, match=r"trimesh does not read '\.foo' files; allowed: \.obj, \.stl"):
+        MeshScene.from_file(str(path), (0.1, 0.1, 0.0))
+    path.rename(tmp_path / "scan.tar.gz")  # a suffix of two parts is one of trimesh's formats
+    with pytest.raises(SceneError, match="does not parse as GZ"):
+        MeshScene.from_file(str(tmp_path / "scan.tar.gz"), (0.1, 0.1, 0.0))
+
+
+def test_a_file_that_does_not_parse_says_which_format_it_was_read_as(tmp_path):
+    # trimesh's own message for a face naming a missing vertex is "index 2 is out of bounds ...".
+    path = tmp_path / "short.obj"
+    path.write_text("v 0 0 0\nv 1 0\nf 1 2 3\n")
+    with pytest.raises(SceneError, match=r"'.*short\.obj': it does not parse as OBJ \(trimesh: "):
+        MeshScene.from_file(str(path), (0.1, 0.1, 0.0))
+
+
 @pytest.mark.parametrize("tilt", [(50.0, 0.0), (0.0, float("nan"))])
 def test_bad_tilt(tilt):
     with pytest.raises(SceneError):

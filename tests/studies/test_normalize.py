@@ -126,6 +126,8 @@ BAD_INPUT = {
     "missing-mesh-file": (["--surface", "mesh", "--mesh", "/no/such.obj", "--point", "0", "0", "0", "--budget", "3"], ["/no/such.obj"]),
     "budget-zero": (["--budget", "0"], ["--budget", "0"]),
     "budget-negative": (["--budget", "-3"], ["--budget", "-3"]),
+    # An exact GP refitted at every reading: a million readings is a typo, not a run.
+    "budget-beyond-the-cap": (["--budget", "1001"], ["--budget: '1001' is more than 1000 readings", "allowed: 1 to 1000"]),
     "force-zero": (["--force", "0", "--budget", "3"], ["--force", "0"]),
     "force-negative": (["--force", "-2", "--budget", "3"], ["--force", "-2"]),
     "mesh-surface-without-mesh": (["--surface", "mesh", "--budget", "3"], ["--mesh"]),
@@ -148,6 +150,9 @@ BAD_INPUT = {
     "xi-with-another-acquisition": (["--method", "paper", "--acquisition", "logei", "--xi", "0.1", "--budget", "4"], ["--xi applies to the paper method's EI, not --acquisition logei"]),
     "lambda-negative": (["--method", "paper", "--lambda", "-1", "--budget", "4"], ["--lambda must be >= 0", "-1"]),
     "epsilon-zero": (["--method", "paper", "--epsilon", "0", "--budget", "4"], ["--epsilon must be > 0"]),
+    # argparse would read a prefix as the flag it abbreviates; the contract's names are exact.
+    "flag-prefix": (["--limit", "-10", "10", "--budget", "4"], ["unrecognized arguments: --limit -10 10"]),
+    "flag-prefix-of-one-flag": (["--rot", "both", "--budget", "6"], ["unrecognized arguments: --rot both"]),
 }
 
 
@@ -205,6 +210,13 @@ def test_unreadable_mesh_exits_2_with_one_line(tmp_path, suffix, content, normal
         path.write_text("this is not a mesh\n{[ 1 2 ; garbage ]}\n")
     message = one_line_error(normalize("--surface", "mesh", "--mesh", path, "--point", "0", "0", "0", "--budget", "3"))
     assert str(path) in message, message
+
+
+def test_gui_without_a_display_fails_before_the_progress_bar(monkeypatch, normalize):
+    # It was found at the first reading, after the bar had drawn (two lines on stderr).
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert "--gui needs a display" in one_line_error(normalize("--gui", "--budget", "5"))
 
 
 def test_contact_point_off_the_mesh_exits_2_with_one_line(sphere_stl, normalize):
