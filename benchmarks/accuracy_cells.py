@@ -10,7 +10,9 @@ mean angular error and each seed's, in degrees.
 * ``--check meshes-2d``: ``best`` in 2-D on the sphere and the cylinder, linear probe.
 
 ``--surfaces``, ``--rotations`` and ``--probes`` pick cells, ``--seeds N`` runs seeds 0..N-1
-(default 5, the tests' seeds), ``--json`` prints one JSON object instead of the table.
+(default 5, the tests' seeds), ``--budget N`` gives every run N readings instead of the
+protocol's (30 in 1-D, 40 in 2-D: a measurement beside the check, which the tests keep at the
+protocol's), ``--json`` prints one JSON object instead of the table.
 """
 
 from __future__ import annotations
@@ -22,8 +24,8 @@ import time
 
 import numpy as np
 
-from sim.cli import positive_int
-from studies.accuracy import SEEDS, SHAPES, SURFACES, SURFACES_2D, TARGET_DEG, cell_errors, curved_mesh_errors, phantom_2d_errors
+from sim.cli import budget_int, positive_int
+from studies.accuracy import BUDGET, BUDGET_2D, SEEDS, SHAPES, SURFACES, SURFACES_2D, TARGET_DEG, cell_errors, curved_mesh_errors, phantom_2d_errors
 from studies.progress import progress_bar
 
 ROTATIONS = ("in-plane", "out-plane")
@@ -38,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--rotations", nargs="+", choices=ROTATIONS, default=list(ROTATIONS), help="replica only")
     p.add_argument("--probes", nargs="+", choices=PROBES, default=list(PROBES), help="replica and phantoms-2d")
     p.add_argument("--seeds", type=positive_int, default=len(SEEDS), help="seeds 0..N-1 (default: 5)")
+    p.add_argument("--budget", type=budget_int, default=None, help=f"readings per run (default: the protocol's, {BUDGET} in 1-D, {BUDGET_2D} in 2-D)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     return p
 
@@ -50,18 +53,18 @@ def cells(args: argparse.Namespace) -> list[dict]:
     if bad:
         raise ValueError(f"--surfaces {' '.join(bad)}: not in --check {args.check}'s {', '.join(allowed)}")
     if args.check == "replica":
-        method = args.method or "paper"
+        method, budget = args.method or "paper", args.budget or BUDGET
         return [
-            {"label": f"{method} {s} {r} {p}", "run": lambda seeds, on_run, s=s, r=r, p=p: cell_errors(method, s, r, p, seeds, on_run)}
+            {"label": f"{method} {s} {r} {p}", "run": lambda seeds, on_run, s=s, r=r, p=p: cell_errors(method, s, r, p, seeds, on_run, budget)}
             for s in surfaces for r in args.rotations for p in args.probes
         ]
-    method = args.method or "best"
+    method, budget = args.method or "best", args.budget or BUDGET_2D
     if args.check == "phantoms-2d":
         return [
-            {"label": f"{method} {s} both {p}", "run": lambda seeds, on_run, s=s, p=p: phantom_2d_errors(s, p, seeds, method, on_run)}
+            {"label": f"{method} {s} both {p}", "run": lambda seeds, on_run, s=s, p=p: phantom_2d_errors(s, p, seeds, method, on_run, budget)}
             for s in surfaces for p in args.probes
         ]
-    return [{"label": f"{method} {s} both linear", "run": lambda seeds, on_run, s=s: curved_mesh_errors(s, seeds, method, on_run)} for s in surfaces]
+    return [{"label": f"{method} {s} both linear", "run": lambda seeds, on_run, s=s: curved_mesh_errors(s, seeds, method, on_run, budget)} for s in surfaces]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -81,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({"cell": cell["label"], "mean_deg": round(mean, 4), "meets_target": mean <= TARGET_DEG, "errors_deg": [round(e, 4) for e in errors]})
     wall_s = round(time.perf_counter() - start, 1)
     if args.json:
-        print(json.dumps({"check": args.check, "seeds": args.seeds, "target_deg": TARGET_DEG, "cells": rows, "wall_s": wall_s}))
+        budget = args.budget or (BUDGET if args.check == "replica" else BUDGET_2D)
+        print(json.dumps({"check": args.check, "seeds": args.seeds, "budget": budget, "target_deg": TARGET_DEG, "cells": rows, "wall_s": wall_s}))
         return 0
     print(f"| cell | mean (deg) | per seed (deg) | <= {TARGET_DEG} |")
     print("|---|---|---|---|")

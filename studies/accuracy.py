@@ -111,7 +111,9 @@ def _errors(scenes: Iterable[tuple[int, Callable[[], Scene]]], probe_name: str, 
     return errors
 
 
-def cell_errors(method_name: str, surface: str, rotation: str, probe_name: str, seeds: Iterable[int] = SEEDS, on_run: Callable[[], None] | None = None) -> list[float]:
+def cell_errors(
+    method_name: str, surface: str, rotation: str, probe_name: str, seeds: Iterable[int] = SEEDS, on_run: Callable[[], None] | None = None, budget: int = BUDGET
+) -> list[float]:
     """Angular errors (deg) of one cell of the paper's 1-D protocol, one per seed.
 
     Args:
@@ -121,22 +123,28 @@ def cell_errors(method_name: str, surface: str, rotation: str, probe_name: str, 
         probe_name: ``"linear"`` or ``"convex"``.
         seeds: the runs' seeds (also the rough phantom's surface seed).
         on_run: called after each run (a progress bar's update).
+        budget: readings per run (default :data:`BUDGET`, the protocol's; another budget is a
+            measurement beside the protocol, not the check).
     """
     space = SearchSpace(rotation=rotation, limits_deg=(-15.0, 15.0))
     scenes = [(s, lambda s=s: protocol_scene(surface, rotation, s)) for s in seeds]
-    return _errors(scenes, probe_name, space, method_name, BUDGET, on_run)
+    return _errors(scenes, probe_name, space, method_name, budget, on_run)
 
 
-def phantom_2d_errors(surface: str, probe_name: str, seeds: Iterable[int] = SEEDS, method_name: str = "best", on_run: Callable[[], None] | None = None) -> list[float]:
-    """Angular errors (deg) of a 2-D search on :func:`phantom_2d_scene`, one per seed."""
+def phantom_2d_errors(
+    surface: str, probe_name: str, seeds: Iterable[int] = SEEDS, method_name: str = "best", on_run: Callable[[], None] | None = None, budget: int = BUDGET_2D
+) -> list[float]:
+    """Angular errors (deg) of a 2-D search of ``budget`` readings on :func:`phantom_2d_scene`, one per seed."""
     space = SearchSpace(rotation="both", limits_deg=(-15.0, 15.0))
     scenes = [(s, lambda s=s: phantom_2d_scene(surface, s)) for s in seeds]
-    return _errors(scenes, probe_name, space, method_name, BUDGET_2D, on_run)
+    return _errors(scenes, probe_name, space, method_name, budget, on_run)
 
 
-def curved_mesh_errors(shape: str, seeds: Iterable[int] = SEEDS, method_name: str = "best", on_run: Callable[[], None] | None = None) -> list[float]:
-    """Angular errors (deg) of a 2-D linear-probe search on :func:`curved_mesh_scene`, one per seed."""
+def curved_mesh_errors(
+    shape: str, seeds: Iterable[int] = SEEDS, method_name: str = "best", on_run: Callable[[], None] | None = None, budget: int = BUDGET_2D
+) -> list[float]:
+    """Angular errors (deg) of a 2-D linear-probe search of ``budget`` readings on :func:`curved_mesh_scene`, one per seed."""
     mesh, _ = curved_mesh(shape)
     space = SearchSpace(rotation="both", limits_deg=(-15.0, 15.0))
     scenes = [(s, lambda s=s: curved_mesh_scene(shape, s, mesh)) for s in seeds]
-    return _errors(scenes, "linear", space, method_name, BUDGET_2D, on_run)
+    return _errors(scenes, "linear", space, method_name, budget, on_run)
