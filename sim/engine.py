@@ -9,6 +9,7 @@ descriptors 1 and 2 pointed at /dev/null.
 from __future__ import annotations
 
 import ctypes
+import ctypes.util
 import os
 import sys
 from contextlib import contextmanager, redirect_stderr, redirect_stdout
@@ -66,14 +67,34 @@ with _silenced_fds():
 
 
 def check_display(gui: bool) -> None:
-    """Refuse ``gui`` on a Linux machine without a display.
+    """Refuse ``gui`` on a Linux machine whose X display cannot be opened.
+
+    PyBullet's GUI is an X11 window (under Wayland too, through XWayland's ``DISPLAY``). Without
+    a display it does not raise: it exits the process with code 1 and nothing on stderr, or hangs
+    in its connect, out of reach of SIGTERM's handler. So the display is opened here first, with
+    libX11's own ``XOpenDisplay``, and closed again.
 
     Raises:
-        ConfigError: ``gui`` and neither ``DISPLAY`` nor ``WAYLAND_DISPLAY`` is set (PyBullet
-            would exit the process, or hang, instead of raising).
+        ConfigError: ``gui`` and ``DISPLAY`` unset, libX11 missing, or the display not opening
+            (a stale ``DISPLAY``, such as ssh without X forwarding).
     """
-    if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise ConfigError("--gui needs a display: DISPLAY is not set (use --render DIR for PNG frames instead)")
+    if not gui or not sys.platform.startswith("linux"):
+        return
+    display = os.environ.get("DISPLAY")
+    hint = "use --render DIR for PNG frames instead"
+    if not display:
+        raise ConfigError(f"--gui needs a display: DISPLAY is not set ({hint})")
+    library = ctypes.util.find_library("X11")
+    if library is None:
+        raise ConfigError(f"--gui needs libX11, which is not installed ({hint})")
+    x11 = ctypes.CDLL(library)
+    x11.XOpenDisplay.restype = ctypes.c_void_p
+    x11.XOpenDisplay.argtypes = [ctypes.c_char_p]
+    x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    handle = x11.XOpenDisplay(display.encode())
+    if not handle:
+        raise ConfigError(f"--gui needs a display: DISPLAY={display!r} does not open, no X server answers there ({hint})")
+    x11.XCloseDisplay(handle)
 
 
 def connect(gui: bool = False):

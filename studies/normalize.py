@@ -76,7 +76,7 @@ def build_parser() -> OneLineArgumentParser:
     b.add_argument("--acquisition", metavar="NAME", default=None, help=f"registered single-objective acquisition instead of the method's ({', '.join(available_acquisitions(multi_objective=False))}, or a plug-in's)")
     b.add_argument("--plugin", metavar="MODULE", action="append", default=[], help="import MODULE (a module name or a .py file) before the run, to register acquisitions (repeatable)")
     b.add_argument("--recommend", choices=RECOMMENDATIONS, default=None, help="returned pose: best observed reading, top of the final GP, where a GP per residual expects them to vanish, or the centre of the readings' friction circle (default: the method's)")
-    b.add_argument("--budget", type=budget_int, default=30, help="force readings the BO may take (default: 30)")
+    b.add_argument("--budget", type=budget_int, default=30, help="force readings the BO may take: more than the method's initial poses (3; 5 for best in 2-D), at most 1000 (default: 30)")
     b.add_argument("--stop-tol-deg", type=finite_float, default=None, help="also stop when the recommended pose moves less than this over 5 iterations")
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the run (initial design, BO, sensor noise; default: 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object (no progress bar)")

@@ -94,8 +94,10 @@ def settings_from_args(args) -> Settings:
     for name in args.acquisition:
         check_acquisition_options(name, {"ref_point": None, "objective": None, "constraints": None}, multi_objective=True)
     lo, hi = args.limits
-    if not (-45.0 <= lo < hi <= 45.0):
-        raise StudyConfigError(f"--limits {lo:g} {hi:g}: need -45 <= LO < HI <= 45 degrees")
+    try:  # the same check and words as studies.normalize's
+        SearchSpace(rotation=args.rotation, limits_deg=(lo, hi))
+    except RusoptError as exc:
+        raise StudyConfigError(f"--limits {lo:g} {hi:g}: {exc}") from None
     constraints = []
     for text in args.constraint:
         c = OutcomeConstraint.parse(text)

@@ -103,10 +103,15 @@ def test_flags_that_would_be_ignored_or_overflow_exit_2(argv, expected):
     assert expected in one_line_error(run_measure("--json", *argv))
 
 
-def test_gui_without_a_display_is_one_line_not_an_exit_from_pybullet(monkeypatch):
-    # PyBullet's GUI without X exits the process with nothing on stderr (or hangs).
-    monkeypatch.delenv("DISPLAY", raising=False)
+@pytest.mark.parametrize("display", [None, ":987"], ids=["unset", "no-server"])
+def test_gui_without_a_display_is_one_line_not_an_exit_from_pybullet(monkeypatch, display):
+    # PyBullet's GUI without X exits the process with code 1 and nothing on stderr (or hangs),
+    # also when DISPLAY names a display no X server answers on.
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    if display is None:
+        monkeypatch.delenv("DISPLAY", raising=False)
+    else:
+        monkeypatch.setenv("DISPLAY", display)
     assert "--gui needs a display" in one_line_error(run_measure("--json", "--gui"))
 
 

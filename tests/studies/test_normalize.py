@@ -212,11 +212,17 @@ def test_unreadable_mesh_exits_2_with_one_line(tmp_path, suffix, content, normal
     assert str(path) in message, message
 
 
-def test_gui_without_a_display_fails_before_the_progress_bar(monkeypatch, normalize):
-    # It was found at the first reading, after the bar had drawn (two lines on stderr).
-    monkeypatch.delenv("DISPLAY", raising=False)
+@pytest.mark.parametrize("display", [None, ":987"], ids=["unset", "no-server"])
+def test_gui_without_a_display_fails_before_the_progress_bar(monkeypatch, normalize, display):
+    # It was found at the first reading, after the bar had drawn (two lines on stderr); with a
+    # DISPLAY no X server answers, PyBullet's connect hung there, out of reach of SIGTERM.
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert "--gui needs a display" in one_line_error(normalize("--gui", "--budget", "5"))
+    if display is None:
+        monkeypatch.delenv("DISPLAY", raising=False)
+    else:
+        monkeypatch.setenv("DISPLAY", display)
+    message = one_line_error(normalize("--gui", "--budget", "5"))
+    assert "--gui needs a display" in message and (display is None or repr(display) in message), message
 
 
 def test_contact_point_off_the_mesh_exits_2_with_one_line(sphere_stl, normalize):
