@@ -45,6 +45,11 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def run_budget(args: argparse.Namespace) -> int:
+    """Readings per run: ``--budget``, else the protocol's for ``--check``."""
+    return args.budget or (BUDGET if args.check == "replica" else BUDGET_2D)
+
+
 def cells(args: argparse.Namespace) -> list[dict]:
     """The cells the flags select, each ``{"label", "run"}`` with ``run(seeds, on_run)``."""
     allowed = {"replica": SURFACES, "phantoms-2d": SURFACES_2D, "meshes-2d": SHAPES}[args.check]
@@ -53,12 +58,12 @@ def cells(args: argparse.Namespace) -> list[dict]:
     if bad:
         raise ValueError(f"--surfaces {' '.join(bad)}: not in --check {args.check}'s {', '.join(allowed)}")
     if args.check == "replica":
-        method, budget = args.method or "paper", args.budget or BUDGET
+        method, budget = args.method or "paper", run_budget(args)
         return [
             {"label": f"{method} {s} {r} {p}", "run": lambda seeds, on_run, s=s, r=r, p=p: cell_errors(method, s, r, p, seeds, on_run, budget)}
             for s in surfaces for r in args.rotations for p in args.probes
         ]
-    method, budget = args.method or "best", args.budget or BUDGET_2D
+    method, budget = args.method or "best", run_budget(args)
     if args.check == "phantoms-2d":
         return [
             {"label": f"{method} {s} both {p}", "run": lambda seeds, on_run, s=s, p=p: phantom_2d_errors(s, p, seeds, method, on_run, budget)}
@@ -84,8 +89,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append({"cell": cell["label"], "mean_deg": round(mean, 4), "meets_target": mean <= TARGET_DEG, "errors_deg": [round(e, 4) for e in errors]})
     wall_s = round(time.perf_counter() - start, 1)
     if args.json:
-        budget = args.budget or (BUDGET if args.check == "replica" else BUDGET_2D)
-        print(json.dumps({"check": args.check, "seeds": args.seeds, "budget": budget, "target_deg": TARGET_DEG, "cells": rows, "wall_s": wall_s}))
+        print(json.dumps({"check": args.check, "seeds": args.seeds, "budget": run_budget(args), "target_deg": TARGET_DEG, "cells": rows, "wall_s": wall_s}))
         return 0
     print(f"| cell | mean (deg) | per seed (deg) | <= {TARGET_DEG} |")
     print("|---|---|---|---|")

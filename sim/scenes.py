@@ -269,6 +269,11 @@ def check_patch_reach(radius_m: float, probe: ProbeGeometry) -> None:
         )
 
 
+#: The mesh files :meth:`MeshScene.from_file` names in its errors (trimesh reads them, and
+#: archives of them; its other formats, such as point clouds and 2-D drawings, hold no triangles).
+MESH_FILE_TYPES = ".obj, .stl, .ply, .off, .glb, .gltf (or a .zip / .tar.gz of one)"
+
+
 def beyond_mm(distance_m: float, limit_m: float = MAX_POINT_OFFSET_M) -> str:
     """``distance_m`` in millimetres with as many decimals as it takes to read above ``limit_m``
     (5.04 mm against a 5 mm limit is "5.04", not "5.0")."""
@@ -683,12 +688,11 @@ class MeshScene(_MeshSurface):
         if not os.path.isfile(path):
             raise SceneError(f"mesh file {path!r} does not exist")
         if not os.path.splitext(path)[1]:
-            raise SceneError(f"cannot read mesh file {path!r}: it has no extension (.obj, .stl, .ply, .off, .glb ...) to tell its format")
+            raise SceneError(f"cannot read mesh file {path!r}: it has no extension to tell its format; allowed: {MESH_FILE_TYPES}")
         formats = trimesh.available_formats()
         if not any(path.lower().endswith("." + f) for f in formats):
             raise SceneError(
-                f"cannot read mesh file {path!r}: trimesh does not read {os.path.splitext(path)[1]!r} files; "
-                "allowed: .obj, .stl, .ply, .off, .glb, .gltf (or a .zip / .tar.gz of one)"
+                f"cannot read mesh file {path!r}: trimesh does not read {os.path.splitext(path)[1]!r} files; allowed: {MESH_FILE_TYPES}"
             )
         try:
             loaded = trimesh.load(path, force="mesh", process=False)

@@ -30,9 +30,7 @@ from argparse import Namespace
 from rusopt_mobo import (
     PAPER_XI,
     RECOMMENDATIONS,
-    InvalidSearchSpaceError,
     RusoptError,
-    SearchSpace,
     available_acquisitions,
     check_acquisition_options,
     load_plugin,
@@ -57,6 +55,7 @@ from studies.methods import METHODS, get_method
 from studies.normalization import COLLISION_LEAN_WARN_DEG, FLOOR_TOLERANCE_DEG, run_normalization
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
+from studies.study_cli import search_space_from_flags
 
 PROG = "python -m studies.normalize"
 ROTATION_CHOICES = ("in-plane", "out-plane", "both")
@@ -117,10 +116,7 @@ def main(argv: list[str] | None = None) -> int:
         load_plugin(plugin)
     if args.acquisition is not None:
         check_acquisition_options(args.acquisition, {}, multi_objective=False)
-    try:
-        space = SearchSpace(rotation=args.rotation, limits_deg=tuple(args.limits))
-    except InvalidSearchSpaceError as exc:
-        raise InvalidSearchSpaceError(f"--limits {args.limits[0]:g} {args.limits[1]:g}: {exc}") from None
+    space = search_space_from_flags(args.rotation, args.limits)
     paper_params = _paper_params(args)
     if args.stop_tol_deg is not None and args.stop_tol_deg <= 0:
         raise RusoptError(f"--stop-tol-deg must be > 0, got {args.stop_tol_deg}")

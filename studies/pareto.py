@@ -37,7 +37,6 @@ import torch
 from rusopt_mobo import (
     OutcomeConstraint,
     RusoptError,
-    SearchSpace,
     check_acquisition_options,
     infer_ref_point,
     load_plugin,
@@ -56,7 +55,7 @@ from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, releasing_out_locks, run_key
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, search_space_from_flags
 
 PROG = "python -m studies.pareto"
 DEFAULT_OUT = os.path.join("results", "pareto")
@@ -93,11 +92,8 @@ def settings_from_args(args) -> Settings:
         raise StudyConfigError(f"--methods {' '.join(unknown)}: unknown; allowed: {', '.join(METHODS)} (add plug-ins with --acquisition)")
     for name in args.acquisition:
         check_acquisition_options(name, {"ref_point": None, "objective": None, "constraints": None}, multi_objective=True)
-    lo, hi = args.limits
-    try:  # the same check and words as studies.normalize's
-        SearchSpace(rotation=args.rotation, limits_deg=(lo, hi))
-    except RusoptError as exc:
-        raise StudyConfigError(f"--limits {lo:g} {hi:g}: {exc}") from None
+    space = search_space_from_flags(args.rotation, args.limits)
+    lo, hi = space.limits_deg
     constraints = []
     for text in args.constraint:
         c = OutcomeConstraint.parse(text)
@@ -111,7 +107,7 @@ def settings_from_args(args) -> Settings:
         # A plug-in that breaks its contract fails here, before any reading, not in every run of
         # its method (which would then drop out of the tables); it gets the runs' options and,
         # with --q 2 or more, pending points as the runs do.
-        bounds = SearchSpace(args.rotation, (lo, hi)).bounds_deg
+        bounds = space.bounds_deg
         modelled, trial = acquisition_inputs(
             OUTCOMES, OBJECTIVES, constraints, torch.full((len(OBJECTIVES),), -2.0, dtype=torch.double)
         )

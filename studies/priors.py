@@ -32,7 +32,6 @@ import sys
 from dataclasses import asdict
 
 from rusopt_mobo import (
-    InvalidSearchSpaceError,
     RusoptError,
     SearchSpace,
     load_demonstrations,
@@ -50,7 +49,7 @@ from studies.prior_run import check_plan, run_prior_config, scene_for
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, releasing_out_locks, run_key
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out, search_space_from_flags
 
 PROG = "python -m studies.priors"
 DEFAULT_OUT = os.path.join("results", "priors")
@@ -108,10 +107,7 @@ def build_parser() -> OneLineArgumentParser:
 
 def settings_from_args(args) -> Settings:
     """The study's :class:`Settings` from the parsed flags (validated)."""
-    try:
-        space = SearchSpace(args.rotation, tuple(args.limits))
-    except InvalidSearchSpaceError as exc:
-        raise InvalidSearchSpaceError(f"--limits {args.limits[0]:g} {args.limits[1]:g}: {exc}") from None
+    space = search_space_from_flags(args.rotation, args.limits)
     if args.uniform_weight >= 1.0:
         raise StudyConfigError(f"--uniform-weight must be < 1, got {args.uniform_weight:g}")
     demos = None

@@ -13,6 +13,7 @@ import json
 import os
 from typing import Any, Callable, Iterable, Sequence
 
+from rusopt_mobo import InvalidSearchSpaceError, SearchSpace
 from sim.cli import positive_int
 from sim.tissue import TissueContact
 from studies.errors import StoreError, StudyConfigError, StudyError
@@ -117,6 +118,19 @@ def check_run_seeds(seeds: Iterable[int]) -> None:
         raise StudyConfigError(
             f"--seed: the runs' seeds (SEED + run index) reach {top}, beyond 2**63 - 1, where studies.normalize --seed cannot replay a run; give a smaller --seed"
         )
+
+
+def search_space_from_flags(rotation: str, limits: Sequence[float]) -> SearchSpace:
+    """The :class:`~rusopt_mobo.SearchSpace` of ``--rotation`` and ``--limits LO HI``.
+
+    Raises:
+        InvalidSearchSpaceError: in one line naming the flag, in the search space's own words.
+    """
+    lo, hi = (float(v) for v in limits)
+    try:
+        return SearchSpace(rotation=rotation, limits_deg=(lo, hi))
+    except InvalidSearchSpaceError as exc:
+        raise InvalidSearchSpaceError(f"--limits {lo:g} {hi:g}: {exc}") from None
 
 
 def check_limits(limits: Sequence[float]) -> tuple[float, float]:
