@@ -13,7 +13,7 @@ import json
 import os
 from typing import Any, Callable, Iterable, Sequence
 
-from rusopt_mobo import InvalidSearchSpaceError, SearchSpace
+from rusopt_mobo import ROTATIONS, InvalidSearchSpaceError, SearchSpace
 from sim.cli import positive_int
 from sim.tissue import TissueContact
 from studies.errors import StoreError, StudyConfigError, StudyError
@@ -134,17 +134,16 @@ def search_space_from_flags(rotation: str, limits: Sequence[float]) -> SearchSpa
 
 
 def check_limits(limits: Sequence[float]) -> tuple[float, float]:
-    """``--limits LO HI`` as ``(lo, hi)``, refused unless ``LO < HI`` within [-45, 45] deg.
+    """``--limits LO HI`` as ``(lo, hi)``, checked by the search space's own rule.
+
+    For a grid study, which searches several rotations with one ``--limits``: the limits' rule
+    (finite, ``LO < HI``, within [-45, 45] deg) is the same for every rotation, so the refusal
+    reads as :func:`search_space_from_flags`'s in ``normalize``, ``pareto`` and ``priors``.
 
     Raises:
-        StudyConfigError: in one line, with the limits given.
+        InvalidSearchSpaceError: in one line naming the flag, with the limits given.
     """
-    lo, hi = (float(v) for v in limits)
-    if not lo < hi:
-        raise StudyConfigError(f"--limits LO HI needs LO < HI, got {lo:g} {hi:g}")
-    if lo < -45.0 or hi > 45.0:
-        raise StudyConfigError(f"--limits must lie within [-45, 45] deg, got {lo:g} {hi:g}")
-    return lo, hi
+    return search_space_from_flags(ROTATIONS[0], limits).limits_deg
 
 
 def fill_grid_defaults(args: argparse.Namespace, quick: dict[str, Any], full: dict[str, Any]) -> None:

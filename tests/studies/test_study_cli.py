@@ -49,6 +49,28 @@ def test_a_study_whose_second_run_would_pass_2_to_the_63_exits_2_before_running(
     assert not (tmp_path / "out").exists()  # refused before anything is written
 
 
+@pytest.mark.parametrize("study", ["normalize", "pareto", "priors", "noise_sweep", "unsearched_tilt"])
+@pytest.mark.parametrize(
+    "limits, said",
+    [
+        (["5", "5"], "--limits 5 5: limits_deg must satisfy lo < hi; got (5.0, 5.0)"),
+        (["-50", "10"], "--limits -50 10: limits_deg (-50.0, 10.0) outside the allowed [-45.0, 45.0] degrees"),
+    ],
+)
+def test_every_study_refuses_bad_limits_in_the_search_spaces_words(study, limits, said, tmp_path, capsys):
+    # One rule, one wording: a grid study searching several rotations checks --limits as the
+    # 1-D and 2-D studies do (study_cli.check_limits goes through search_space_from_flags).
+    module = importlib.import_module(f"studies.{study}")
+    entry = getattr(module, "cli", None) or getattr(module, "run")
+    out = [] if study == "normalize" else ["--out", str(tmp_path / "out")]
+    with pytest.raises(SystemExit) as info:
+        entry(["--limits", *limits, *out])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err.count("\n") == 1
+    assert err.endswith(f"error: {said}\n"), err
+    assert not (tmp_path / "out").exists()
+
+
 # --out: read-only files and a second process on the same directory (session 28)
 # ---------------------------------------------------------------------------------------------
 
