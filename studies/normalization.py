@@ -207,8 +207,9 @@ def run_normalization(
         "evaluations": len(result.history),
         "failed_evaluations": result.n_failed,
         "best_angles_deg": {"in_plane": round(angles["in_plane"], 6), "out_plane": round(angles["out_plane"], 6)},
-        "true_normal": np.round(true_n, 8).tolist(),
-        "estimated_normal": np.round(est_n, 8).tolist(),
+        # + 0.0 turns the -0.0 a rounded-away component would print as into 0.0.
+        "true_normal": (np.round(true_n, 8) + 0.0).tolist(),
+        "estimated_normal": (np.round(est_n, 8) + 0.0).tolist(),
         "forces_at_best_n": None if forces is None else [round(float(v), 6) for v in forces],
         "torques_at_best_nm": None if torques is None else [round(float(v), 6) for v in torques],
         **_run_config(scene, probe, space, method, seed),

@@ -301,6 +301,9 @@ def test_json_normals_are_unit_vectors(seeded_runs, key):
     assert isinstance(v, list) and len(v) == 3
     assert all(math.isfinite(c) for c in v)
     assert np.linalg.norm(v) == pytest.approx(1.0, abs=1e-6)
+    # The default 1-D search leaves one component 0; it prints as 0.0, not -0.0.
+    zeros = [c for c in v if c == 0.0]
+    assert zeros and all(math.copysign(1.0, c) > 0.0 for c in zeros), v
 
 
 def test_json_angular_error_is_the_angle_between_the_normals(seeded_runs):
