@@ -75,6 +75,16 @@ def angle_between_deg(u: np.ndarray, v: np.ndarray) -> float:
     return math.degrees(math.atan2(float(np.linalg.norm(np.cross(u, v))), float(np.dot(u, v))))
 
 
+def at_angles(in_plane_deg: float, out_plane_deg: float) -> str:
+    """``"at angles (a, b) deg"``: a pose in an error message, to 1e-4 deg.
+
+    A proposed pose has sixteen digits (``3.4155346502460553``) that no reader needs; the run's
+    history holds the exact angles.
+    """
+    a, b = (round(float(v), 4) + 0.0 for v in (in_plane_deg, out_plane_deg))  # + 0.0: no -0.0
+    return f"at angles ({a}, {b}) deg"
+
+
 def quaternion_xyzw(rotation: np.ndarray) -> tuple[float, float, float, float]:
     """PyBullet quaternion ``(x, y, z, w)`` of a ``3 x 3`` rotation matrix."""
     q = Rotation.from_matrix(rotation).as_quat()  # scipy's order is (x, y, z, w), as PyBullet's

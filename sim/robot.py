@@ -57,7 +57,7 @@ from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.clearance import LinkSamples
 from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
 from sim.footprint import PosedCollision
-from sim.frames import angle_between_deg, probe_rotation, quaternion_xyzw
+from sim.frames import angle_between_deg, at_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, mean_contact_wrench, mean_ft_wrench, travel_error
@@ -359,7 +359,7 @@ class ArmSimulator(ClientOwner):
         """
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id
-        where = f"at angles ({in_plane_deg}, {out_plane_deg}) deg"
+        where = at_angles(in_plane_deg, out_plane_deg)
         r = probe_rotation(in_plane_deg, out_plane_deg, self.scene.nominal)
         axis = r[:, 2]
         line0 = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + cfg.standoff_m)  # sensor at s = 0

@@ -26,7 +26,7 @@ from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedfo
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
 from sim.footprint import PosedCollision
-from sim.frames import probe_rotation, quaternion_xyzw
+from sim.frames import at_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, ft_sensor_wrench, mean_contact_wrench, mean_ft_wrench, travel_error
@@ -106,6 +106,7 @@ class ProbeSimulator(ClientOwner):
         """
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id
+        where = at_angles(in_plane_deg, out_plane_deg)
         r = probe_rotation(in_plane_deg, out_plane_deg, self.scene.nominal)
         axis = r[:, 2]
         base = self.scene.contact_point_m - axis * (self.probe.sensor_offset_m + cfg.standoff_m)
@@ -145,9 +146,9 @@ class ProbeSimulator(ClientOwner):
             # One state query a step: the carriage, the axial joint and the sensor.
             x_state, y_state, (qpos, v, *_), (_, _, reaction, motor) = joint_states(rig, joints)
             if not math.isfinite(qpos):
-                raise NonFiniteReadingError(f"the engine returned a non-finite probe state at angles ({in_plane_deg}, {out_plane_deg}) deg")
+                raise NonFiniteReadingError(f"the engine returned a non-finite probe state {where}")
             if qpos > cfg.max_travel_m:
-                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR), cfg, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
+                raise travel_error(c.getContactPoints(bodyA=rig, linkIndexA=_SENSOR), cfg, where)
             # Keep the raw sensor state of the last w steps; the wrenches are computed once, at the end.
             k = steps % w
             qs[k] = qpos
@@ -177,18 +178,18 @@ class ProbeSimulator(ClientOwner):
         contact = mean_contact_wrench(raw_contacts, sensor_pos, r)
         penetration = max((-p[8] for p in raw_contacts[steps % w]), default=0.0)
         if not (true.is_finite() and contact.is_finite()):
-            raise NonFiniteReadingError(f"non-finite wrench at angles ({in_plane_deg}, {out_plane_deg}) deg")
+            raise NonFiniteReadingError(f"non-finite wrench {where}")
         if n_points == 0:
-            raise ContactLostError(f"the probe lost contact with the surface at angles ({in_plane_deg}, {out_plane_deg}) deg")
+            raise ContactLostError(f"the probe lost contact with the surface {where}")
         if penetration > cfg.max_penetration_m:
             raise PenetrationError(
-                f"the probe went {penetration * 1e3:.1f} mm into the surface at angles ({in_plane_deg}, {out_plane_deg}) deg; "
+                f"the probe went {penetration * 1e3:.1f} mm into the surface {where}; "
                 f"allowed: {cfg.max_penetration_m * 1e3:.0f} mm"
             )
         if not settled:
-            raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps at angles ({in_plane_deg}, {out_plane_deg}) deg")
+            raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps {where}")
         # A bad contact the flush did not clear (sim.contact_normals): not a measurement.
-        check_contact_normals(worst_deg, f"at angles ({in_plane_deg}, {out_plane_deg}) deg")
+        check_contact_normals(worst_deg, where)
         noisy = self.noise.apply(true, self._rng)
         return Reading(
             force_n=noisy.force_n,

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from sim.frames import angle_between_deg, angles_for_axis, probe_axis, probe_rotation
+from sim.frames import angle_between_deg, angles_for_axis, at_angles, probe_axis, probe_rotation
 
 
 def test_nominal_probe_points_down():
@@ -28,3 +28,9 @@ def test_in_plane_turns_about_probe_y_and_out_plane_about_probe_x():
 @pytest.mark.parametrize("angles", [(3.0, 4.0), (-20.0, 11.0), (0.0, -30.0)])
 def test_angles_round_trip(angles):
     np.testing.assert_allclose(angles_for_axis(probe_axis(*angles)), angles, atol=1e-9)
+
+
+def test_a_pose_in_a_message_has_four_decimals_and_no_negative_zero():
+    assert at_angles(3.4155346502460553, -0.0) == "at angles (3.4155, 0.0) deg"
+    assert at_angles(-0.5, 1e-9) == "at angles (-0.5, 0.0) deg"
+    assert at_angles(-12.00004, 15) == "at angles (-12.0, 15.0) deg"
