@@ -77,7 +77,7 @@ def test_a_reading_with_a_link_inside_the_body_is_refused(h1):
     # At the arm's own offset (given, so not moved) its shoulder is in the patient's left hand.
     sim = ArmSimulator(scene, get_probe("linear"), arm, base_offset_m=arm.base_offset_m)
     try:
-        with pytest.raises(ArmCollisionError, match=r"link panda_link\d would be [\d.]+ mm inside the body at angles \(0, 0\) deg") as info:
+        with pytest.raises(ArmCollisionError, match=r"link panda_link\d would be [\d.]+ mm inside the body at angles \(0\.0, 0\.0\) deg") as info:
             sim.measure(0, 0)
         assert isinstance(info.value, ReachabilityError)  # a failed reading the loops skip
     finally:
