@@ -22,7 +22,7 @@ from sim.ground_truth import GROUND_TRUTHS
 from sim.probes import PROBES, ProbeGeometry, get_probe
 from sim.scenes import MESH_COLLISIONS, PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom, check_patch_reach
 from sim.sensing import NoiseModel
-from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIFFNESS_N_PER_M, TissueContact
+from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIFFNESS_N_PER_M, TissueContact, check_contact_rigidity
 
 EXIT_BAD_INPUT = 2
 
@@ -173,8 +173,8 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     c = parser.add_argument_group("contact, control and sensor")
     c.add_argument("--force", type=positive_float, default=ControlConfig.force_n, help="desired axial force f_d, N (default: %(default)s)")
     c.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help="probe-skin friction coefficient (default: %(default)s, skin with gel)")
-    c.add_argument("--stiffness", type=positive_float, default=DEFAULT_STIFFNESS_N_PER_M, help="tissue contact stiffness, N/m (default: %(default)s)")
-    c.add_argument("--damping", type=nonnegative_float, default=DEFAULT_DAMPING_N_S_PER_M, help="tissue contact damping, N s/m (default: %(default)s)")
+    c.add_argument("--stiffness", type=positive_float, default=DEFAULT_STIFFNESS_N_PER_M, help="tissue contact stiffness, N/m; time step (1/240 s) x stiffness + damping must not exceed 400 N s/m (default: %(default)s)")
+    c.add_argument("--damping", type=nonnegative_float, default=DEFAULT_DAMPING_N_S_PER_M, help="tissue contact damping, N s/m; see --stiffness (default: %(default)s)")
     c.add_argument("--noise-n", type=nonnegative_float, default=NoiseModel.force_sd_n, help="sensor force noise SD per axis, N (default: %(default)s)")
     c.add_argument(
         "--bias-n", nargs=3, type=finite_float, default=(0.0, 0.0, 0.0), metavar=("BX", "BY", "BZ"), help="constant sensor force bias, N (default: 0 0 0)"
@@ -270,6 +270,7 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         ConfigError: ``--gui`` without a display (:func:`sim.engine.check_display`).
     """
     tissue = TissueContact(friction=args.friction, stiffness_n_per_m=args.stiffness, damping_n_s_per_m=args.damping)
+    check_contact_rigidity(tissue, control_from_args(args).timestep_s)  # the simulators check it too, after the bar starts
     _check_render_dir(args)
     # Before the scene and the progress bar, not at the first reading.
     check_display(getattr(args, "gui", False))

@@ -62,6 +62,7 @@ from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, mean_contact_wrench, mean_ft_wrench, travel_error
 from sim.simulator import APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG, X_CARRIAGE_MASS_KG
+from sim.tissue import check_contact_rigidity
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
 #: Reachability tolerances of the flange pose.
@@ -273,6 +274,7 @@ class ArmSimulator(ClientOwner):
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
         check_lateral_loop(self.control, WRIST_STAGE_MASS_KG + probe.mass_kg)  # before connecting
+        check_contact_rigidity(scene.tissue, self.control.timestep_s)
         scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)

@@ -30,6 +30,7 @@ from sim.frames import at_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, ft_sensor_wrench, mean_contact_wrench, mean_ft_wrench, travel_error
+from sim.tissue import check_contact_rigidity
 
 WRIST_MASS_KG = 0.3
 CARRIAGE_MASS_KG = 0.3  # the tangential position loop's moving mass (besides the wrist and probe)
@@ -69,6 +70,7 @@ class ProbeSimulator(ClientOwner):
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
         self._check_lateral_loop()  # before connecting: a refused loop builds no scene
+        check_contact_rigidity(scene.tissue, self.control.timestep_s)
         scene.check_probe(probe)
         with self._connected(gui, self.control.timestep_s) as c:
             self.surface_ids = scene.build(c)

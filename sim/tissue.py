@@ -21,6 +21,16 @@ depends on how the probe bears (``python -m sim.measure --noise-n 0 --json``, ``
 0.63 mm with the linear face flat (4 points), 1.26 mm on 2 points (an edge of the tilted face, or
 the convex tip upright), about 2.5 mm on 1 point (the convex tip tilted out of plane): millimetres, the indentation of a light scanning touch. The damping,
 40 N s/m, keeps the contact well damped for the probe's mass.
+
+How rigid a contact may be: Bullet turns the spring and damper into the constraint's softness,
+``1 / (h k + c)`` with ``h`` the time step, and a face resting on several points is statically
+indeterminate once that softness vanishes, so the solver shares the load unevenly. The centre of
+pressure of the linear face pressed flat on the planar phantom (``|torque| / f_z``, 5 N,
+``python -m sim.measure --noise-n 0 --json --stiffness K --damping C``) follows ``h k + c``:
+0.01 mm at the default 48 N s/m, 0.10 mm at 108, 0.35 at 208, 0.69 at 308, 0.99 at 408, then
+16 mm at 4207 (``k = 1e6``) and 4008 (``c = 4000``), near the end of the 40 mm face, while
+``|f_x| / f_z`` under a 10 deg tilt stays ``tan(theta)`` within 0.3 %. :func:`check_contact_rigidity` refuses ``h k + c`` above
+:data:`MAX_CONTACT_RIGIDITY_N_S_PER_M`: at the 1/240 s step, 86 400 N/m at the default damping.
 """
 
 from __future__ import annotations
@@ -33,6 +43,9 @@ from sim.errors import ConfigError
 DEFAULT_FRICTION = 0.05
 DEFAULT_STIFFNESS_N_PER_M = 2000.0
 DEFAULT_DAMPING_N_S_PER_M = 40.0
+#: Largest ``time step x stiffness + damping`` a contact may have, N s/m: where the flat face's
+#: centre of pressure drifts 1 mm off centre (module docstring).
+MAX_CONTACT_RIGIDITY_N_S_PER_M = 400.0
 
 
 @dataclass(frozen=True)
@@ -61,3 +74,30 @@ class TissueContact:
             raise ConfigError(f"contact stiffness must be > 0 N/m, got {self.stiffness_n_per_m}")
         if self.damping_n_s_per_m < 0:
             raise ConfigError(f"contact damping must be >= 0 N s/m, got {self.damping_n_s_per_m}")
+
+
+def check_contact_rigidity(tissue: TissueContact, timestep_s: float) -> None:
+    """Refuse a contact too rigid for Bullet to share a face's load (module docstring).
+
+    Args:
+        tissue: the surface's contact properties.
+        timestep_s: the physics time step the contact is stepped at, seconds.
+
+    Raises:
+        ConfigError: ``timestep_s * stiffness + damping`` exceeds
+            :data:`MAX_CONTACT_RIGIDITY_N_S_PER_M`, in one line naming both and the largest
+            stiffness allowed at that damping.
+    """
+    rigidity = timestep_s * tissue.stiffness_n_per_m + tissue.damping_n_s_per_m
+    if rigidity > MAX_CONTACT_RIGIDITY_N_S_PER_M:
+        room = (MAX_CONTACT_RIGIDITY_N_S_PER_M - tissue.damping_n_s_per_m) / timestep_s
+        allowed = (
+            f"stiffness <= {room:.0f} N/m at damping {tissue.damping_n_s_per_m:g} N s/m"
+            if room > 0
+            else f"damping below {MAX_CONTACT_RIGIDITY_N_S_PER_M:g} N s/m"
+        )
+        raise ConfigError(
+            f"contact stiffness {tissue.stiffness_n_per_m:g} N/m with damping {tissue.damping_n_s_per_m:g} N s/m is too rigid "
+            f"for the engine to share the probe face's load: time step x stiffness + damping is {rigidity:.0f} N s/m, "
+            f"allowed up to {MAX_CONTACT_RIGIDITY_N_S_PER_M:g} ({allowed})"
+        )

@@ -97,6 +97,8 @@ def test_bad_angles_exit_2_with_one_line(angles, expected):
         (["--seed", str(2**63)], "must be < 2**63"),
         (["--noise-n", "100"], "--noise-n 100: the sensor noise SD must be below the desired force (--force 5 N)"),
         (["--bias-n", "0", "0", "-10"], "--bias-n 0 0 -10: the bias (10 N) must be smaller than the desired force"),
+        (["--stiffness", "1e6"], "contact stiffness 1e+06 N/m with damping 40 N s/m is too rigid"),
+        (["--damping", "4000"], "allowed up to 400 (damping below 400 N s/m)"),
     ],
 )
 def test_flags_that_would_be_ignored_or_overflow_exit_2(argv, expected):
