@@ -110,7 +110,7 @@ def budget_int(text: str) -> int:
     """argparse type: a budget of readings, an integer in [1, :data:`MAX_BUDGET`]."""
     value = _int_at_least(text, 1)
     if value > MAX_BUDGET:
-        raise argparse.ArgumentTypeError(f"{text!r} is more than {MAX_BUDGET} readings (the GP is refitted at every reading); allowed: 1 to {MAX_BUDGET}")
+        raise argparse.ArgumentTypeError(f"{text!r} is more than {MAX_BUDGET} readings (the GP is refitted at every reading); allowed: 1 to {MAX_BUDGET}, and more than the method's initial poses")
     return value
 
 

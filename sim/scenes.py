@@ -685,8 +685,11 @@ class MeshScene(_MeshSurface):
         """Load a mesh file (any format trimesh reads) and place the contact point on it."""
         if os.path.isdir(path):
             raise SceneError(f"mesh file {path!r} is a directory; give a mesh file (any format trimesh reads)")
-        if not os.path.isfile(path):
+        if not os.path.exists(path):
             raise SceneError(f"mesh file {path!r} does not exist")
+        if not os.path.isfile(path):
+            # /dev/null, a FIFO or a socket: reading one would hang or read nothing.
+            raise SceneError(f"mesh file {path!r} is not a regular file; give a mesh file (any format trimesh reads)")
         if not os.path.splitext(path)[1]:
             raise SceneError(f"cannot read mesh file {path!r}: it has no extension to tell its format; allowed: {MESH_FILE_TYPES}")
         formats = trimesh.available_formats()

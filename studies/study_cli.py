@@ -130,7 +130,8 @@ def search_space_from_flags(rotation: str, limits: Sequence[float]) -> SearchSpa
     try:
         return SearchSpace(rotation=rotation, limits_deg=(lo, hi))
     except InvalidSearchSpaceError as exc:
-        raise InvalidSearchSpaceError(f"--limits {lo:g} {hi:g}: {exc}") from None
+        # 15 digits: --limits -45 45.0000001 must not echo as the valid "-45 45".
+        raise InvalidSearchSpaceError(f"--limits {lo:.15g} {hi:.15g}: {exc}") from None
 
 
 def check_limits(limits: Sequence[float]) -> tuple[float, float]:

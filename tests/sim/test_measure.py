@@ -137,8 +137,10 @@ def _write_ply(path: Path, faces: str) -> Path:
          "its one triangle is degenerate"),
         (lambda d: d, "is a directory; give a mesh file"),
         (lambda d: (d / "noext").write_text("v 0 0 0\n") and d / "noext", "it has no extension"),
+        (lambda d: os.mkfifo(d / "pipe.ply") or d / "pipe.ply", "pipe.ply' is not a regular file"),
+        (lambda d: "/dev/null", "'/dev/null' is not a regular file"),
     ],
-    ids=["face-index-out-of-range", "only-degenerate", "directory", "no-extension"],
+    ids=["face-index-out-of-range", "only-degenerate", "directory", "no-extension", "fifo", "dev-null"],
 )
 def test_unusable_mesh_files_are_one_line(tmp_path, make, expected):
     # Before: a traceback (ply), numpy warnings ahead of the error line (degenerate), "does not exist".

@@ -103,6 +103,8 @@ BAD_INPUT = {
     "limits-minus-inf": (["--limits", "-inf", "10", "--budget", "3"], ["--limits", "-inf", "finite"]),
     "limits-minus-overflow": (["--limits", "-1e400", "10", "--budget", "3"], ["--limits", "-1e400", "finite"]),
     "limits-minus-exponent": (["--limits", "-1e2", "10", "--budget", "3"], ["limits", "-100", "45"]),
+    # Echoed as given: rounded to "-45 45", the refusal would name valid limits.
+    "limits-just-beyond-45": (["--limits", "-45", "45.0000001", "--budget", "3"], ["--limits -45 45.0000001: "]),
     "tilt-minus-nan": (["--surface", "tilted", "--tilt-deg", "-nan", "0", "--budget", "3"], ["--tilt-deg", "-nan"]),
     "force-nan": (["--force", "nan", "--budget", "3"], ["--force", "nan"]),
     "force-inf": (["--force", "inf", "--budget", "3"], ["--force", "inf"]),
@@ -127,7 +129,7 @@ BAD_INPUT = {
     "budget-zero": (["--budget", "0"], ["--budget", "0"]),
     "budget-negative": (["--budget", "-3"], ["--budget", "-3"]),
     # An exact GP refitted at every reading: a million readings is a typo, not a run.
-    "budget-beyond-the-cap": (["--budget", "1001"], ["--budget: '1001' is more than 1000 readings", "allowed: 1 to 1000"]),
+    "budget-beyond-the-cap": (["--budget", "1001"], ["--budget: '1001' is more than 1000 readings", "allowed: 1 to 1000, and more than the method's initial poses"]),
     "force-zero": (["--force", "0", "--budget", "3"], ["--force", "0"]),
     "force-negative": (["--force", "-2", "--budget", "3"], ["--force", "-2"]),
     "mesh-surface-without-mesh": (["--surface", "mesh", "--budget", "3"], ["--mesh"]),
