@@ -55,12 +55,12 @@ from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, c
 from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedforward
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.clearance import LinkSamples
-from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, PenetrationError, ReachabilityError, RobotError, SettleError
+from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, ReachabilityError, RobotError, SettleError
 from sim.footprint import PosedCollision
 from sim.frames import angle_between_deg, at_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
-from sim.sensing import NoiseModel, Reading, mean_contact_wrench, mean_ft_wrench, travel_error
+from sim.sensing import NoiseModel, Reading, mean_contact_wrench, mean_ft_wrench, penetration_error, travel_error
 from sim.simulator import APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG, X_CARRIAGE_MASS_KG
 from sim.tissue import check_contact_rigidity
 
@@ -426,7 +426,7 @@ class ArmSimulator(ClientOwner):
         if len(last) == 0:
             raise ContactLostError(f"the probe lost contact with the surface {where}")
         if penetration > cfg.max_penetration_m:
-            raise PenetrationError(f"the probe went {penetration * 1e3:.1f} mm into the surface {where}; allowed: {cfg.max_penetration_m * 1e3:.0f} mm")
+            raise penetration_error(penetration, cfg, where)
         if not settled:
             raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps {where}")
         # A bad contact the flush did not clear (sim.contact_normals): not a measurement.

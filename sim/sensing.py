@@ -231,9 +231,20 @@ def travel_error(pts, control: ControlConfig, where: str) -> MeasurementError:
     if depth > control.max_penetration_m:
         return PenetrationError(
             f"the probe went {depth * 1e3:.0f} mm into the surface within {travel} without reaching the desired force "
-            f"{where}; allowed: {control.max_penetration_m * 1e3:.0f} mm (the surface is too soft for that force)"
+            f"{where}; allowed: {control.max_penetration_m * 1e3:.0f} mm ({TOO_SOFT})"
         )
     return SettleError(f"the probe used {travel} in contact without reaching the desired force {where}: it slides along the surface at this pose")
+
+
+#: Why a probe sinks past ``max_penetration_m``, and what to change.
+TOO_SOFT = "the surface is too soft for that force: give a stiffer contact or a smaller desired force"
+
+
+def penetration_error(depth_m: float, control: ControlConfig, where: str) -> PenetrationError:
+    """The error of a settled probe ``depth_m`` into the surface, beyond ``max_penetration_m``."""
+    return PenetrationError(
+        f"the probe went {depth_m * 1e3:.1f} mm into the surface {where}; allowed: {control.max_penetration_m * 1e3:.0f} mm ({TOO_SOFT})"
+    )
 
 
 @dataclass(frozen=True)

@@ -24,12 +24,12 @@ from sim import contact_normals
 from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
 from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedforward
 from sim.engine import GRAVITY, ClientOwner, pybullet
-from sim.errors import ContactLostError, NonFiniteReadingError, PenetrationError, SettleError
+from sim.errors import ContactLostError, NonFiniteReadingError, SettleError
 from sim.footprint import PosedCollision
 from sim.frames import at_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
-from sim.sensing import NoiseModel, Reading, Wrench, ft_sensor_wrench, mean_contact_wrench, mean_ft_wrench, travel_error
+from sim.sensing import NoiseModel, Reading, Wrench, ft_sensor_wrench, mean_contact_wrench, mean_ft_wrench, penetration_error, travel_error
 from sim.tissue import check_contact_rigidity
 
 WRIST_MASS_KG = 0.3
@@ -184,10 +184,7 @@ class ProbeSimulator(ClientOwner):
         if n_points == 0:
             raise ContactLostError(f"the probe lost contact with the surface {where}")
         if penetration > cfg.max_penetration_m:
-            raise PenetrationError(
-                f"the probe went {penetration * 1e3:.1f} mm into the surface {where}; "
-                f"allowed: {cfg.max_penetration_m * 1e3:.0f} mm"
-            )
+            raise penetration_error(penetration, cfg, where)
         if not settled:
             raise SettleError(f"the force controller did not settle in {cfg.max_steps} steps {where}")
         # A bad contact the flush did not clear (sim.contact_normals): not a measurement.

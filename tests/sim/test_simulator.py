@@ -74,3 +74,10 @@ def test_force_control_tracks_other_forces():
     for fd in (2.0, 8.0):
         with ProbeSimulator(PlanarPhantom(), get_probe("convex"), control=ControlConfig(force_n=fd), noise=NOISELESS) as sim:
             assert sim.measure(3.0, -2.0).true_force_n[2] == pytest.approx(fd, rel=0.01)
+
+
+def test_a_probe_settled_past_the_penetration_limit_says_what_to_change():
+    # 50 N on the free convex tip at 2000 N/m: 24.9 mm, beyond the 20 mm allowed.
+    with ProbeSimulator(PlanarPhantom(), get_probe("convex"), control=ControlConfig(force_n=50.0), noise=NOISELESS) as sim:
+        with pytest.raises(PenetrationError, match=r"mm into the surface at angles \(0\.0, 0\.0\) deg; allowed: 20 mm \(the surface is too soft"):
+            sim.measure(0.0, 0.0)
