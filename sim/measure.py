@@ -35,8 +35,8 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument(
         "--rotation",
         choices=("in-plane", "out-plane", "both"),
-        default="both",
-        help="the search the body's nominal frame is set up for (--nominal auto or aligned): a 1-D one turns the unsearched axis to the normal (default: both, the vertical frame)",
+        default=None,
+        help="with --surface body: the search the body's nominal frame is set up for (--nominal auto or aligned): a 1-D one turns the unsearched axis to the normal (default: both, the vertical frame)",
     )
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the sensor noise (default: 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -48,8 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     for a in args.angles_deg:
         if abs(a) > 45.0:
             raise SimError(f"--angles-deg must be within [-45, 45] deg, got {list(args.angles_deg)}")
-    if args.rotation != "both" and args.surface != "body":
+    if args.rotation is not None and args.surface != "body":
         raise SimError(f"--rotation applies to --surface body (it sets up the body's nominal frame), not --surface {args.surface}")
+    args.rotation = args.rotation or "both"
     scene = scene_from_args(args)
     with simulator_from_args(args, scene, seed=args.seed) as sim:
         reading = sim.measure(*args.angles_deg)

@@ -117,10 +117,12 @@ def test_gui_without_a_display_is_one_line_not_an_exit_from_pybullet(monkeypatch
     assert "--gui needs a display" in one_line_error(run_measure("--json", "--gui"))
 
 
-def test_rotation_off_a_body_exits_2_with_one_line():
-    # --rotation only sets up a body's nominal frame; on a phantom it would be silently ignored.
-    message = one_line_error(run_measure("--json", "--surface", "planar", "--rotation", "in-plane"))
-    assert "--rotation applies to --surface body" in message and "planar" in message
+@pytest.mark.parametrize("surface, rotation", [("planar", "in-plane"), ("tilted", "both")])
+def test_rotation_off_a_body_exits_2_with_one_line(surface, rotation):
+    # --rotation only sets up a body's nominal frame; on a phantom it would be silently ignored,
+    # its default (both) as much as a 1-D one.
+    message = one_line_error(run_measure("--json", "--surface", surface, "--rotation", rotation))
+    assert "--rotation applies to --surface body" in message and surface in message
 
 
 def _write_ply(path: Path, faces: str) -> Path:
