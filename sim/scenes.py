@@ -22,6 +22,7 @@ from sim.errors import MeasurementError, SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
 from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, ray_hits, topmost_hit, vertical_footprint_normal
 from sim.rays import ray_intersector
+from sim.regions import MAX_SKIN_TILT_DEG
 from sim.tissue import TissueContact
 
 if TYPE_CHECKING:
@@ -668,6 +669,14 @@ class MeshScene(_MeshSurface):
                 f"contact point {p.round(4).tolist()} m lies {above * 1e3:.1f} mm under another surface of {self.source!r}; "
                 "the probe comes down from +z: give a point on the mesh's upper (skin) side"
             )
+        # As for a body's regions: skin steeper than this faces sideways, and a face coming down
+        # from +z would reach past the mesh's outline (a sphere's side read as "over the edge").
+        tilt = math.degrees(math.acos(min(1.0, abs(float(normal[2])))))
+        if tilt > MAX_SKIN_TILT_DEG:
+            raise SceneError(
+                f"contact point {p.round(4).tolist()} m: the surface of {self.source!r} there is {tilt:.1f} deg from horizontal; "
+                f"allowed: up to {MAX_SKIN_TILT_DEG:.0f} (the probe comes down from +z: give a point where the skin faces up more)"
+            )
         self._contact = hit
         self._normal = normal
         self._footprint_normal = vertical_footprint_normal(self.mesh, hit, intersector=self.ray_engine)
@@ -771,8 +780,8 @@ class MeshScene(_MeshSurface):
         if missed:
             raise SceneError(
                 f"contact point {np.round(self._contact, 4).tolist()} m: the {probe.name} probe's face would hang over the edge of "
-                f"{self.source!r} ({missed} of its {len(samples)} face points have no surface under them); "
-                "give a point farther inside the mesh"
+                f"{self.source!r} ({missed} of its {len(samples)} face points have no surface under them, seen from +z); "
+                "give a point farther inside the mesh's outline"
             )
 
     def describe(self) -> dict:

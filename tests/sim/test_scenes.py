@@ -52,6 +52,22 @@ def test_mesh_scene_normal_on_a_sphere():
     assert angle_between_deg(scene.true_normal(), analytic) < facet_deg
 
 
+@pytest.mark.parametrize("slope_deg, refused", [(58.0, False), (62.0, True), (89.0, True)])
+def test_a_mesh_point_steeper_than_the_body_regions_allow_is_refused(slope_deg, refused):
+    # Skin more than 60 deg from horizontal faces sideways: a face coming down from +z would reach
+    # past the sphere's outline, which the edge check called "the edge" of a closed sphere.
+    r = 0.15
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=r)
+    a = math.radians(slope_deg)
+    point = (r * math.sin(a), 0.0, r * math.cos(a))
+    if not refused:
+        tilt = angle_between_deg(MeshScene(mesh=sphere, point_m=point).true_normal(), [0.0, 0.0, 1.0])
+        assert tilt == pytest.approx(slope_deg, abs=1.0)
+        return
+    with pytest.raises(SceneError, match=r"there is \d+\.\d deg from horizontal; allowed: up to 60 \(the probe comes down from \+z"):
+        MeshScene(mesh=sphere, point_m=point)
+
+
 def _polygonal_cylinder(radius: float, sections: int) -> trimesh.Trimesh:
     """A cylinder of ``sections`` flat facets, its axis along y, its top at z = radius."""
     cyl = trimesh.creation.cylinder(radius=radius, height=0.4, sections=sections)
