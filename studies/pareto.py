@@ -71,7 +71,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--budget", type=budget_int, default=None, help=f"evaluations per run, each a force reading and an image (default: {Settings.budget}; 12 with --quick)")
     p.add_argument("--q", type=positive_int, default=1, help="candidates per BO iteration (default: 1)")
     p.add_argument("--rotation", choices=("out-plane", "in-plane", "both"), default=Settings.rotation, help=f"searched angle(s) (default: {Settings.rotation})")
-    p.add_argument("--limits", nargs=2, type=finite_float, default=Settings.limits_deg, metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
+    p.add_argument("--limits", nargs=2, type=finite_float, default=Settings.limits_deg, metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
     p.add_argument("--noise-n", type=nonnegative_float, default=Settings.noise_n, help=f"sensor force noise SD per axis, N (default: {Settings.noise_n})")
     p.add_argument("--sweep-points", type=positive_int, default=None, metavar="N", help="grid points per axis of the reference sweep that sets the reference point (default: 61 in 1-D, 13 in 2-D)")
     p.add_argument("--methods", nargs="+", default=list(METHODS), metavar="METHOD", help=f"methods to compare (default: {' '.join(METHODS)})")

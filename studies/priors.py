@@ -85,7 +85,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--seeds", type=positive_int, default=None, help=f"runs per surface and condition (default: {DEFAULT_SEEDS}; --quick: 2)")
     p.add_argument("--budget", type=budget_int, default=None, help=f"force readings per run, every condition (default: {d.budget}; --quick: 20)")
     p.add_argument("--rotation", choices=("in-plane", "out-plane", "both"), default=d.rotation, help="searched angle(s) (default: both)")
-    p.add_argument("--limits", nargs=2, type=finite_float, default=d.limits_deg, metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
+    p.add_argument("--limits", nargs=2, type=finite_float, default=d.limits_deg, metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
     p.add_argument("--probe", choices=PROBES, default=d.probe, help="probe (default: linear)")
     g = p.add_argument_group("prior and piBO")
     g.add_argument("--prior", choices=PRIOR_KINDS, default=d.prior_kind, help="prior fitted from the demonstrations (default: gaussian)")

@@ -209,7 +209,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--seeds", type=positive_int, default=None, help="runs per cell (default: 5; --quick 2)")
     p.add_argument("--seed", type=seed_int, default=0, help="run r has seed SEED + r (default: 0)")
     p.add_argument("--budget", type=budget_int, default=None, help="readings per run (default: 30, the replica protocol's; --quick 12)")
-    p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees (default: -15 15)")
+    p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
     p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
     p.add_argument("--lambda", dest="lam", type=positive_float, default=0.3, help="eq. 6's lambda for the replica and the prediction, > 0 (default: 0.3)")
     p.add_argument("--force", type=positive_float, default=ControlConfig().force_n, help="desired force f_d, N (default: 5)")
