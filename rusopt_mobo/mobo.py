@@ -170,7 +170,8 @@ class MOBOResult:
     Attributes:
         space: the search space.
         outcomes: every outcome name the objective returns, in order.
-        objectives: the ``m`` maximised outcomes (a subset of ``outcomes``, in that order).
+        objectives: the ``m`` maximised outcomes, in the order given (that of ``ref_point`` and
+            of ``pareto_Y``'s columns).
         modelled: the ``k`` modelled outcomes, the model's output order: the objectives and the
             constrained outcomes (the others are recorded in ``history`` only).
         constraints: the outcome constraints.
@@ -377,8 +378,9 @@ def run_mobo(
             :data:`VectorObjective`. ``x_deg`` is a ``d`` double tensor, degrees.
         space: the search space.
         outcomes: the names of what the objective returns.
-        objectives: the ``m >= 2`` maximised outcomes; default every outcome that no
-            constraint names. (Negate an outcome in the objective to minimise it.)
+        objectives: the ``m >= 2`` maximised outcomes, in the order of ``ref_point`` and of
+            the result's ``pareto_Y`` columns; default every outcome that no constraint names,
+            in ``outcomes`` order. (Negate an outcome in the objective to minimise it.)
         budget: total objective calls, ``>= 2``.
         n_init: Sobol initial points, ``>= 1`` (default ``2 (d + 1)``, BoTorch's tutorials);
             clipped to ``budget``.
@@ -427,7 +429,6 @@ def run_mobo(
             raise InvalidArgumentError(
                 f"unknown objective(s) {', '.join(unknown)}; outcomes: {', '.join(outcomes)}"
             )
-        objectives_ = tuple(n for n in outcomes if n in objectives_)  # model order
     if len(objectives_) < 2:
         raise InvalidArgumentError(
             f"multi-objective BO needs at least 2 objectives; got {len(objectives_)} "

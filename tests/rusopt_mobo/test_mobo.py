@@ -98,6 +98,22 @@ def test_parego_with_batches_and_a_given_ref_point():
     assert r.final_hypervolume > 0.9 * true_front_hv(r.ref_point)
 
 
+def test_the_ref_point_and_the_front_follow_the_objectives_order_given():
+    # b listed first, in other units: its reference -200 must stay with b (it was applied to a,
+    # which left every point outside the reference box: hypervolume 0).
+    def scaled(x_deg):
+        out = two_parabolas(x_deg)
+        return {**out, "b": 100.0 * out["b"]}
+
+    given = mobo(scaled, outcomes=("a", "b", "x"), objectives=("b", "a"), ref_point=(-200.0, -2.0), budget=6, n_init=6, seed=0)
+    natural = mobo(scaled, outcomes=("a", "b", "x"), objectives=("a", "b"), ref_point=(-2.0, -200.0), budget=6, n_init=6, seed=0)
+    assert given.objectives == ("b", "a") and given.ref_point.tolist() == [-200.0, -2.0]
+    assert given.final_hypervolume > 0.0
+    assert given.final_hypervolume == pytest.approx(natural.final_hypervolume)
+    # The same points, columns in the order given (each front is sorted by its first column).
+    assert sorted(map(tuple, given.pareto_Y.tolist())) == sorted(map(tuple, natural.pareto_Y.flip(-1).tolist()))
+
+
 def test_outcome_constraint_keeps_the_front_feasible():
     # Only x <= 0 is feasible: the constrained Pareto set is [-5, 0].
     r = mobo(two_parabolas, outcomes=("a", "b", "x"), constraints=["x<=0"],
