@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import re
 import warnings
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Mapping, Protocol, overload
@@ -122,7 +123,8 @@ def register_acquisition(
         ...     return PosteriorMean(model)
 
     Args:
-        name: a non-empty name, unique in the registry.
+        name: a non-empty name without whitespace or commas, not starting with ``-`` (a
+            ``--acquisition`` value), unique in the registry.
         factory: the factory; omit it to get a decorator.
         multi_objective: the factory takes ``n x k`` outcomes and the ``ref_point``,
             ``objective`` and ``constraints`` options (see the module docstring); only
@@ -133,11 +135,14 @@ def register_acquisition(
         The factory (or, without one, a decorator that registers and returns it).
 
     Raises:
-        AcquisitionError: if the name is empty or taken (and not ``overwrite``), or the
-            factory is not callable.
+        AcquisitionError: if the name is empty, not one word (above) or taken (and not
+            ``overwrite``), or the factory is not callable.
     """
-    if not isinstance(name, str) or not name:
-        raise AcquisitionError(f"acquisition name must be a non-empty string; got {name!r}")
+    # One word, as a --acquisition value and an item of the "allowed: a, b" lists of errors.
+    if not isinstance(name, str) or not re.fullmatch(r"[^\s,]+", name) or name.startswith("-"):
+        raise AcquisitionError(
+            f"acquisition name must be a non-empty string without whitespace or commas, not starting with '-'; got {name!r}"
+        )
     if factory is None:
         return lambda f: register_acquisition(
             name, f, multi_objective=multi_objective, overwrite=overwrite
@@ -155,6 +160,21 @@ def register_acquisition(
     if multi_objective:
         _MULTI_OBJECTIVE.add(name)
     return factory
+
+
+@contextmanager
+def registrations_undone_on_error() -> Iterator[None]:
+    """Undo the registrations made in the ``with`` body if it raises (a plug-in whose import
+    failed half-way), so that loading it again, fixed, does not read "already registered"."""
+    registry, multi = dict(_REGISTRY), set(_MULTI_OBJECTIVE)
+    try:
+        yield
+    except BaseException:
+        _REGISTRY.clear()
+        _REGISTRY.update(registry)
+        _MULTI_OBJECTIVE.clear()
+        _MULTI_OBJECTIVE.update(multi)
+        raise
 
 
 def unregister_acquisition(name: str) -> None:

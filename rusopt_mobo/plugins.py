@@ -15,6 +15,7 @@ import os
 import sys
 from types import ModuleType
 
+from rusopt_mobo.acquisition import registrations_undone_on_error
 from rusopt_mobo.errors import PluginError, one_line
 
 
@@ -35,10 +36,17 @@ def load_plugin(spec: str) -> ModuleType:
 
     Raises:
         PluginError: naming ``spec`` if it cannot be found or its import raises or calls
-            ``sys.exit`` (the message gives the exception in one line).
+            ``sys.exit`` (the message gives the exception in one line); what the import had
+            registered before it failed is unregistered, so a fixed plug-in loads again.
     """
     if not isinstance(spec, str) or not spec:
         raise PluginError(f"plug-in must be a module name or a .py path; got {spec!r}")
+    with registrations_undone_on_error():
+        return _import_plugin(spec)
+
+
+def _import_plugin(spec: str) -> ModuleType:
+    """:func:`load_plugin`'s import, whose failure the caller undoes the registrations of."""
     try:
         if spec.endswith(".py"):
             if not os.path.isfile(spec):

@@ -97,11 +97,31 @@ def test_unknown_name_lists_the_registered_names():
         unregister_acquisition("qEI")
 
 
-@pytest.mark.parametrize("name, factory", [("", lambda *a: None), (3, lambda *a: None), ("x", 42)])
+@pytest.mark.parametrize(
+    "name, factory",
+    [
+        ("", lambda *a: None),
+        (3, lambda *a: None),
+        ("x", 42),
+        # Not one word: it would break the one-line "allowed: a, b" lists, or read as a flag.
+        ("my acq", lambda *a: None),
+        ("two\nlines", lambda *a: None),
+        ("a,b", lambda *a: None),
+        ("  ", lambda *a: None),
+        ("--x", lambda *a: None),
+    ],
+)
 def test_bad_registrations(name, factory):
     with pytest.raises(AcquisitionError):
         register_acquisition(name, factory)
-    assert "x" not in available_acquisitions()
+    assert not {"x", "my acq", "two\nlines", "a,b", "  ", "--x"} & set(available_acquisitions())
+
+
+def test_names_of_one_word_with_punctuation_or_accents_register(plugin_names):
+    for name in ("team/ucb-0.5", "ucb_β"):
+        plugin_names.append(name)
+        register_acquisition(name, lambda *a: None)
+        assert name in available_acquisitions()
 
 
 # --- built-ins ------------------------------------------------------------------------------

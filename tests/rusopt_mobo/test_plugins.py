@@ -114,3 +114,17 @@ def test_broken_plugins_are_named_in_one_line(plugin_dir, source, spec, message)
         load_plugin(spec)
     assert "\n" not in str(info.value)
     assert spec not in sys.modules
+
+
+@pytest.mark.parametrize("spec", ["half_done", "half_done.py"])
+def test_a_plugin_whose_import_fails_half_way_leaves_nothing_registered(plugin_dir, monkeypatch, spec):
+    # It registers one name, then fails; fixed, it loads again (before: "already registered").
+    source = PLUGIN.format(name="half_a") + "import not_installed_dependency\n"
+    (plugin_dir / "half_done.py").write_text(source)
+    monkeypatch.chdir(plugin_dir)
+    with pytest.raises(PluginError, match="ModuleNotFoundError"):
+        load_plugin(spec)
+    assert "half_a" not in available_acquisitions()
+    (plugin_dir / "half_done.py").write_text(source.replace("import not_installed_dependency\n", ""))
+    load_plugin(spec)
+    assert get_acquisition_factory("half_a").__name__ == "greedy"
