@@ -780,7 +780,8 @@ def maximize_acquisition(
     Raises:
         InvalidArgumentError: if ``grid_points < 2`` or ``refine`` is unknown.
         PluginError: a one-shot plug-in (checked by :func:`checked_acquisition`) whose
-            maximisation failed; :class:`AcquisitionError` for a bare one-shot acquisition.
+            maximisation failed, or a plug-in with no finite value on the whole grid;
+            :class:`AcquisitionError` for a bare one-shot acquisition.
     """
     if refine not in ("grid", "polish"):
         raise InvalidArgumentError(f"refine must be 'grid' or 'polish'; got {refine!r}")
@@ -821,6 +822,12 @@ def maximize_acquisition(
                 [acqf(chunk.unsqueeze(-2)) for chunk in grid.split(_GRID_CHUNK)]
             )
         values = torch.nan_to_num(values, nan=-math.inf)
+        if isinstance(acqf, _CheckedPlugin) and not bool(torch.isfinite(values).any()):
+            # Nothing ranks one point above another: the "best" would be the shuffle's pick.
+            raise PluginError(
+                f"acquisition plug-in {acqf.name!r} returned NaN or -inf at every one of the "
+                f"{grid.shape[0]} grid points; expected finite values somewhere in the bounds"
+            )
         k = min(_POLISH_STARTS, grid.shape[0])
         top = values.topk(k).indices
         best_x, best_value = grid[top[0]], values[top[0]]

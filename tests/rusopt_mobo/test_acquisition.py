@@ -31,6 +31,7 @@ from rusopt_mobo import (
     register_acquisition,
     unregister_acquisition,
 )
+from rusopt_mobo.acquisition import checked_acquisition
 
 BOUNDS_1D = torch.tensor([[-15.0], [15.0]], dtype=torch.double)
 BOUNDS_2D = torch.tensor([[-15.0, -15.0], [15.0, 15.0]], dtype=torch.double)
@@ -285,6 +286,23 @@ def test_plugin_that_fails_when_evaluated(fitted, plugin_names):
     expected = "'raises' failed on a 2 x 1 x d batch: RuntimeError: boom second line"
     with pytest.raises(PluginError, match=expected):
         build_acquisition("raises", model, X, Y, BOUNDS_1D)
+
+
+def test_a_plugin_with_no_finite_value_on_the_whole_grid_is_refused(fitted, plugin_names):
+    # Finite on the 2-point contract probe, NaN on every grid batch: the maximiser used to
+    # return the seeded shuffle's first point, a proposal the plug-in never ranked.
+    class _NaNOnGrids(AcquisitionFunction):
+        def forward(self, X):
+            if X.shape[0] <= 2:
+                return X.sum((-1, -2))
+            return torch.full(X.shape[:-2], float("nan"), dtype=X.dtype)
+
+    model, X, Y = fitted
+    plugin_names.append("nan_on_grids")
+    register_acquisition("nan_on_grids", lambda model, X, Y, bounds: _NaNOnGrids(model))
+    acqf = checked_acquisition(build_acquisition("nan_on_grids", model, X, Y, BOUNDS_1D), "nan_on_grids")  # as the loops do
+    with pytest.raises(PluginError, match=r"'nan_on_grids' returned NaN or -inf at every one of the 1001 grid points"):
+        maximize_acquisition(acqf, BOUNDS_1D, grid_points=1001)
 
 
 @pytest.mark.parametrize(
