@@ -57,7 +57,7 @@ from rusopt_mobo.pareto import (
     pareto_front,
     pareto_mask,
 )
-from rusopt_mobo.plugins import load_plugin
+from rusopt_mobo.plugins import load_plugin, plugin_digest
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.residuals import NegativeExpectedSquaredResidualNorm, residual_recommendation
 from rusopt_mobo.friction_circle import (
@@ -143,6 +143,7 @@ __all__ = [
     "multi_output_gp",
     "pareto_front",
     "pareto_mask",
+    "plugin_digest",
     "run_mobo",
     "lateral_ratio_objective",
     "load_demonstrations",

@@ -100,6 +100,20 @@ def _import_plugin(spec: str) -> ModuleType:
         raise PluginError(f"plug-in {spec!r} failed to import: {one_line(exc)}") from exc
 
 
+def plugin_digest(module: ModuleType) -> str | None:
+    """SHA-256 of a loaded plug-in's source file, or ``None`` for a module without one.
+
+    A results store keys a run by its configuration; a plug-in named by its module or path alone
+    would let a store hand back the runs of the plug-in's earlier code after an edit. Only the
+    module's own file is hashed (not the modules it imports).
+    """
+    file = getattr(module, "__file__", None)
+    if not isinstance(file, str) or not os.path.isfile(file):
+        return None
+    with open(file, "rb") as stream:
+        return hashlib.sha256(stream.read()).hexdigest()
+
+
 def _loaded_from(path: str) -> ModuleType | None:
     """The imported module whose file is ``path`` (after resolving symlinks), if there is one."""
     target = os.path.realpath(path)

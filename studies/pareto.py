@@ -42,6 +42,7 @@ from rusopt_mobo import (
     load_plugin,
     multi_output_gp,
     pareto_mask,
+    plugin_digest,
 )
 from rusopt_mobo.mobo import acquisition_inputs
 from rusopt_mobo.preflight import preflight
@@ -85,8 +86,9 @@ def build_parser() -> OneLineArgumentParser:
 
 def settings_from_args(args) -> Settings:
     """Check the flags (one-line errors naming them) and build the study's settings."""
-    for plugin in args.plugin:
-        load_plugin(plugin)
+    # Each plug-in's code is part of its runs' keys (studies.store): a plug-in edited between two
+    # runs of a study into one --out runs again instead of reusing the old code's results.
+    args.plugin_sha256 = {plugin: plugin_digest(load_plugin(plugin)) for plugin in args.plugin}
     unknown = [m for m in args.methods if m not in METHODS]
     if unknown:
         raise StudyConfigError(f"--methods {' '.join(unknown)}: unknown; allowed: {', '.join(METHODS)} (add plug-ins with --acquisition)")
@@ -166,6 +168,7 @@ def main(argv: list[str] | None = None) -> int:
                 cfg = run_config(settings, method, settings.base_seed + s, ref_point)
                 if method in settings.plugin_methods:
                     cfg["plugins"] = plugins
+                    cfg["plugin_sha256"] = args.plugin_sha256
                 configs[method].append(cfg)
         flat = [c for cs in configs.values() for c in cs]
         s2 = run_study(run_pareto_config, flat, store, desc="pareto runs", **common)

@@ -10,6 +10,7 @@ from rusopt_mobo import (
     available_acquisitions,
     get_acquisition_factory,
     load_plugin,
+    plugin_digest,
     unregister_acquisition,
 )
 
@@ -128,3 +129,15 @@ def test_a_plugin_whose_import_fails_half_way_leaves_nothing_registered(plugin_d
     (plugin_dir / "half_done.py").write_text(source.replace("import not_installed_dependency\n", ""))
     load_plugin(spec)
     assert get_acquisition_factory("half_a").__name__ == "greedy"
+
+
+def test_a_plugins_digest_is_its_source_files_and_changes_with_it(plugin_dir):
+    import hashlib
+
+    path = plugin_dir / "digested.py"
+    path.write_text(PLUGIN.format(name="digested"))
+    module = load_plugin(str(path))
+    assert plugin_digest(module) == hashlib.sha256(path.read_bytes()).hexdigest()
+    path.write_text(PLUGIN.format(name="digested") + "# edited\n")
+    assert plugin_digest(module) == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert plugin_digest(sys) is None  # a built-in module has no file

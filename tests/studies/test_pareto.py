@@ -197,6 +197,15 @@ def test_small_study_with_a_plugin_writes_every_output_and_resumes(tmp_path):
     assert resumed["runs"]["ran"] == 0 and resumed["runs"]["reused_from_store"] == 3
     assert resumed["methods"] == summary["methods"]
 
+    # An edited plug-in is other code: its run is computed again, the sweep and Sobol's reused.
+    (tmp_path / "lab_mo.py").write_text(LAB_MO_PLUGIN.replace("mc_samples=32", "mc_samples=16"))
+    edited = run_pareto(tmp_path, *args)
+    assert edited.returncode == 0, edited.stderr[-3000:]
+    rerun = json.loads(edited.stdout)
+    assert rerun["runs"]["ran"] == 1 and rerun["runs"]["reused_from_store"] == 2
+    # (its log hypervolume difference is to the best front any method found, which moved)
+    assert rerun["methods"]["sobol"]["hypervolume"] == summary["methods"]["sobol"]["hypervolume"]
+
 
 FLAKY_PLUGIN = '''
 """A plug-in that breaks once the run has 6 points, unless FIXED is set (a lab fixing its code)."""
