@@ -435,8 +435,14 @@ def run_bo(
                     iteration, tuple(history), train_X, train_Y, model, list(recommendations)
                 )
                 reason = stopping(state)
+                # True or a dict would be recorded as the text "True" (StoppingRule's contract).
+                if reason is not None and not isinstance(reason, str):
+                    raise InvalidArgumentError(
+                        f"stopping rule {type(stopping).__name__} returned {reason!r}; expected a "
+                        "reason string (stop) or None (go on)"
+                    )
                 if reason:
-                    stopped = str(reason)
+                    stopped = reason
                     break
 
             if model is None:

@@ -42,6 +42,7 @@ from rusopt_mobo.acquisition import (
     maximize_acquisition,
     set_pending,
 )
+from rusopt_mobo.checks import check_int
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, PluginError, keeping_partial_history
 from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp
 from rusopt_mobo.preflight import preflight
@@ -248,12 +249,6 @@ def _as_constraints(constraints: Any, outcomes: tuple[str, ...]) -> tuple[Outcom
     return parsed
 
 
-def _check_int(name: str, value: Any, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise InvalidArgumentError(f"{name} must be an integer >= {minimum}; got {value!r}")
-    return int(value)
-
-
 def _call(
     objective: VectorObjective, x_deg: Tensor, index: int, outcomes: tuple[str, ...]
 ) -> MOEvaluation:
@@ -434,9 +429,9 @@ def run_mobo(
             f"multi-objective BO needs at least 2 objectives; got {len(objectives_)} "
             f"({', '.join(objectives_) or 'none'})"
         )
-    budget = _check_int("budget", budget, 2)
-    q = _check_int("q", q, 1)
-    n_init = 2 * (space.dim + 1) if n_init is None else _check_int("n_init", n_init, 1)
+    budget = check_int("budget", budget, 2)
+    q = check_int("q", q, 1)
+    n_init = 2 * (space.dim + 1) if n_init is None else check_int("n_init", n_init, 1)
     n_init = min(n_init, budget)
     seed = check_seed(seed)
     if acquisition_options is not None and not isinstance(acquisition_options, Mapping):

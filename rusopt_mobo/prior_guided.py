@@ -35,6 +35,7 @@ prior: ``init_fraction = 1``).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import torch
@@ -140,12 +141,10 @@ class _Density(Module):
 
 
 def _as_float(value: object) -> float:
-    if isinstance(value, bool):
+    # float() takes "2" and True: a number should be given as one (rusopt_mobo.checks).
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         return math.nan
-    try:
-        return float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        return math.nan
+    return float(value)
 
 
 def is_log_acquisition(acqf: AcquisitionFunction) -> bool:

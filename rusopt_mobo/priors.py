@@ -42,6 +42,7 @@ from scipy.stats import multivariate_normal
 from torch import Tensor
 from torch.nn import Module
 
+from rusopt_mobo.checks import check_positive
 from rusopt_mobo.demonstrations import Demonstration, demonstration_angles
 from rusopt_mobo.errors import InvalidArgumentError
 from rusopt_mobo.seeding import check_seed
@@ -308,13 +309,6 @@ def _floor_eigenvalues(cov: Tensor, floor_deg: float, name: str = "min_sd_deg") 
     return floored
 
 
-def _positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise InvalidArgumentError(f"{name} must be a finite number > 0; got {value!r}")
-    return value
-
-
 def fit_gaussian_prior(
     x_deg: Tensor,
     bounds_deg: Tensor,
@@ -341,7 +335,7 @@ def fit_gaussian_prior(
     """
     bounds = torch.as_tensor(bounds_deg, dtype=torch.double)
     x, w = _check_points(x_deg, bounds, weights)
-    min_sd_deg = _positive("min_sd_deg", min_sd_deg)
+    min_sd_deg = check_positive("min_sd_deg", min_sd_deg)
     mean = (w.unsqueeze(-1) * x).sum(0)
     cov = _floor_eigenvalues(_weighted_cov(x, w), min_sd_deg)
     return TruncatedGaussianMixturePrior(
@@ -379,10 +373,10 @@ def fit_kde_prior(
     """
     bounds = torch.as_tensor(bounds_deg, dtype=torch.double)
     x, w = _check_points(x_deg, bounds, weights)
-    min_bandwidth_deg = _positive("min_bandwidth_deg", min_bandwidth_deg)
+    min_bandwidth_deg = check_positive("min_bandwidth_deg", min_bandwidth_deg)
     d = x.shape[-1]
     if bandwidth_deg is not None:
-        h = _positive("bandwidth_deg", bandwidth_deg)
+        h = check_positive("bandwidth_deg", bandwidth_deg)
         kernel = torch.eye(d, dtype=torch.double) * h**2
     else:
         n_eff = 1.0 / float((w**2).sum())

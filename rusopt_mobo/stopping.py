@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Protocol, Sequence, runtime_checkable
 from botorch.models.model import Model
 from torch import Tensor
 
-from rusopt_mobo.errors import InvalidArgumentError
+from rusopt_mobo.checks import check_int, check_positive
 
 if TYPE_CHECKING:
     from rusopt_mobo.loop import Evaluation
@@ -75,17 +75,16 @@ class ConvergenceStop:
         patience: the number of iterations the recommendation must stay put, ``>= 1``.
 
     Raises:
-        InvalidArgumentError: on a non-positive ``tol_deg`` or ``patience < 1``.
+        InvalidArgumentError: a ``tol_deg`` that is not a finite number ``> 0`` or a
+            ``patience`` that is not an integer ``>= 1`` (a bool or a string included).
     """
 
     tol_deg: float = 0.25
     patience: int = 5
 
     def __post_init__(self) -> None:
-        if not self.tol_deg > 0:
-            raise InvalidArgumentError(f"tol_deg must be > 0; got {self.tol_deg!r}")
-        if not isinstance(self.patience, int) or self.patience < 1:
-            raise InvalidArgumentError(f"patience must be an integer >= 1; got {self.patience!r}")
+        object.__setattr__(self, "tol_deg", check_positive("tol_deg", self.tol_deg))
+        object.__setattr__(self, "patience", check_int("patience", self.patience, 1))
 
     def __call__(self, state: BOState) -> str | None:
         recent = state.recommendations[-(self.patience + 1) :]

@@ -153,6 +153,11 @@ def test_bad_guidance_is_refused():
         PriorGuidance(prior, beta=0.0)
     with pytest.raises(InvalidArgumentError, match="init_fraction"):
         PriorGuidance(prior, init_fraction=1.5)
+    # float() would take these; a number should be given as one.
+    with pytest.raises(InvalidArgumentError, match=r"beta must be a finite number > 0; got '2'"):
+        PriorGuidance(prior, beta="2")
+    with pytest.raises(InvalidArgumentError, match="init_fraction"):
+        PriorGuidance(prior, init_fraction="0.5")
     with pytest.raises(InvalidArgumentError, match="TruncatedGaussianMixturePrior"):
         PriorGuidance("prior")
     with pytest.raises(InvalidArgumentError, match="n must be >= 1"):

@@ -135,6 +135,8 @@ def test_bad_arguments_are_refused():
         fit_kde_prior(torch.zeros(3), B2)
     with pytest.raises(InvalidArgumentError, match="min_sd_deg"):
         fit_gaussian_prior(torch.zeros(1, 2), B2, min_sd_deg=0.0)
+    with pytest.raises(InvalidArgumentError, match="min_sd_deg must be a finite number > 0; got '1'"):
+        fit_gaussian_prior(torch.zeros(1, 2), B2, min_sd_deg="1")  # float() would take it
     demos = [Demonstration("s", "r", 0.0, 0.0)]
     with pytest.raises(InvalidArgumentError, match="unknown prior kind"):
         fit_prior(demos, SPACE_2D, "mixture")

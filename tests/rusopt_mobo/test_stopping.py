@@ -47,11 +47,38 @@ def test_convergence_stop_without_recommendations():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"tol_deg": 0.0}, {"tol_deg": -1.0}, {"patience": 0}, {"patience": 1.5}]
+    "kwargs",
+    [
+        {"tol_deg": 0.0},
+        {"tol_deg": -1.0},
+        {"patience": 0},
+        {"patience": 1.5},
+        # These raised a bare TypeError, or (True) were taken as patience 1.
+        {"tol_deg": "0.1"},
+        {"tol_deg": None},
+        {"tol_deg": float("nan")},
+        {"patience": True},
+        {"patience": "2"},
+    ],
 )
 def test_convergence_stop_validates(kwargs):
-    with pytest.raises(InvalidArgumentError):
+    with pytest.raises(InvalidArgumentError, match=r"^(tol_deg must be a finite number > 0|patience must be an integer >= 1); got "):
         ConvergenceStop(**kwargs)
+
+
+def test_convergence_stop_takes_numpy_numbers():
+    import numpy as np
+
+    rule = ConvergenceStop(tol_deg=np.float32(0.5), patience=np.int64(2))
+    assert rule.patience == 2 and type(rule.patience) is int and rule.tol_deg == 0.5
+
+
+@pytest.mark.parametrize("reason", [True, {"why": 1}, 1])
+def test_a_rule_returning_neither_a_reason_nor_none_is_refused_with_the_readings_kept(reason):
+    space = SearchSpace("in-plane", (-10, 10))
+    with pytest.raises(InvalidArgumentError, match=r"stopping rule function returned .*; expected a reason string \(stop\) or None") as info:
+        run_bo(lambda x: -float(x.square().sum()), space, budget=8, n_init=3, stopping=lambda state: reason, seed=0)
+    assert len(info.value.partial_history) == 3
 
 
 def test_convergence_stop_is_a_stopping_rule():
