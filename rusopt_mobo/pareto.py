@@ -53,15 +53,43 @@ def as_ref_point(ref_point: Sequence[float] | Tensor, objectives: Sequence[str])
     return point
 
 
+def _objective_values(Y: Tensor | Sequence[Sequence[float]], name: str = "Y") -> Tensor:
+    r"""``Y`` as an ``n x m`` floating-point tensor of finite values (a tensor keeps its dtype).
+
+    Raises:
+        InvalidArgumentError: not numbers, not two-dimensional with ``m >= 1``, or a row that
+            is not finite (a failed evaluation: leave it out).
+    """
+    try:
+        values = Y if isinstance(Y, Tensor) and Y.is_floating_point() else torch.as_tensor(Y, dtype=torch.double)
+    except (TypeError, ValueError, RuntimeError):
+        raise InvalidArgumentError(f"{name} must be an n x m array of numbers; got {type(Y).__name__}") from None
+    if values.dim() != 2 or values.shape[-1] < 1:
+        raise InvalidArgumentError(
+            f"{name} must be n x m (a row per point, a column per objective); got shape {tuple(values.shape)}"
+        )
+    bad = (~torch.isfinite(values)).any(-1).nonzero().flatten().tolist()
+    if bad:
+        raise InvalidArgumentError(
+            f"{name} must be finite; row(s) {', '.join(map(str, bad[:5]))}{' ...' if len(bad) > 5 else ''} "
+            "hold NaN or inf (leave failed evaluations out)"
+        )
+    return values
+
+
 def pareto_mask(Y: Tensor) -> Tensor:
     r"""Which rows of ``Y`` are non-dominated (maximisation; duplicates kept once).
 
     Args:
-        Y: ``n x m`` objective values.
+        Y: ``n x m`` finite objective values (a tensor, or nested sequences of numbers).
 
     Returns:
         An ``n`` bool tensor.
+
+    Raises:
+        InvalidArgumentError: ``Y`` is not ``n x m`` finite numbers.
     """
+    Y = _objective_values(Y)
     if Y.shape[0] == 0:
         return torch.zeros(0, dtype=torch.bool)
     return is_non_dominated(Y, deduplicate=True)
@@ -76,7 +104,16 @@ def pareto_front(X: Tensor, Y: Tensor) -> tuple[Tensor, Tensor]:
 
     Returns:
         ``(X_pareto (p x d), Y_pareto (p x m))``, ascending in ``Y[:, 0]``.
+
+    Raises:
+        InvalidArgumentError: ``Y`` is not ``n x m`` finite numbers, or ``X`` is not ``n`` rows.
     """
+    Y = _objective_values(Y)
+    X = X if isinstance(X, Tensor) else torch.as_tensor(X, dtype=torch.double)
+    if X.dim() != 2 or X.shape[0] != Y.shape[0]:
+        raise InvalidArgumentError(
+            f"X must be n x d with a row per row of Y ({Y.shape[0]}); got shape {tuple(X.shape)}"
+        )
     mask = pareto_mask(Y)
     X_p, Y_p = X[mask], Y[mask]
     order = torch.argsort(Y_p[:, 0]) if Y_p.shape[0] else torch.zeros(0, dtype=torch.long)
@@ -94,7 +131,13 @@ def hypervolume(Y: Tensor, ref_point: Tensor) -> float:
 
     Returns:
         The hypervolume, in the product of the objectives' units; 0.0 for no points.
+
+    Raises:
+        InvalidArgumentError: ``Y`` is not ``n x m`` finite numbers, or ``ref_point`` is not
+            ``m`` finite numbers.
     """
+    Y = _objective_values(Y)
+    ref_point = as_ref_point(ref_point, [f"objective {i}" for i in range(Y.shape[-1])])
     if Y.shape[0] == 0:
         return 0.0
     partitioning = DominatedPartitioning(ref_point=ref_point.to(Y), Y=Y)

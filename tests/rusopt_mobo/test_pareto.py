@@ -82,3 +82,28 @@ def test_log_hypervolume_difference():
     assert log_hypervolume_difference([0.0, 9.0, 10.0], 10.0, floor=1e-6) == pytest.approx(
         [1.0, 0.0, -6.0]
     )
+
+
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda Y: pareto_front(torch.zeros(2, 1), Y), r"X must be n x d with a row per row of Y \(3\); got shape \(2, 1\)"),
+        (lambda Y: hypervolume(Y, torch.zeros(3)), r"ref_point must have 2 values, one per objective"),
+        (lambda Y: hypervolume(Y, torch.tensor([0.0, float("nan")])), r"ref_point must be finite"),
+        (lambda Y: pareto_mask(torch.cat([Y, torch.tensor([[1.0, float("nan")]])])), r"Y must be finite; row\(s\) 3 hold NaN or inf"),
+        (lambda Y: pareto_mask(Y.flatten()), r"Y must be n x m .*; got shape \(6,\)"),
+        (lambda Y: pareto_mask("front"), r"Y must be an n x m array of numbers; got str"),
+    ],
+    ids=["rows", "ref-length", "ref-nan", "nan-row", "one-dim", "not-numbers"],
+)
+def test_the_pareto_helpers_refuse_bad_input_in_one_typed_line(call, message):
+    # Before: IndexError, RuntimeError, AttributeError, or a NaN row silently "non-dominated".
+    Y = torch.tensor([[1.0, 2.0], [2.0, 1.0], [0.0, 0.0]], dtype=torch.double)
+    with pytest.raises(InvalidArgumentError, match=message) as info:
+        call(Y)
+    assert "\n" not in str(info.value)
+
+
+def test_the_pareto_helpers_take_nested_lists():
+    assert pareto_mask([[1, 2], [2, 1], [0, 0]]).tolist() == [True, True, False]
+    assert hypervolume([[1.0, 2.0], [2.0, 1.0]], [0.0, 0.0]) == pytest.approx(3.0)
