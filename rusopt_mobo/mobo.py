@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
+import numpy as np
 import torch
 from botorch.acquisition.multi_objective.objective import IdentityMCMultiOutputObjective
 from botorch.models.model import Model
@@ -280,12 +281,14 @@ def _call(
                 f"objective returned {len(raw)} values; expected {len(outcomes)} "
                 f"({', '.join(outcomes)})"
             )
-    try:
-        values = {n: float(v) for n, v in zip(outcomes, raw)}
-    except (TypeError, ValueError, RuntimeError):
+    # Real numbers or one-element tensors, as run_bo takes them; not strings or bools, which
+    # float() would also take.
+    raw = [v.item() if isinstance(v, (Tensor, np.ndarray)) and math.prod(v.shape) == 1 else v for v in raw]
+    if any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in raw):
         raise InvalidArgumentError(
-            f"objective outcomes must be numbers; got {[type(v).__name__ for v in raw]}"
-        ) from None
+            f"objective outcomes must be numbers; got {', '.join(f'{n}={v!r}' for n, v in zip(outcomes, raw))}"
+        )
+    values = {n: float(v) for n, v in zip(outcomes, raw)}
     bad = [n for n, v in values.items() if not math.isfinite(v)]
     if bad:
         return MOEvaluation(

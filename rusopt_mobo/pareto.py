@@ -37,7 +37,9 @@ def as_ref_point(ref_point: Sequence[float] | Tensor, objectives: Sequence[str])
         InvalidArgumentError: if the length is not ``m`` or a value is not finite.
     """
     try:
-        point = torch.as_tensor(ref_point, dtype=torch.double).reshape(-1)
+        point = torch.as_tensor(ref_point, dtype=torch.double)
+        if point.dim() != 1:  # [[-1, -1]] is not a point: a batch of them, or a typo
+            raise ValueError
     except (TypeError, ValueError, RuntimeError):
         raise InvalidArgumentError(
             f"ref_point must be {len(objectives)} numbers ({', '.join(objectives)}); "

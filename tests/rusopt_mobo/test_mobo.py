@@ -160,6 +160,19 @@ def test_an_error_mid_run_carries_the_evaluations_taken_until_then():
     assert all(torch.equal(e.x_deg, x) and e.values == two_parabolas(x) for e, x in zip(kept, calls))
 
 
+@pytest.mark.parametrize("values", [{"a": "1.5", "b": 0.0}, {"a": True, "b": 0.0}, {"a": None, "b": 0.0}])
+def test_outcomes_that_are_not_numbers_are_refused_as_run_bo_refuses_them(values):
+    with pytest.raises(InvalidArgumentError, match=r"objective outcomes must be numbers; got a="):
+        mobo(lambda x: values, outcomes=("a", "b"), budget=3, seed=0)
+
+
+def test_outcomes_may_be_numpy_numbers_or_one_element_tensors():
+    import numpy as np
+
+    r = mobo(lambda x: {"a": np.float32(1.0), "b": torch.tensor([2.0])}, outcomes=("a", "b"), budget=2, seed=0)
+    assert r.history[0].values == {"a": 1.0, "b": 2.0}
+
+
 def test_objective_may_return_a_sequence_with_info():
     r = mobo(lambda x: (torch.tensor([-(x[0] - 5) ** 2, -(x[0] + 5) ** 2]), {"k": 1}),
                  outcomes=("a", "b"), budget=5, seed=0)
@@ -179,6 +192,7 @@ def test_objective_may_return_a_sequence_with_info():
         ({"n_init": 0}, r"n_init must be an integer >= 1"),
         ({"seed": 1.5}, r"seed must be an integer"),
         ({"acquisition_options": {"ref_point": [0, 0]}}, r"must not set ref_point"),
+        ({"ref_point": [[-1.0, -1.0]]}, r"ref_point must be 2 numbers \(a, b\); got \[\[-1.0, -1.0\]\]"),
     ],
 )
 def test_bad_input_is_refused_before_any_evaluation(kwargs, message):
