@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any, Callable, Mapping, Sequence
 
+import torch
 from botorch.fit import fit_gpytorch_mll
 from botorch.models import ModelListGP, SingleTaskGP
 from botorch.models.model import Model
@@ -83,8 +84,28 @@ def paper_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor, mean_module: Mean
         covar_module=covar_module,
         mean_module=mean_module,
         input_transform=Normalize(d, bounds=bounds),
-        outcome_transform=Standardize(1),
+        outcome_transform=Standardize(1, min_stdv=scaled_min_stdv(train_Y)),
     ).to(train_X)
+
+
+#: BoTorch's ``Standardize`` default: outcomes spread less than this are left unscaled.
+BOTORCH_MIN_STDV = 1e-8
+
+
+def scaled_min_stdv(train_Y: Tensor) -> float:
+    r"""The ``min_stdv`` of the default models' ``Standardize``: BoTorch's 1e-8, scaled down with
+    outcomes smaller than 1.
+
+    BoTorch leaves an outcome whose spread is below 1e-8 unscaled, as if it were constant, and
+    an objective in small units (a force in MN, a score times 1e-9) is then fitted on its raw
+    values against priors set for unit scale: ``run_bo`` on ``-((x - 4) / 10)^2 * 1e-9`` (budget
+    15, ``logei``) proposed -15, 15, -15, ... and returned 15 deg, against 4.19 deg at ``1e-6``.
+    Scaling the threshold by the outcomes' magnitude (``max |Y|``, per output, the smallest)
+    when it is below 1 keeps it far above round-off; at 1 and above it is BoTorch's own, so the
+    replica's and the studies' fits are unchanged.
+    """
+    magnitude = float(train_Y.detach().abs().amax(dim=-2).min()) if train_Y.numel() else 1.0
+    return max(BOTORCH_MIN_STDV * min(1.0, magnitude), torch.finfo(torch.double).tiny)
 
 
 def fit_model(model: Model, warm_start: Mapping[str, Any] | None = None, lean: bool = True) -> Model:
@@ -190,5 +211,5 @@ def multi_output_gp(train_X: Tensor, train_Y: Tensor, bounds: Tensor) -> SingleT
         train_X,
         train_Y,
         input_transform=Normalize(d, bounds=bounds),
-        outcome_transform=Standardize(k),
+        outcome_transform=Standardize(k, min_stdv=scaled_min_stdv(train_Y)),
     ).to(train_X)

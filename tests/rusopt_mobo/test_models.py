@@ -36,6 +36,32 @@ def test_paper_gp_structure():
     assert all(p.dtype == torch.double for p in model.parameters())
 
 
+@pytest.mark.parametrize("factory", [paper_gp, models.multi_output_gp])
+def test_outcomes_in_small_units_are_standardised_too(factory):
+    # BoTorch's Standardize leaves a spread below 1e-8 unscaled; the default models scale that
+    # threshold with the outcomes below 1, and keep it at 1e-8 from 1 up.
+    X, Y = parabola_data()
+    for scale in (1e-9, 1e-15):
+        model = factory(X, Y * scale, BOUNDS_1D)
+        assert float(model.outcome_transform.stdvs.flatten()[0]) == pytest.approx(float((Y * scale).std()))
+    assert models.scaled_min_stdv(Y * 100.0) == models.scaled_min_stdv(Y) == 1e-8 == models.BOTORCH_MIN_STDV
+    constant = factory(X, torch.zeros_like(Y), BOUNDS_1D)  # nothing to scale: unit stdv, not 0
+    assert float(constant.outcome_transform.stdvs.flatten()[0]) == 1.0
+
+
+def test_a_run_does_not_depend_on_the_objectives_units():
+    from rusopt_mobo import SearchSpace, run_bo
+
+    space = SearchSpace("in-plane", (-15.0, 15.0))
+    returned = [
+        float(run_bo(lambda x: -float(((x - 4.0) / 10) ** 2) * scale, space, budget=12, acquisition="logei",
+                     recommend="posterior", seed=0).x_deg[0])
+        for scale in (1e-6, 1e-9, 1e-12)  # 1e-9 went -15, 15, -15, ... and returned 15 deg
+    ]
+    assert returned[1] == pytest.approx(returned[0], abs=1e-3) and returned[2] == pytest.approx(returned[0], abs=1e-3)
+    assert abs(returned[0] - 4.0) < 1.0
+
+
 def test_fit_interpolates_noiseless_data_with_small_noise():
     X, Y = parabola_data()
     model = fit_model(paper_gp(X, Y, BOUNDS_1D))
