@@ -26,6 +26,7 @@ import json
 import os
 import sys
 from argparse import Namespace
+from typing import TextIO
 
 from rusopt_mobo import (
     PAPER_XI,
@@ -55,7 +56,7 @@ from studies.methods import METHODS, get_method
 from studies.normalization import COLLISION_LEAN_WARN_DEG, FLOOR_TOLERANCE_DEG, run_normalization
 from studies.progress import progress_bar
 from studies.runtime import configure_torch
-from studies.study_cli import search_space_from_flags
+from studies.study_cli import json_stdout, search_space_from_flags
 
 PROG = "python -m studies.normalize"
 ROTATION_CHOICES = ("in-plane", "out-plane", "both")
@@ -106,8 +107,13 @@ def _paper_params(args: Namespace) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    args = build_parser().parse_args(argv)
+    with json_stdout(args.json) as out:
+        return _main(args, out)
+
+
+def _main(args: Namespace, out: TextIO) -> int:
+    """The run of :func:`main`; ``out`` is where the record goes (:func:`studies.study_cli.json_stdout`)."""
     configure_torch()
     if args.plot is not None and (not args.plot.lower().endswith(".png") or os.path.isdir(args.plot)):
         fail(PROG, f"--plot {args.plot!r}: give the path of a .png file to write")
@@ -150,18 +156,18 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as exc:
         partial = getattr(exc, "partial_record", None)
         if partial is not None and "angular_error_deg" in partial:
-            _print_record(partial, scene.name, args)  # the run finished; what failed came after
+            _print_record(partial, scene.name, args, out)  # the run finished; what failed came after
         elif partial is not None:
-            _print_partial(partial, as_json=args.json)
+            _print_partial(partial, args.json, out)
         raise
-    _print_record(record, scene.name, args)
+    _print_record(record, scene.name, args, out)
     return 0
 
 
-def _print_record(record: dict, scene_name: str, args: Namespace) -> None:
-    """A finished run's record: one JSON object with ``--json``, else a readable summary."""
+def _print_record(record: dict, scene_name: str, args: Namespace, out: TextIO) -> None:
+    """A finished run's record: one JSON object with ``--json`` (on ``out``), else a readable summary."""
     if args.json:
-        print(json.dumps(record))
+        print(json.dumps(record), file=out)
         return
     a = record["best_angles_deg"]
     f = record["forces_at_best_n"]
@@ -190,10 +196,10 @@ def _print_record(record: dict, scene_name: str, args: Namespace) -> None:
     print(f"  wall time: {record['wall_s']:.1f} s")
 
 
-def _print_partial(record: dict, as_json: bool) -> None:
+def _print_partial(record: dict, as_json: bool, out: TextIO) -> None:
     """The readings a run took before it failed, on stdout; the error itself goes to stderr."""
     if as_json:
-        print(json.dumps(record))
+        print(json.dumps(record), file=out)
         return
     print(f"{record['method']} stopped after {record['evaluations']} readings ({record['failed_evaluations']} failed); the readings taken:")
     for h in record["history"]:

@@ -30,6 +30,7 @@ import os
 import shlex
 import sys
 import time
+from typing import TextIO
 from dataclasses import replace
 
 import torch
@@ -56,7 +57,7 @@ from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, releasing_out_locks, run_key
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, search_space_from_flags
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, json_stdout, prepare_out, search_space_from_flags
 
 PROG = "python -m studies.pareto"
 DEFAULT_OUT = os.path.join("results", "pareto")
@@ -146,6 +147,12 @@ def settings_from_args(args) -> Settings:
 @releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    with json_stdout(args.json) as stdout:
+        return _main(args, argv, stdout)
+
+
+def _main(args, argv: list[str] | None, stdout: TextIO) -> int:
+    """The study of :func:`main`; ``stdout`` is where ``--json`` prints (:func:`studies.study_cli.json_stdout`)."""
     check_executor_arguments(args)
     configure_torch()
     t0 = time.perf_counter()
@@ -198,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     with open(os.path.join(out, "report.md"), "w", encoding="utf-8") as fh:
         fh.write(render_report(summary, pareto_protocol.__doc__, summary["command"], figures))
     if args.json:
-        print(json.dumps(summary))
+        print(json.dumps(summary), file=stdout)
     else:
         _print_table(summary, out)
     broken = [f for f in failures if f["method"] in settings.plugin_methods and str(f["error"]).startswith("PluginError")]

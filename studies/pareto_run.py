@@ -8,7 +8,9 @@ for a run, the hypervolume after each evaluation, all JSON-ready for the store.
 
 from __future__ import annotations
 
+import sys
 import time
+from contextlib import redirect_stdout
 from typing import Any
 
 import torch
@@ -34,6 +36,13 @@ def _feasible(values: dict[str, float], config: dict[str, Any]) -> bool:
 
 
 def run_pareto_config(config: dict[str, Any]) -> dict[str, Any]:
+    """:func:`_run_pareto_config` with stdout sent to stderr: a plug-in that prints, in a worker
+    process whose stdout is the study's, would break ``--json``'s one line."""
+    with redirect_stdout(sys.stderr):
+        return _run_pareto_config(config)
+
+
+def _run_pareto_config(config: dict[str, Any]) -> dict[str, Any]:
     """Run one sweep or one MOBO run of the Pareto study.
 
     Args:

@@ -11,7 +11,9 @@ import argparse
 import csv
 import json
 import os
-from typing import Any, Callable, Iterable, Sequence
+import sys
+from contextlib import contextmanager, redirect_stdout
+from typing import Any, Callable, Iterable, Iterator, Sequence, TextIO
 
 from rusopt_mobo import ROTATIONS, InvalidSearchSpaceError, SearchSpace
 from sim.cli import positive_int
@@ -28,6 +30,22 @@ STORE_FILE = "results.sqlite"
 
 #: What a study with a results store adds to ``interrupted`` (``sim.cli.run_cli``'s ``interrupted_note``).
 RESUME_NOTE = "; runs already stored are kept (a study resumes when rerun with the same command)"
+
+
+@contextmanager
+def json_stdout(as_json: bool) -> Iterator[TextIO]:
+    """The stream a CLI prints its ``--json`` object on.
+
+    With ``--json`` stdout is that one object: anything else printed to stdout inside the block
+    (a plug-in's ``print`` when it is imported or called) goes to stderr instead, where it used
+    to come before the object and break the line a caller parses. Without ``--json``, stdout.
+    """
+    real = sys.stdout
+    if not as_json:
+        yield real
+        return
+    with redirect_stdout(sys.stderr):
+        yield real
 
 
 def add_executor_arguments(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:

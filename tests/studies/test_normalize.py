@@ -486,6 +486,29 @@ def run_with_plugins(tmp_path: Path, *args) -> subprocess.CompletedProcess:
                           env=env, capture_output=True, text=True, timeout=300)
 
 
+CHATTY_PLUGIN = '''
+from botorch.acquisition import UpperConfidenceBound
+from rusopt_mobo import register_acquisition
+
+print("chatty: registering")
+
+def chatty(model, train_X, train_Y, bounds):
+    print(f"chatty: {train_X.shape[0]} points")
+    return UpperConfidenceBound(model, beta=4.0)
+
+register_acquisition("chatty", chatty)
+'''
+
+
+def test_a_plugin_that_prints_leaves_json_alone_on_stdout(tmp_path, normalize):
+    # Its prints came before the JSON object, on the line a caller parses; they go to stderr.
+    path = tmp_path / "chatty_plugin.py"
+    path.write_text(CHATTY_PLUGIN)
+    proc = normalize("--plugin", path, "--acquisition", "chatty", "--budget", 5, "--json")
+    assert json_record(proc)["evaluations"] == 5
+    assert "chatty: registering" in proc.stderr and "chatty: 4 points" in proc.stderr
+
+
 def test_plugin_in_a_temp_module_runs_through_acquisition(tmp_path):
     (tmp_path / "lab_acquisitions.py").write_text(RECORDING_PLUGIN)
     proc = run_with_plugins(tmp_path, "--plugin", "lab_acquisitions", "--acquisition", "lab_ucb",

@@ -147,6 +147,8 @@ LAB_MO_PLUGIN = '''
 from rusopt_mobo import register_acquisition
 from rusopt_mobo.acquisition import qlognehvi
 
+print("lab_mo: loaded")  # a chatty plug-in: --json's stdout must stay the one object
+
 
 def lab_nehvi(model, train_X, train_Y, bounds, *, ref_point, objective, constraints):
     return qlognehvi(model, train_X, train_Y, bounds, ref_point=ref_point, objective=objective,
@@ -173,6 +175,7 @@ def test_small_study_with_a_plugin_writes_every_output_and_resumes(tmp_path):
     proc = run_pareto(tmp_path, *args)
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads(proc.stdout)
+    assert "lab_mo: loaded" in proc.stderr
     for name in ("summary.json", "report.md", "runs.csv", "pareto.png", "hypervolume.png", "results.sqlite"):
         assert (out / name).exists(), name
     assert json.loads((out / "summary.json").read_text())["methods"].keys() == summary["methods"].keys()
