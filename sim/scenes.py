@@ -714,7 +714,9 @@ class MeshScene(_MeshSurface):
             kind = os.path.splitext(path)[1].lstrip(".").upper()
             raise SceneError(f"cannot read mesh file {path!r}: it does not parse as {kind} (trimesh: {detail})") from None
         if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-            raise SceneError(f"mesh file {path!r} holds no triangles")
+            # trimesh reads a PLY renamed .stl as an empty STL, not as a parse error.
+            kind = os.path.splitext(path)[1].lstrip(".").upper()
+            raise SceneError(f"mesh file {path!r} holds no triangles read as {kind} (is it really {kind}?)")
         bad = int(np.count_nonzero(~np.isfinite(loaded.vertices).all(axis=1)))
         if bad:
             raise SceneError(f"mesh file {path!r} has {bad} vertices with non-finite coordinates")

@@ -141,8 +141,9 @@ def _write_ply(path: Path, faces: str) -> Path:
         (lambda d: (d / "noext").write_text("v 0 0 0\n") and d / "noext", "it has no extension"),
         (lambda d: os.mkfifo(d / "pipe.ply") or d / "pipe.ply", "pipe.ply' is not a regular file"),
         (lambda d: "/dev/null", "'/dev/null' is not a regular file"),
+        (lambda d: _write_ply(d / "sheet.stl", "3 0 1 2"), "sheet.stl' holds no triangles read as STL (is it really STL?)"),
     ],
-    ids=["face-index-out-of-range", "only-degenerate", "directory", "no-extension", "fifo", "dev-null"],
+    ids=["face-index-out-of-range", "only-degenerate", "directory", "no-extension", "fifo", "dev-null", "ply-named-stl"],
 )
 def test_unusable_mesh_files_are_one_line(tmp_path, make, expected):
     # Before: a traceback (ply), numpy warnings ahead of the error line (degenerate), "does not exist".
