@@ -328,15 +328,18 @@ class Reading:
 
     def as_dict(self) -> dict:
         """The JSON contract of ``sim.measure --json`` plus the extra read-outs."""
+        def rounded(values) -> list[float]:
+            return [round(float(v), 6) + 0.0 for v in values]  # + 0.0: a rounded-away -1e-9 prints 0.0, not -0.0
+
         return {
-            "force_n": [round(float(v), 6) for v in self.force_n],
-            "torque_nm": [round(float(v), 6) for v in self.torque_nm],
+            "force_n": rounded(self.force_n),
+            "torque_nm": rounded(self.torque_nm),
             "contact": bool(self.contact),
             "settle_steps": int(self.settle_steps),
             "ms": round(float(self.ms), 3),
-            "contact_force_n": [round(float(v), 6) for v in self.contact_force_n],
-            "contact_torque_nm": [round(float(v), 6) for v in self.contact_torque_nm],
+            "contact_force_n": rounded(self.contact_force_n),
+            "contact_torque_nm": rounded(self.contact_torque_nm),
             "contact_points": int(self.contact_points),
             "penetration_mm": round(float(self.penetration_m) * 1e3, 4),
-            "angles_deg": {"in_plane": float(self.angles_deg[0]), "out_plane": float(self.angles_deg[1])},
+            "angles_deg": {"in_plane": float(self.angles_deg[0]) + 0.0, "out_plane": float(self.angles_deg[1]) + 0.0},
         }

@@ -313,3 +313,14 @@ def test_window_wrenches_are_the_per_sample_means_bit_for_bit(real_windows):
         want = Wrench.mean([wrench_from_ft_state(row[:6], row[6], com, weight) for row in raw])
         got = mean_ft_wrench(raw, com, weight)
         assert np.array_equal(got.force_n, want.force_n) and np.array_equal(got.torque_nm, want.torque_nm)
+
+
+def test_a_reading_prints_rounded_away_components_as_zero_not_minus_zero():
+    from sim.sensing import Reading
+
+    tiny = np.array([-1e-9, 0.0, 5.0])
+    r = Reading(tiny, -tiny, tiny, tiny, tiny, -tiny, True, 4, 30, 6e-4, 1.2, (-0.0, 3.0))
+    d = r.as_dict()
+    for key in ("force_n", "torque_nm", "contact_force_n", "contact_torque_nm"):
+        assert all(math.copysign(1.0, c) > 0.0 for c in d[key] if c == 0.0), (key, d[key])
+    assert math.copysign(1.0, d["angles_deg"]["in_plane"]) > 0.0
