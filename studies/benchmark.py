@@ -31,7 +31,7 @@ import time
 from dataclasses import replace
 
 from rusopt_mobo import RusoptError
-from sim.cli import OneLineArgumentParser, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from studies import benchmark_protocol, peers
 from studies.benchmark_plots import plot_error_vs_budget, plot_overhead
@@ -58,8 +58,8 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--seed", type=seed_int, default=0, help="base seed: run r of every scenario has seed SEED + r (default: 0)")
     p.add_argument("--runs", type=positive_int, default=None, help=f"seeds per scenario (default: {Settings.runs}; --quick: {QUICK.runs})")
     p.add_argument("--table1-runs", type=positive_int, default=None, help=f"runs per Table I cell (default: {Settings.table1_runs}, the paper's)")
-    p.add_argument("--budgets", nargs="+", type=positive_int, default=None, metavar="N", help=f"budgets to answer at (default: {' '.join(map(str, Settings.budgets))})")
-    p.add_argument("--headline-budget", type=positive_int, default=None, help=f"budget of the top-level numbers (default: {Settings.headline_budget}); must be one of --budgets")
+    p.add_argument("--budgets", nargs="+", type=budget_int, default=None, metavar="N", help=f"budgets to answer at (default: {' '.join(map(str, Settings.budgets))})")
+    p.add_argument("--headline-budget", type=budget_int, default=None, help=f"budget of the top-level numbers (default: {Settings.headline_budget}); must be one of --budgets")
     p.add_argument("--peers", nargs="+", choices=tuple(peers.PEERS), default=list(peers.PEERS), help="which methods to run (default: all)")
     p.add_argument("--sections", nargs="+", choices=SECTIONS, default=None, help="main (every peer), robustness (best vs paper), table1 (best on Table I), ablation (best with one idea taken out), bodies (every peer on the anny bodies; not in --quick). Default: all, bodies only when the bodies extra is installed")
     p.add_argument("--overhead-repeats", type=int, default=None, help="data sets per overhead point (default 3, --quick 2; 0 skips the overhead measurement)")

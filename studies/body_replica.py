@@ -151,6 +151,7 @@ def main(argv: list[str] | None = None) -> int:
     check_executor_arguments(args)
     configure_torch()
     check_budget(args.budget, args.method)
+    TissueContact(friction=args.friction)  # refused here, not by every run after --out is written
     seeds = list(range(args.seed, args.seed + (2 if args.quick else args.seeds)))
     check_run_seeds(seeds)
     prepare_out(args.out, STUDY)

@@ -35,7 +35,7 @@ import torch
 
 from rusopt_mobo.objectives import centre_of_pressure_m
 from sim.cli import OneLineArgumentParser, fail, nonnegative_float, run_cli, seed_int
-from sim.errors import MeasurementError
+from sim.errors import ConfigError, MeasurementError
 from sim.probes import PROBES, get_probe
 from sim.scenes import PlanarPhantom
 from sim.sensing import NOISELESS
@@ -138,6 +138,11 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=seed_int, default=0, help="unused: the sweep is noise free and deterministic")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
     args = p.parse_args(argv)
+    for mu in args.mu:  # before --out and the progress bar, naming the flag
+        try:
+            TissueContact(friction=mu)
+        except ConfigError as exc:
+            fail(PROG, f"--mu {mu:g}: {exc}")
     try:
         prepare_out(args.out, STUDY, lock=False)  # a 7 s sweep with no store to share
     except StudyError as exc:

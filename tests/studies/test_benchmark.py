@@ -27,6 +27,8 @@ def _run(args) -> subprocess.CompletedProcess:
     [
         (["--peers", "cmaes"], "invalid choice: 'cmaes'"),
         (["--budgets", "0"], "--budgets"),
+        (["--budgets", "100000"], "'100000' is more than 1000 readings"),  # as reproduce_paper refuses it
+        (["--headline-budget", "5000"], "'5000' is more than 1000 readings"),
         (["--budgets", "5", "10", "--headline-budget", "15"], "--headline-budget 15 is not one of the budgets [5, 10]"),
         (["--address", "ray://x:1"], "--address needs --executor ray"),
         (["--overhead-repeats", "-1"], "--overhead-repeats must be >= 0"),

@@ -39,6 +39,18 @@ def test_runs_that_fail_are_stored_and_every_run_failing_exits_2_after_the_outpu
     assert "| H0/in-plane | 0 (1 failed) | n/a |" in (out / "report.md").read_text()
 
 
+def test_a_friction_out_of_range_is_refused_before_anything_is_written(tmp_path, capsys):
+    import studies.body_replica as body_replica
+
+    out = tmp_path / "br"
+    with pytest.raises(SystemExit) as info:
+        body_replica.cli(["--bodies", "H0", "--seeds", "1", "--budget", "4", "--friction", "5", "--out", str(out)])
+    err = capsys.readouterr().err
+    # Before: every run failed on it, after the progress bar and the outputs were written.
+    assert info.value.code == 2 and err.count("\n") == 1 and "friction must be in [0, 2], got 5.0" in err
+    assert not out.exists()
+
+
 @pytest.mark.slow
 def test_a_quick_run_writes_the_summary_the_table_and_the_plot(tmp_path):
     out = tmp_path / "br"

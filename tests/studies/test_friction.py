@@ -70,3 +70,10 @@ def test_cli_writes_its_outputs_and_refuses_a_bad_out_directory(tmp_path, capsys
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "cannot be created: Not a directory" in err[0]  # the shared --out check (studies.study_cli)
+
+    # A coefficient out of range is refused naming --mu, before --out and the progress bar.
+    with pytest.raises(SystemExit) as exc:
+        main(["--quick", "--mu", "0", "1e9", "--out", str(tmp_path / "mu")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and err == ["python -m studies.friction: error: --mu 1e+09: friction must be in [0, 2], got 1000000000.0"]
+    assert not (tmp_path / "mu").exists()
