@@ -270,7 +270,8 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         ConfigError: ``--gui`` without a display (:func:`sim.engine.check_display`).
     """
     tissue = TissueContact(friction=args.friction, stiffness_n_per_m=args.stiffness, damping_n_s_per_m=args.damping)
-    check_contact_rigidity(tissue, control_from_args(args).timestep_s)  # the simulators check it too, after the bar starts
+    # Here, before the progress bar; the simulators check it again for callers from Python.
+    check_contact_rigidity(tissue, control_from_args(args).timestep_s)
     _check_render_dir(args)
     # Before the scene and the progress bar, not at the first reading.
     check_display(getattr(args, "gui", False))
