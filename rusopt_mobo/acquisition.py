@@ -60,6 +60,7 @@ from botorch.sampling import SobolQMCNormalSampler
 from gpytorch.utils.warnings import NumericalWarning
 from torch import Tensor
 
+from rusopt_mobo.checks import as_real
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, PluginError, RusoptError, one_line
 from rusopt_mobo.one_shot import augmented_batch, is_one_shot, maximize_one_shot
 
@@ -225,14 +226,8 @@ def is_multi_objective(name: str) -> bool:
 
 
 def _finite_option(name: str, key: str, value: Any, *, minimum: float | None = None) -> float:
-    try:
-        # float() takes "2" and True; an option meant as a number should be one.
-        if isinstance(value, (str, bytes, bool)):
-            raise TypeError
-        number = float(value)
-    except (TypeError, ValueError):
-        number = math.nan
-    if not math.isfinite(number) or (minimum is not None and number < minimum):
+    number = as_real(value)  # not "2" or True, which float() would take
+    if number is None or not math.isfinite(number) or (minimum is not None and number < minimum):
         bound = f" >= {minimum}" if minimum is not None else ""
         raise AcquisitionError(
             f"option {key} of acquisition {name!r} must be a finite number{bound}; got {value!r}"

@@ -12,7 +12,21 @@ import math
 import numbers
 from typing import Any
 
+import numpy as np
+from torch import Tensor
+
 from rusopt_mobo.errors import InvalidArgumentError
+
+
+def as_real(value: Any) -> float | None:
+    r"""``value`` as a ``float`` if it is a real number (Python's or numpy's, or a one-element
+    tensor or array), else ``None``: not a bool or a string, which ``float()`` would also take.
+    """
+    if isinstance(value, (Tensor, np.ndarray)) and math.prod(value.shape) == 1:
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return None
+    return float(value)
 
 
 def check_int(name: str, value: Any, minimum: int) -> int:
@@ -27,13 +41,12 @@ def check_int(name: str, value: Any, minimum: int) -> int:
 
 
 def check_positive(name: str, value: Any) -> float:
-    r"""``value`` as a ``float``, if it is a finite real number (not a bool or a string) ``> 0``.
+    r"""``value`` as a ``float``, if it is a finite real number (:func:`as_real`) ``> 0``.
 
     Raises:
         InvalidArgumentError: naming ``name`` and the value given.
     """
-    ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
-    number = float(value) if ok else math.nan
-    if not (math.isfinite(number) and number > 0):
+    number = as_real(value)
+    if number is None or not (math.isfinite(number) and number > 0):
         raise InvalidArgumentError(f"{name} must be a finite number > 0; got {value!r}")
     return number

@@ -9,7 +9,6 @@ maximiser and an optional stopping rule.
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping
@@ -26,6 +25,7 @@ from rusopt_mobo.acquisition import (
     checked_acquisition,
     maximize_acquisition,
 )
+from rusopt_mobo.checks import as_real, check_int
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, keeping_partial_history
 from rusopt_mobo.friction_circle import force_normals_of, friction_circle_recommendation
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
@@ -155,15 +155,14 @@ def _seed_for(seed: int, stream: str, index: int) -> int:
 def _as_value(result: Any) -> float:
     # A real number, or a one-element tensor or array (a 1-element batch); not a string or a
     # bool, which float() would also take.
-    shape = tuple(result.shape) if isinstance(result, (Tensor, np.ndarray)) else None
-    if shape is not None and math.prod(shape) == 1:
-        result = result.item()
-    if isinstance(result, bool) or not isinstance(result, numbers.Real):
+    value = as_real(result)
+    if value is None:
+        shape = tuple(result.shape) if isinstance(result, (Tensor, np.ndarray)) else None
         raise InvalidArgumentError(
             f"objective must return a float or (float, mapping); got {type(result).__name__}"
             + (f" of shape {shape}" if shape is not None else "")
         )
-    return float(result)
+    return value
 
 
 def _call(objective: Objective, x_deg: Tensor, index: int) -> Evaluation:
@@ -201,8 +200,7 @@ def _validate(
     if not isinstance(space, SearchSpace):
         raise InvalidArgumentError(f"space must be a SearchSpace; got {type(space).__name__}")
     for name, value in (("budget", budget), ("n_init", n_init)):
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-            raise InvalidArgumentError(f"{name} must be an integer >= 1; got {value!r}")
+        check_int(name, value, 1)
     check_seed(seed)
     if stopping is not None and not callable(stopping):
         raise InvalidArgumentError(

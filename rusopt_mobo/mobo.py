@@ -28,7 +28,6 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
-import numpy as np
 import torch
 from botorch.acquisition.multi_objective.objective import IdentityMCMultiOutputObjective
 from botorch.models.model import Model
@@ -43,7 +42,7 @@ from rusopt_mobo.acquisition import (
     maximize_acquisition,
     set_pending,
 )
-from rusopt_mobo.checks import check_int
+from rusopt_mobo.checks import as_real, check_int
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, PluginError, keeping_partial_history
 from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp
 from rusopt_mobo.preflight import preflight
@@ -283,12 +282,12 @@ def _call(
             )
     # Real numbers or one-element tensors, as run_bo takes them; not strings or bools, which
     # float() would also take.
-    raw = [v.item() if isinstance(v, (Tensor, np.ndarray)) and math.prod(v.shape) == 1 else v for v in raw]
-    if any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in raw):
+    numbers_ = [as_real(v) for v in raw]
+    if any(v is None for v in numbers_):
         raise InvalidArgumentError(
             f"objective outcomes must be numbers; got {', '.join(f'{n}={v!r}' for n, v in zip(outcomes, raw))}"
         )
-    values = {n: float(v) for n, v in zip(outcomes, raw)}
+    values = dict(zip(outcomes, numbers_))
     bad = [n for n, v in values.items() if not math.isfinite(v)]
     if bad:
         return MOEvaluation(

@@ -91,7 +91,11 @@ def pareto_mask(Y: Tensor) -> Tensor:
     Raises:
         InvalidArgumentError: ``Y`` is not ``n x m`` finite numbers.
     """
-    Y = _objective_values(Y)
+    return _non_dominated(_objective_values(Y))
+
+
+def _non_dominated(Y: Tensor) -> Tensor:
+    # Y checked by _objective_values
     if Y.shape[0] == 0:
         return torch.zeros(0, dtype=torch.bool)
     return is_non_dominated(Y, deduplicate=True)
@@ -111,12 +115,15 @@ def pareto_front(X: Tensor, Y: Tensor) -> tuple[Tensor, Tensor]:
         InvalidArgumentError: ``Y`` is not ``n x m`` finite numbers, or ``X`` is not ``n`` rows.
     """
     Y = _objective_values(Y)
-    X = X if isinstance(X, Tensor) else torch.as_tensor(X, dtype=torch.double)
+    try:
+        X = X if isinstance(X, Tensor) else torch.as_tensor(X, dtype=torch.double)
+    except (TypeError, ValueError, RuntimeError):
+        raise InvalidArgumentError(f"X must be an n x d array of numbers; got {type(X).__name__}") from None
     if X.dim() != 2 or X.shape[0] != Y.shape[0]:
         raise InvalidArgumentError(
             f"X must be n x d with a row per row of Y ({Y.shape[0]}); got shape {tuple(X.shape)}"
         )
-    mask = pareto_mask(Y)
+    mask = _non_dominated(Y)
     X_p, Y_p = X[mask], Y[mask]
     order = torch.argsort(Y_p[:, 0]) if Y_p.shape[0] else torch.zeros(0, dtype=torch.long)
     return X_p[order], Y_p[order]

@@ -35,7 +35,6 @@ prior: ``init_fraction = 1``).
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass
 
 import torch
@@ -62,6 +61,7 @@ from botorch.utils.transforms import average_over_ensemble_models, concatenate_p
 from torch import Tensor
 from torch.nn import Module
 
+from rusopt_mobo.checks import as_real, check_positive
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError
 from rusopt_mobo.one_shot import is_one_shot
 from rusopt_mobo.priors import TruncatedGaussianMixturePrior
@@ -140,13 +140,6 @@ class _Density(Module):
         return self.prior.prob(X)
 
 
-def _as_float(value: object) -> float:
-    # float() takes "2" and True: a number should be given as one (rusopt_mobo.checks).
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        return math.nan
-    return float(value)
-
-
 def is_log_acquisition(acqf: AcquisitionFunction) -> bool:
     r"""Whether an acquisition returns log values (BoTorch's ``_log`` class flag)."""
     return bool(getattr(acqf, "_log", False))
@@ -184,11 +177,9 @@ class PriorGuidance:
             raise InvalidArgumentError(
                 f"prior must be a TruncatedGaussianMixturePrior; got {type(self.prior).__name__}"
             )
-        beta = _as_float(self.beta)
-        if not (math.isfinite(beta) and beta > 0):
-            raise InvalidArgumentError(f"beta must be a finite number > 0; got {self.beta!r}")
-        fraction = _as_float(self.init_fraction)
-        if not (math.isfinite(fraction) and 0.0 <= fraction <= 1.0):
+        beta = check_positive("beta", self.beta)
+        fraction = as_real(self.init_fraction)
+        if fraction is None or not 0.0 <= fraction <= 1.0:
             raise InvalidArgumentError(
                 f"init_fraction must be in [0, 1]; got {self.init_fraction!r}"
             )

@@ -125,6 +125,11 @@ def place_region(body, name: str, intersector=None) -> Region:
     return Region(key, _DESCRIPTIONS[key], skin_point_below(body.mesh, xy, intersector, what=f"region {key!r}"), xy)
 
 
+def skin_tilt_deg(normal: np.ndarray) -> float:
+    """How far skin with outward unit ``normal`` is from horizontal, degrees (its normal from +z)."""
+    return float(np.degrees(np.arccos(np.clip(normal[2], -1.0, 1.0))))
+
+
 def skin_point_below(mesh, xy_m: np.ndarray, intersector=None, what: str = "point") -> np.ndarray:
     """The topmost skin point of ``mesh`` at world ``(x, y)``, facing up (a vertical ray cast).
 
@@ -136,7 +141,7 @@ def skin_point_below(mesh, xy_m: np.ndarray, intersector=None, what: str = "poin
         hit, normal, _ = topmost_hit(mesh, xy_m, intersector)
     except SceneError:
         raise BodyError(f"{what} at x={xy_m[0]:.3f} y={xy_m[1]:.3f} m is off the body (a vertical ray misses it)") from None
-    tilt = float(np.degrees(np.arccos(np.clip(normal[2], -1.0, 1.0))))
+    tilt = skin_tilt_deg(normal)
     if tilt > MAX_SKIN_TILT_DEG:
         raise BodyError(f"{what} at x={xy_m[0]:.3f} y={xy_m[1]:.3f} m: the skin there is {tilt:.0f} deg from horizontal; allowed: up to {MAX_SKIN_TILT_DEG:.0f}")
     return hit

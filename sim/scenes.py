@@ -22,7 +22,7 @@ from sim.errors import MeasurementError, SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
 from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, ray_hits, topmost_hit, vertical_footprint_normal
 from sim.rays import ray_intersector
-from sim.regions import MAX_SKIN_TILT_DEG
+from sim.regions import MAX_SKIN_TILT_DEG, skin_tilt_deg
 from sim.tissue import TissueContact
 
 if TYPE_CHECKING:
@@ -671,7 +671,7 @@ class MeshScene(_MeshSurface):
             )
         # As for a body's regions: skin steeper than this faces sideways, and a face coming down
         # from +z would reach past the mesh's outline (a sphere's side read as "over the edge").
-        tilt = math.degrees(math.acos(min(1.0, abs(float(normal[2])))))
+        tilt = skin_tilt_deg(normal)  # the normal faces the ray's origin, +z
         if tilt > MAX_SKIN_TILT_DEG:
             raise SceneError(
                 f"contact point {p.round(4).tolist()} m: the surface of {self.source!r} there is {tilt:.1f} deg from horizontal; "

@@ -93,8 +93,9 @@ def test_log_hypervolume_difference():
         (lambda Y: pareto_mask(torch.cat([Y, torch.tensor([[1.0, float("nan")]])])), r"Y must be finite; row\(s\) 3 hold NaN or inf"),
         (lambda Y: pareto_mask(Y.flatten()), r"Y must be n x m .*; got shape \(6,\)"),
         (lambda Y: pareto_mask("front"), r"Y must be an n x m array of numbers; got str"),
+        (lambda Y: pareto_front([["a"], ["b"], ["c"]], Y), r"X must be an n x d array of numbers; got list"),
     ],
-    ids=["rows", "ref-length", "ref-nan", "nan-row", "one-dim", "not-numbers"],
+    ids=["rows", "ref-length", "ref-nan", "nan-row", "one-dim", "not-numbers", "x-not-numbers"],
 )
 def test_the_pareto_helpers_refuse_bad_input_in_one_typed_line(call, message):
     # Before: IndexError, RuntimeError, AttributeError, or a NaN row silently "non-dominated".
