@@ -43,7 +43,7 @@ from studies.overhead import measure_overhead
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, releasing_out_locks
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, workers_used
 
 PROG = "python -m studies.benchmark"
 #: The smallest budget every method answers at (skopt's minimiser refuses fewer calls; the defaults start at 5).
@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             "command": " ".join([PROG, *(argv if argv is not None else sys.argv[1:])]),
             "runs": {"total": stats.total, "reused_from_store": stats.reused, "ran": stats.ran, "failed": stats.failed},
             "executor": args.executor,
-            "workers": args.workers,
+            "workers": workers_used(args),
         }
         summary = build_summary(configs, store, settings, overhead, extra)
         summary["csv_rows"] = write_runs_csv(os.path.join(out, "runs.csv"), configs, store)

@@ -85,6 +85,21 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+def pool_size(executor: str, workers: int | None = None, address: str | None = None) -> int:
+    """The workers ``execute`` runs at most at once for ``--executor``/``--workers``/``--address``.
+
+    ``serial`` runs one at a time. More processes than CPUs only share the cores (each run is
+    one-threaded) and multiply the memory, so a requested count is capped at the usable CPUs;
+    on a Ray cluster (``address``) Ray schedules its own CPUs, and the count asked is kept.
+    A study records this number, not the one asked (``--workers 999`` on two cores runs two).
+    """
+    if executor == "serial":
+        return 1
+    if executor == "ray" and address is not None:
+        return workers or default_workers()
+    return min(workers or default_workers(), default_workers())
+
+
 def partial_record(exc: BaseException) -> dict[str, Any] | None:
     """What a run measured before it raised ``exc``, JSON-ready, or ``None`` if nothing.
 
@@ -206,10 +221,7 @@ def execute(
         raise ExecutorError("--address is for the ray executor only")
     if not tasks:
         return
-    # More processes than CPUs only share the cores (each run is one-threaded) and multiply the
-    # memory: a requested count is capped at the usable CPUs (Ray schedules a cluster's itself).
-    cap = len(tasks) if executor == "ray" and address is not None else min(len(tasks), default_workers())
-    workers = min(workers or default_workers(), cap)
+    workers = min(pool_size(executor, workers, address), len(tasks))
     if executor == "serial":
         yield from _serial(fn, tasks, retries)
     elif executor == "process":
@@ -260,7 +272,7 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
         raise ExecutorError("the ray executor needs Ray: pip install -e '.[ray]'") from None
     started_here = not ray.is_initialized()
     if started_here and address is not None:
-        _check_reachable(address)
+        check_reachable(address)
     if started_here:
         # ray.init installs its own SIGTERM handler (sys.exit(15), no message); the study's
         # (sim.cli.run_cli: one line, exit 143, like Ctrl-C) is put back.
@@ -295,8 +307,11 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
             ray.shutdown()
 
 
-def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+def check_reachable(address: str, timeout_s: float = 5.0) -> None:
     """Fail fast on a cluster address nothing listens at: ``ray.init`` retries for minutes.
+
+    A study calls it before it creates its ``--out`` (:func:`studies.study_cli.check_executor_arguments`),
+    and ``execute`` again before ``ray.init``.
 
     Raises:
         ExecutorError: the host and port do not accept a TCP connection within ``timeout_s``.

@@ -57,7 +57,7 @@ from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, releasing_out_locks, run_key
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, json_stdout, prepare_out, search_space_from_flags
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, json_stdout, prepare_out, search_space_from_flags, workers_used
 
 PROG = "python -m studies.pareto"
 DEFAULT_OUT = os.path.join("results", "pareto")
@@ -190,6 +190,7 @@ def _main(args, argv: list[str] | None, stdout: TextIO) -> int:
         "runs": {"total": s1.total + s2.total, "reused_from_store": s1.reused + s2.reused, "ran": s1.ran + s2.ran, "failed": s1.failed + s2.failed},
         "failed_runs": failures,
         "executor": args.executor,
+        "workers": workers_used(args),
         "command": _command(argv),
     }
     summary = build_summary(settings, ref_point, sweep, runs, extra)

@@ -40,7 +40,7 @@ from studies.paper_run import run_paper_config
 from studies.runner import run_study
 from studies.runtime import bodies_unavailable, configure_torch
 from studies.store import ResultStore, releasing_out_locks
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out, workers_used
 
 PROG = "python -m studies.reproduce_paper"
 DEFAULT_OUT = os.path.join("results", "reproduce_paper")
@@ -90,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
         extra = {
             "runs": {"total": stats.total, "reused_from_store": stats.reused, "ran": stats.ran, "failed": stats.failed},
             "executor": args.executor,
-            "workers": args.workers,
+            "workers": workers_used(args),
             "bodies_unavailable": bodies_missing,
         }
         summary = build_summary(plan, store, settings, paper, quick=args.quick, extra=extra)

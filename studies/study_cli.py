@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import importlib.util
 import json
 import os
 import sys
@@ -19,7 +20,7 @@ from rusopt_mobo import ROTATIONS, InvalidSearchSpaceError, SearchSpace
 from sim.cli import positive_int
 from sim.tissue import TissueContact
 from studies.errors import StoreError, StudyConfigError, StudyError
-from studies.executors import DEFAULT_EXECUTOR, EXECUTORS, RunFn
+from studies.executors import DEFAULT_EXECUTOR, EXECUTORS, RunFn, check_reachable, pool_size
 from studies.runner import StudyStats, run_study
 from studies.runtime import configure_torch
 from studies.store import ResultStore, lock_out_dir, run_key
@@ -59,9 +60,27 @@ def add_executor_arguments(parser: argparse.ArgumentParser | argparse._ArgumentG
 
 
 def check_executor_arguments(args: argparse.Namespace) -> None:
-    """Refuse flag combinations the executors cannot honour (raises :class:`StudyError`)."""
+    """Refuse executor flags the executors cannot honour, before the study creates its ``--out``.
+
+    ``--address`` without ``--executor ray``; ``--executor ray`` without Ray installed; an
+    ``--address`` nothing listens at (found here, not after the store was made and the plan
+    built).
+
+    Raises:
+        StudyError: in one line, naming the flag.
+    """
     if args.address is not None and args.executor != "ray":
         raise StudyError("--address needs --executor ray")
+    if args.executor == "ray":
+        if importlib.util.find_spec("ray") is None:
+            raise StudyError("--executor ray needs Ray: pip install -e '.[ray]'")
+        if args.address is not None:
+            check_reachable(args.address)
+
+
+def workers_used(args: argparse.Namespace) -> int:
+    """The workers the study runs at most at once (:func:`studies.executors.pool_size`), for its summary."""
+    return pool_size(args.executor, args.workers, args.address)
 
 
 def study_of(out: str) -> str | None:

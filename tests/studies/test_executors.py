@@ -77,13 +77,13 @@ def test_bad_executor_arguments() -> None:
 
 def test_a_cluster_address_nothing_listens_at_fails_fast() -> None:
     # ray.init retried for minutes, printing "Failed to connect to GCS" every few seconds.
-    from studies.executors import _check_reachable
+    from studies.executors import check_reachable
 
     with pytest.raises(ExecutorError, match=r"cannot reach Ray at --address '127.0.0.1:1'"):
-        _check_reachable("127.0.0.1:1", timeout_s=2.0)
+        check_reachable("127.0.0.1:1", timeout_s=2.0)
     with pytest.raises(ExecutorError, match="port 'x' is not a number"):
-        _check_reachable("ray://host:x")
-    _check_reachable("auto")  # left to Ray
+        check_reachable("ray://host:x")
+    check_reachable("auto")  # left to Ray
 
 
 def test_workers_are_capped_at_the_usable_cpus(monkeypatch) -> None:

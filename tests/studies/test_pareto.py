@@ -191,6 +191,7 @@ def test_small_study_with_a_plugin_writes_every_output_and_resumes(tmp_path):
     # The first 4 evaluations are the same Sobol points for both methods (equal starts).
     assert summary["methods"]["sobol"]["hypervolume"][:4] == summary["methods"]["lab_nehvi"]["hypervolume"][:4]
     assert summary["runs"]["ran"] == 3 and summary["runs"]["failed"] == 0
+    assert summary["executor"] == "serial" and summary["workers"] == 1  # what ran, not the default asked
     assert "lab_nehvi" in (out / "report.md").read_text()
     assert (out / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

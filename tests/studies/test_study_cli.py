@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import json
 import os
 import subprocess
@@ -69,6 +70,61 @@ def test_every_study_refuses_bad_limits_in_the_search_spaces_words(study, limits
     assert info.value.code == 2 and err.count("\n") == 1
     assert err.endswith(f"error: {said}\n"), err
     assert not (tmp_path / "out").exists()
+
+
+STORED_STUDIES = ["reproduce_paper", "pareto", "priors", "benchmark", "noise_sweep", "unsearched_tilt", "body_replica"]
+
+
+def _entry(study: str):
+    module = importlib.import_module(f"studies.{study}")
+    entry = getattr(module, "cli", None) or getattr(module, "run", None)
+    if entry is None:  # studies.benchmark: its __main__ calls run_cli itself
+        from rusopt_mobo.errors import RusoptError
+        from sim.cli import run_cli
+        from sim.errors import SimError
+        from studies.errors import StudyError
+
+        return lambda argv: run_cli(module.PROG, module.main, argv, errors=(SimError, RusoptError, StudyError))
+    return entry
+
+
+@pytest.mark.parametrize("study", STORED_STUDIES)
+def test_a_ray_address_nothing_listens_at_is_refused_before_the_out_dir_is_made(study, tmp_path, capsys):
+    # Before, the store and the plan were made first and ray.init found the address dead after.
+    pytest.importorskip("ray")
+    with pytest.raises(SystemExit) as info:
+        _entry(study)(["--executor", "ray", "--address", "127.0.0.1:1", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err.count("\n") == 1
+    assert "cannot reach Ray at --address '127.0.0.1:1'" in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("study", ["reproduce_paper", "noise_sweep"])
+def test_the_ray_executor_without_ray_is_refused_in_one_line(study, tmp_path, capsys, monkeypatch):
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "ray" else real(name, *a))
+    with pytest.raises(SystemExit) as info:
+        _entry(study)(["--executor", "ray", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err.endswith("error: --executor ray needs Ray: pip install -e '.[ray]'\n"), err
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_workers_a_study_records_are_the_ones_it_runs_not_the_ones_asked(monkeypatch):
+    import argparse
+
+    import studies.executors as executors
+
+    monkeypatch.setattr(executors, "default_workers", lambda: 2)
+    # serial runs one at a time whatever --workers says; process and a local Ray are capped at
+    # the usable CPUs; a Ray cluster schedules its own, so the count asked is what runs.
+    assert executors.pool_size("serial", 999) == 1
+    assert executors.pool_size("process", 999) == 2 and executors.pool_size("process", None) == 2
+    assert executors.pool_size("process", 1) == 1
+    assert executors.pool_size("ray", 999) == 2 and executors.pool_size("ray", 999, "auto") == 999
+    args = argparse.Namespace(executor="process", workers=999, address=None)
+    assert study_cli.workers_used(args) == 2
 
 
 # --out: read-only files and a second process on the same directory (session 28)
