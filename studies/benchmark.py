@@ -42,6 +42,7 @@ from studies.errors import StudyError
 from studies.overhead import measure_overhead
 from studies.runner import run_study
 from studies.runtime import configure_torch
+from studies.sample_stats import mean_sd_text
 from studies.store import ResultStore, releasing_out_locks
 from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, workers_used
 
@@ -142,7 +143,7 @@ def _print(summary: dict, out: str) -> None:
     h = summary["headline_budget"]
     print(f"Methods at {h} readings (main section: mean ± SD deg, share < 3 deg, ms/iteration):")
     for name, m in sorted(summary["methods"].items(), key=lambda kv: kv[1]["mean_error_deg"] if kv[1]["mean_error_deg"] is not None else 1e9):
-        print(f"  {name:16s} {m['mean_error_deg']:7.3f} ± {m['sd_error_deg']:6.3f}  {100 * m['share_below_3deg']:5.1f} %  {m['ms_per_iteration']:8.1f} ms  ({m['runs']} runs)")
+        print(f"  {name:16s} {mean_sd_text(m['mean_error_deg'], m['sd_error_deg'], 3):>17s}  {100 * m['share_below_3deg']:5.1f} %  {m['ms_per_iteration']:8.1f} ms  ({m['runs']} runs)")
     print("Targets:")
     for c in summary["must_show"]:
         print(f"  [{ {True: 'yes', False: 'NO', None: '--'}[c['holds']] }] {c['claim']}: {c['measured']}")

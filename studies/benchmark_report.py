@@ -32,6 +32,7 @@ from typing import Any, Iterable
 import numpy as np
 
 from studies.methods import ABLATIONS
+from studies.sample_stats import mean_sd, mean_sd_text
 from studies.store import ResultStore, StoredRun, run_key
 
 MIN_COMPARED_BUDGET = 10
@@ -50,9 +51,10 @@ def _search(rotation: str) -> str:
 def _budget_stats(entries: list[dict[str, Any]]) -> dict[str, Any]:
     e = np.array([x["angular_error_deg"] for x in entries], dtype=float)
     n = float(sum(x["evaluations"] for x in entries))
+    mean, sd = mean_sd(e, digits=4)
     return {
-        "mean_error_deg": round(float(e.mean()), 4),
-        "sd_error_deg": round(float(e.std(ddof=1)) if e.size > 1 else 0.0, 4),
+        "mean_error_deg": mean,
+        "sd_error_deg": sd,
         "share_below_3deg": round(float((e < 3.0).mean()), 4),
         "evaluations": round(n / len(entries), 2),
         "ms_per_iteration": round(sum(x["compute_ms"] for x in entries) / n, 2),
@@ -151,9 +153,10 @@ def table1_summary(rows: list[StoredRun]) -> dict[str, Any] | None:
         c = r.config["paper_config"]
         lo, hi = c["limits_deg"]
         cells[f"{c['surface']['kind']}/{c['rotation']}/[{lo:g},{hi:g}]"].append(r.result["angular_error_deg"])
+    mean, sd = mean_sd(e, digits=4)
     return {
-        "mean_error_deg": round(float(e.mean()), 4),
-        "sd_error_deg": round(float(e.std(ddof=1)) if e.size > 1 else 0.0, 4),
+        "mean_error_deg": mean,
+        "sd_error_deg": sd,
         "share_below_3deg": round(float((e < 3.0).mean()), 4),
         "max_error_deg": round(float(e.max()), 4),
         "max_evaluations": max(int(r.result["evaluations"]) for r in rows),
@@ -406,7 +409,7 @@ def render_report(summary: dict[str, Any], protocol_doc: str, peers_doc: str, fi
     t1 = summary.get("table1")
     if t1:
         lines += ["", f"## best on the Table I protocol ({summary['settings']['table1_budget']} readings per run)", "",
-                  f"Mean {t1['mean_error_deg']} ± {t1['sd_error_deg']} deg over {t1['runs']} runs; {100 * t1['share_below_3deg']:.1f} % below 3 deg; worst {t1['max_error_deg']} deg; at most {t1['max_evaluations']} readings.", "",
+                  f"Mean {mean_sd_text(t1['mean_error_deg'], t1['sd_error_deg'], 4)} deg over {t1['runs']} runs; {100 * t1['share_below_3deg']:.1f} % below 3 deg; worst {t1['max_error_deg']} deg; at most {t1['max_evaluations']} readings.", "",
                   "| cell | mean error (deg) | runs |", "|---|---|---|"]
         lines += [f"| {k} | {v['mean_error_deg']} | {v['runs']} |" for k, v in t1["cells"].items()]
     if summary.get("overhead"):

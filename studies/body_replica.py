@@ -46,6 +46,7 @@ from studies.methods import METHODS, get_method
 from studies.normalization import run_normalization
 from studies.errors import StudyError
 from studies.runtime import configure_torch
+from studies.sample_stats import mean_sd
 from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
@@ -88,16 +89,17 @@ def summarise(errors: list[float | None]) -> dict:
     """Mean, SD, share below 3 deg and extremes of a list of angular errors (degrees).
 
     ``None`` is a run that failed: counted in ``failed``, left out of the statistics (which are
-    ``None`` when no run finished).
+    ``None`` when no run finished; the SD is ``None`` for one run, :mod:`studies.sample_stats`).
     """
     e = np.asarray([x for x in errors if x is not None], dtype=float)
     if e.size == 0:
         return {"runs": 0, "failed": len(errors), "mean_deg": None, "sd_deg": None, "share_below_3deg": None, "max_deg": None}
+    mean, sd = mean_sd(e, digits=3)
     return {
         "runs": int(e.size),
         "failed": len(errors) - int(e.size),
-        "mean_deg": round(float(e.mean()), 3),
-        "sd_deg": round(float(e.std(ddof=1)) if e.size > 1 else 0.0, 3),
+        "mean_deg": mean,
+        "sd_deg": sd,
         "share_below_3deg": round(float((e < 3.0).mean()), 3),
         "max_deg": round(float(e.max()), 3),
     }
@@ -228,7 +230,8 @@ def _report(summary: dict, path: str) -> None:
             lines.append(f"| {k} | 0 ({s['failed']} failed) | n/a | n/a | n/a | n/a |")
             continue
         runs = f"{s['runs']}" + (f" ({s['failed']} failed)" if s["failed"] else "")
-        lines.append(f"| {k} | {runs} | {s['mean_deg']:.2f} | {s['sd_deg']:.2f} | {100 * s['share_below_3deg']:.0f} % | {s['max_deg']:.2f} |")
+        sd = "— (1 run)" if s["sd_deg"] is None else f"{s['sd_deg']:.2f}"
+        lines.append(f"| {k} | {runs} | {s['mean_deg']:.2f} | {sd} | {100 * s['share_below_3deg']:.0f} % | {s['max_deg']:.2f} |")
     lines += ["", f"Paper: {PAPER_MEAN_DEG} +/- {PAPER_SD_DEG} deg over 60 runs, more than {100 * PAPER_SHARE_BELOW_3:.0f} % below 3 deg.", ""]
     with open(path, "w") as fh:
         fh.write("\n".join(lines))

@@ -34,12 +34,13 @@ from studies.errors import StudyConfigError, StudyError
 from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
+from studies.sample_stats import mean_sd, sd_or_zero
 from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
     add_executor_arguments,
+    cell_mean_sd_text,
     fill_grid_defaults,
-    mean_sd_text,
     run_grid_in_store,
     start_grid_study,
     write_grid_outputs,
@@ -143,6 +144,7 @@ def summarise(rows: list[dict]) -> list[dict]:
         errs = [r["angular_error_deg"] for r in rows if (r["method"], r["probe"], r["rotation"], r["surface"], r["noise_n"]) == key]
         ok = [e for e in errs if e is not None]
         method, probe, rotation, surface, noise = key
+        mean, sd = mean_sd(ok)
         out.append(
             {
                 "method": method,
@@ -152,8 +154,8 @@ def summarise(rows: list[dict]) -> list[dict]:
                 "noise_n": noise,
                 "runs": len(errs),
                 "failed": len(errs) - len(ok),
-                "mean_deg": float(np.mean(ok)) if ok else None,
-                "sd_deg": float(np.std(ok)) if ok else None,
+                "mean_deg": mean,
+                "sd_deg": sd,
                 "max_deg": float(np.max(ok)) if ok else None,
             }
         )
@@ -184,14 +186,14 @@ def plot(cells: list[dict], path: str, *, budget: int, limits_deg: tuple[float, 
             for k, (method, probe) in enumerate(series):
                 sel = sorted((c for c in cells if (c["method"], c["probe"], c["rotation"], c["surface"]) == (method, probe, rotation, surface) and c["mean_deg"] is not None), key=lambda c: c["noise_n"])
                 if sel:
-                    ax.errorbar([c["noise_n"] for c in sel], [c["mean_deg"] for c in sel], yerr=[c["sd_deg"] for c in sel], fmt=styles.get(method, "^-"), ms=4, lw=1, capsize=2, color=f"C{k}", label=f"{method}, {probe} probe")
+                    ax.errorbar([c["noise_n"] for c in sel], [c["mean_deg"] for c in sel], yerr=[sd_or_zero(c["sd_deg"]) for c in sel], fmt=styles.get(method, "^-"), ms=4, lw=1, capsize=2, color=f"C{k}", label=f"{method}, {probe} probe")
             ax.set_xscale("symlog", linthresh=linthresh)
             ax.set_title(f"{surface}, {rotation}", fontsize=10)
             ax.set_xlabel("force noise SD per axis (N)")
             if j == 0:
                 ax.set_ylabel("angular error (deg)")
     # One shared range set once: set_ylim on each panel would freeze it at the first panel's data.
-    top = max([c["mean_deg"] + c["sd_deg"] for c in cells if c["mean_deg"] is not None] + [3.5])
+    top = max([c["mean_deg"] + sd_or_zero(c["sd_deg"]) for c in cells if c["mean_deg"] is not None] + [3.5])
     axes[0, 0].set_ylim(0.0, 1.05 * top)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=8, frameon=False)
@@ -257,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
     lines = ["# Sensor noise", "", __doc__.split("\n\n", 1)[1].strip(), ""]
     lines += ["| method | probe | rotation | surface | noise SD (N) | mean ± SD (deg) | worst (deg) | failed |", "|---|---|---|---|---|---|---|---|"]
     for c in cells:
-        mean = mean_sd_text(c)
+        mean = cell_mean_sd_text(c)
         worst = "n/a" if c["max_deg"] is None else f"{c['max_deg']:.2f}"
         lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['surface']} | {c['noise_n']:g} | {mean} | {worst} | {c['failed']} |")
     summary = write_grid_outputs(

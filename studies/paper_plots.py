@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from studies.paper_protocol import BODIES, ROTATIONS, SURFACES, CellRuns  # noqa: E402
+from studies.sample_stats import sd_or_zero  # noqa: E402
 from studies.store import StoredRun  # noqa: E402
 
 _COLOURS = {"out-plane": "C0", "in-plane": "C1"}
@@ -37,7 +38,7 @@ def plot_error_vs_limits(summary: dict[str, Any], path: str) -> None:
             ours = [row[tuple(lim)]["ours"] for lim in limits]
             have = [i for i, o in enumerate(ours) if o["mean"] is not None]
             if have:
-                ax.errorbar(x[have] + shift, [ours[i]["mean"] for i in have], yerr=[ours[i]["sd"] for i in have], fmt="s-",
+                ax.errorbar(x[have] + shift, [ours[i]["mean"] for i in have], yerr=[sd_or_zero(ours[i]["sd"]) for i in have], fmt="s-",
                             color=_COLOURS[rotation], capsize=2, label=f"ours, {rotation}")
         ax.axhline(3.0, color="grey", ls=":", lw=1)
         ax.set_xticks(x, [f"[{lo:g},{hi:g}]" for lo, hi in limits], rotation=35, fontsize=8)

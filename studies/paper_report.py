@@ -14,6 +14,7 @@ import numpy as np
 from scipy.stats import spearmanr
 
 from studies.paper_protocol import TABLE_NAMES, TABLES, CellRuns, Settings, samples_to_converge
+from studies.sample_stats import mean_sd, mean_sd_text
 from studies.store import ResultStore, StoredRun, run_key
 
 BELOW_DEG = 3.0
@@ -29,10 +30,8 @@ def cell_runs(plan: list[CellRuns], store: ResultStore) -> list[tuple[CellRuns, 
 
 
 def _stats(values: list[float]) -> dict[str, float | None]:
-    if not values:
-        return {"mean": None, "sd": None}
-    a = np.asarray(values, dtype=float)
-    return {"mean": round(float(a.mean()), 4), "sd": round(float(a.std(ddof=1)) if a.size > 1 else 0.0, 4)}
+    mean, sd = mean_sd(values, digits=4)
+    return {"mean": mean, "sd": sd}
 
 
 def cell_summary(cr: CellRuns, rows: list[StoredRun], settings: Settings) -> dict[str, Any]:
@@ -325,9 +324,7 @@ def _trend_value(value: Any) -> str:
 
 
 def _fmt(stat: dict[str, Any]) -> str:
-    if stat.get("mean") is None:
-        return "—"
-    return f"{stat['mean']:.2f}±{stat['sd']:.2f}"
+    return mean_sd_text(stat.get("mean"), stat.get("sd"), sep="±", missing="—")
 
 
 def render_report(summary: dict[str, Any], protocol_doc: str, figures: list[str]) -> str:

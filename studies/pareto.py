@@ -52,7 +52,7 @@ from sim.errors import SimError
 from studies import pareto_protocol
 from studies.errors import StudyConfigError, StudyError
 from studies.pareto_protocol import METHODS, OBJECTIVES, OUTCOMES, PROTOCOL_VERSION, Settings, quick, run_config, sweep_config
-from studies.pareto_report import build_summary, render_report
+from studies.pareto_report import build_summary, hypervolume_text, render_report
 from studies.pareto_run import run_pareto_config
 from studies.runner import run_study
 from studies.runtime import configure_torch
@@ -301,7 +301,7 @@ def _print_table(summary: dict, out: str) -> None:
     print(f"Pareto study ({summary['settings']['budget']} evaluations, {summary['settings']['seeds']} seeds); reference point force {rp['force']:.4g}, image {rp['image']:.4g}; best hypervolume {summary['max_hypervolume']:.4g}")
     for name, m in summary["methods"].items():
         f = m["final_hypervolume"]
-        print(f"  {name:12s} final hypervolume {f['mean']:.4g} +/- {f['sd']:.2g} ({f['n']} seeds)   log10 HV difference {m['log_hypervolume_difference'][-1]:.2f}")
+        print(f"  {name:12s} final hypervolume {hypervolume_text(f, ' +/- ')} ({f['n']} seeds)   log10 HV difference {m['log_hypervolume_difference'][-1]:.2f}")
     for key, c in summary["comparisons"].items():
         print(f"  {key}: {c['difference_mean']:+.4g}, higher on {c['seeds_won']}/{c['seeds']} seeds")
     for f in summary.get("failed_runs", []):

@@ -14,6 +14,7 @@ import torch
 
 from rusopt_mobo import hypervolume, log_hypervolume_difference, pareto_mask
 from studies.pareto_protocol import OBJECTIVES, Settings
+from studies.sample_stats import mean_sd
 
 
 def _objective_rows(evaluations: Sequence[dict[str, Any]]) -> tuple[list[dict[str, Any]], torch.Tensor]:
@@ -33,8 +34,14 @@ def front_of(evaluations: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     return [{"angles_deg": r["angles_deg"], **{k: r["values"][k] for k in OBJECTIVES}} for r in front]
 
 
-def _mean_sd(values: Sequence[float]) -> dict[str, float]:
-    return {"mean": statistics.fmean(values), "sd": statistics.stdev(values) if len(values) > 1 else 0.0, "n": len(values)}
+def _mean_sd(values: Sequence[float]) -> dict[str, float | None]:
+    mean, sd = mean_sd(values)
+    return {"mean": mean, "sd": sd, "n": len(values)}
+
+
+def hypervolume_text(final: dict[str, Any], sep: str = " ± ") -> str:
+    """A method's final hypervolume, ``mean ± SD`` to 4 and 2 significant digits (no SD for one seed)."""
+    return f"{final['mean']:.4g}" + ("" if final["sd"] is None else f"{sep}{final['sd']:.2g}")
 
 
 def build_summary(
@@ -55,7 +62,7 @@ def build_summary(
 
     Returns:
         ``{"settings", "reference_point", "max_hypervolume", "reference_front", "trade_off",
-        "methods": {name: {"hypervolume", "hypervolume_sd", "hypervolume_per_seed",
+        "methods": {name: {"hypervolume", "hypervolume_sd" (None for one seed), "hypervolume_per_seed",
         "log_hypervolume_difference" (of the mean hypervolume),
         "final_hypervolume": {"mean", "sd", "n", "per_seed"}, "pareto_front",
         "failed_evaluations", "infeasible_evaluations"}}, "comparisons"}``.
@@ -84,7 +91,8 @@ def build_summary(
         traces = [r["hypervolume"] for r in results]
         n = min(len(t) for t in traces)
         mean = [statistics.fmean(t[i] for t in traces) for i in range(n)]
-        sd = [statistics.stdev(t[i] for t in traces) if len(traces) > 1 else 0.0 for i in range(n)]
+        # One seed has no spread: no SD curve (studies.sample_stats), not a curve of zeros.
+        sd = [mean_sd([t[i] for t in traces])[1] for i in range(n)] if len(traces) > 1 else None
         finals = [t[-1] for t in traces]
         evaluations = [e for r in results for e in r["evaluations"]]
         summary["methods"][method] = {
@@ -161,7 +169,7 @@ def render_report(summary: dict[str, Any], protocol_doc: str, command: str, figu
     for name, m in summary["methods"].items():
         f = m["final_hypervolume"]
         lines.append(
-            f"| {name} | {f['mean']:.4g} ± {f['sd']:.2g} | {f['n']} | {m['log_hypervolume_difference'][-1]:.2f} | "
+            f"| {name} | {hypervolume_text(f)} | {f['n']} | {m['log_hypervolume_difference'][-1]:.2f} | "
             f"{m['failed_evaluations']} / {m['infeasible_evaluations']} |"
         )
     failed = summary.get("failed_runs", [])

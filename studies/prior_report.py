@@ -25,7 +25,8 @@ import numpy as np
 
 from studies.normalization import FLOOR_TOLERANCE_DEG
 from studies.prior_protocol import CONDITIONS
-from studies.prior_run import error_by_evaluation, evaluations_to, mean_sd
+from studies.prior_run import error_by_evaluation, evaluations_to
+from studies.sample_stats import mean_sd, mean_sd_text
 
 MISLEADING_MARGIN_DEG = 0.5
 r"""How much worse than no prior the misleading prior's mean final error may be, degrees."""
@@ -169,9 +170,8 @@ def write_runs_csv(runs: Sequence[tuple[dict[str, Any], dict[str, Any]]], path: 
 
 
 def _fmt(entry: dict[str, Any] | None, digits: int = 2) -> str:
-    if not entry or entry.get("mean") is None:
-        return "-"
-    return f"{entry['mean']:.{digits}f} ± {entry['sd']:.{digits}f}"
+    entry = entry or {}
+    return mean_sd_text(entry.get("mean"), entry.get("sd"), digits, missing="-")
 
 
 def render_report(summary: dict[str, Any]) -> str:

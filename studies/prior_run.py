@@ -10,11 +10,9 @@ the method's recommendation after every fit (the convergence curve) and where th
 from __future__ import annotations
 
 import json
-import math
 from functools import lru_cache
 from typing import Any
 
-import numpy as np
 import trimesh
 
 from rusopt_mobo import Demonstration, PriorGuidance, SearchSpace, fit_prior, select_demonstrations
@@ -173,16 +171,3 @@ def error_by_evaluation(result: dict[str, Any], budget: int) -> list[float | Non
 def evaluations_to(errors: list[float | None], tol_deg: float) -> int | None:
     """The first ``k`` (readings) at which the recommendation is within ``tol_deg``, else ``None``."""
     return next((k for k, e in enumerate(errors, start=1) if e is not None and e <= tol_deg), None)
-
-
-def _finite(values: list[float]) -> list[float]:
-    return [v for v in values if v is not None and math.isfinite(v)]
-
-
-def mean_sd(values: list[float]) -> tuple[float | None, float | None]:
-    """Mean and sample SD (``ddof = 1``; 0 for one value), ``None`` for no values."""
-    values = _finite(values)
-    if not values:
-        return None, None
-    sd = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
-    return float(np.mean(values)), sd

@@ -126,7 +126,10 @@ def main(argv: list[str] | None = None) -> int:
 
 def _print_tables(summary: dict, out: str) -> None:
     def fmt(s):
-        return "   —     " if s.get("mean") is None else f"{s['mean']:5.2f}±{s['sd']:4.2f}"
+        if s.get("mean") is None:
+            return "   —      "
+        # One run has no SD (studies.sample_stats): a dash, where "±0.00" read as runs that agreed.
+        return f"{s['mean']:5.2f}±" + ("  — " if s.get("sd") is None else f"{s['sd']:4.2f}")
 
     for name, table in summary["tables"].items():
         print(f"\n{table['title']}   (ours mean±SD (runs) | paper mean±SD)")

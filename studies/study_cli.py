@@ -23,6 +23,7 @@ from studies.errors import StoreError, StudyConfigError, StudyError
 from studies.executors import DEFAULT_EXECUTOR, EXECUTORS, RunFn, check_reachable, pool_size
 from studies.runner import StudyStats, run_study
 from studies.runtime import configure_torch
+from studies.sample_stats import mean_sd_text
 from studies.store import ResultStore, lock_out_dir, run_key
 
 #: The results store's file in a study's ``--out``.
@@ -305,6 +306,6 @@ def write_grid_outputs(
     return summary
 
 
-def mean_sd_text(cell: dict[str, Any]) -> str:
-    """A summary cell's ``mean ± SD`` (deg, 2 decimals), ``n/a`` where every run failed."""
-    return "n/a" if cell["mean_deg"] is None else f"{cell['mean_deg']:.2f} ± {cell['sd_deg']:.2f}"
+def cell_mean_sd_text(cell: dict[str, Any]) -> str:
+    """A summary cell's ``mean ± SD`` (deg, 2 decimals; :func:`studies.sample_stats.mean_sd_text`)."""
+    return mean_sd_text(cell["mean_deg"], cell["sd_deg"])

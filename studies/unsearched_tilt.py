@@ -38,12 +38,13 @@ from studies.errors import StudyConfigError, StudyError
 from studies.methods import get_method
 from studies.normalization import run_normalization
 from studies.paper_protocol import tilt_for_run
+from studies.sample_stats import mean_sd, sd_or_zero
 from studies.store import releasing_out_locks
 from studies.study_cli import (
     RESUME_NOTE,
     add_executor_arguments,
+    cell_mean_sd_text,
     fill_grid_defaults,
-    mean_sd_text,
     run_grid_in_store,
     start_grid_study,
     write_grid_outputs,
@@ -147,6 +148,7 @@ def summarise(rows: list[dict], *, force_n: float, lam: float) -> list[dict]:
         errs = [r["angular_error_deg"] for r in sel]
         ok = [e for e in errs if e is not None]
         floors = [r["error_floor_deg"] for r in sel if r["error_floor_deg"] is not None]
+        mean, sd = mean_sd(ok)
         out.append(
             {
                 "method": method,
@@ -155,8 +157,8 @@ def summarise(rows: list[dict], *, force_n: float, lam: float) -> list[dict]:
                 "unsearched_deg": delta,
                 "runs": len(errs),
                 "failed": len(errs) - len(ok),
-                "mean_deg": float(np.mean(ok)) if ok else None,
-                "sd_deg": float(np.std(ok)) if ok else None,
+                "mean_deg": mean,
+                "sd_deg": sd,
                 "floor_deg": float(np.mean(floors)) if floors else None,
                 "eq6_predicted_deg": predicted_error_deg(delta, force_n, lam),
             }
@@ -186,7 +188,7 @@ def plot(cells: list[dict], path: str, *, force_n: float, lam: float, budget: in
             sel = sorted((c for c in cells if (c["method"], c["probe"], c["rotation"]) == (method, probe, rotation) and c["mean_deg"] is not None), key=lambda c: c["unsearched_deg"])
             if sel:
                 x = [c["unsearched_deg"] for c in sel]
-                ax.errorbar(x, [c["mean_deg"] for c in sel], yerr=[c["sd_deg"] for c in sel], fmt=styles.get(method, "^-"), ms=4, lw=1, capsize=2, color=f"C{k}", label=f"{method}, {probe} probe")
+                ax.errorbar(x, [c["mean_deg"] for c in sel], yerr=[sd_or_zero(c["sd_deg"]) for c in sel], fmt=styles.get(method, "^-"), ms=4, lw=1, capsize=2, color=f"C{k}", label=f"{method}, {probe} probe")
         ax.set_title(f"{rotation} search", fontsize=10)
         ax.set_xlabel("tilt on the unsearched axis, δ (deg)")
         ax.set_ylabel("angular error of the returned pose (deg)")
@@ -257,7 +259,7 @@ def main(argv: list[str] | None = None) -> int:
     lines = ["# Tilt on the unsearched axis", "", __doc__.split("\n\n", 1)[1].strip(), ""]
     lines += ["| method | probe | rotation | delta (deg) | mean ± SD (deg) | floor (deg) | eq. 6's optimum (deg) | failed |", "|---|---|---|---|---|---|---|---|"]
     for c in cells:
-        mean = mean_sd_text(c)
+        mean = cell_mean_sd_text(c)
         floor = "n/a" if c["floor_deg"] is None else f"{c['floor_deg']:.2f}"
         lines.append(f"| {c['method']} | {c['probe']} | {c['rotation']} | {c['unsearched_deg']:g} | {mean} | {floor} | {c['eq6_predicted_deg']:.2f} | {c['failed']} |")
     summary = write_grid_outputs(

@@ -17,6 +17,8 @@ def test_summarise_counts_the_share_below_3_degrees():
     # A failed run (None) is counted, not averaged.
     assert summarise([1.0, None, 4.0, 2.9, 2.0]) == {**s, "failed": 1}
     assert summarise([None]) == {"runs": 0, "failed": 1, "mean_deg": None, "sd_deg": None, "share_below_3deg": None, "max_deg": None}
+    # One run has no SD (studies.sample_stats), where it used to be 0.0.
+    assert summarise([2.5, None]) == {"runs": 1, "failed": 1, "mean_deg": 2.5, "sd_deg": None, "share_below_3deg": 1.0, "max_deg": 2.5}
 
 
 def test_runs_that_fail_are_stored_and_every_run_failing_exits_2_after_the_outputs(tmp_path, monkeypatch, capsys):

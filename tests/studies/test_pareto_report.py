@@ -50,3 +50,14 @@ def test_summary_has_the_contract_keys_and_numbers():
     assert s["runs"] == {"total": 5}
     report = render_report(s, "The protocol.", "python -m studies.pareto --quick", ["pareto.png"])
     assert "| qlognehvi | 0.055 ± 0.0071 | 2 |" in report and "![pareto.png](pareto.png)" in report
+
+
+def test_one_seed_has_no_sd_and_the_report_says_no_spread():
+    # Before, one seed gave an SD of 0 and "0.06 ± 0" in the table: seeds that agreed exactly.
+    runs = {"qlognehvi": [run([0.01, 0.05, 0.06], [ev(0, 0.2), ev(-0.02, 0.6), ev(-0.05, 0.7)])]}
+    s = build_summary(Settings(budget=3, seeds=1), REF, SWEEP, runs, extra={})
+    m = s["methods"]["qlognehvi"]
+    assert m["final_hypervolume"] == {"mean": pytest.approx(0.06), "sd": None, "n": 1, "per_seed": [0.06]}
+    assert m["hypervolume_sd"] is None and m["hypervolume"] == pytest.approx([0.01, 0.05, 0.06])
+    report = render_report(s, "The protocol.", "python -m studies.pareto --quick", [])
+    assert "| qlognehvi | 0.06 | 1 |" in report and "±" not in report.split("| qlognehvi |")[1].splitlines()[0]

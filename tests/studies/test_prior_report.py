@@ -4,7 +4,7 @@ hand-made run results (no simulation)."""
 import pytest
 
 from studies.prior_report import MISLEADING_MARGIN_DEG, build_summary, render_report
-from studies.prior_run import error_by_evaluation, evaluations_to, mean_sd
+from studies.prior_run import error_by_evaluation, evaluations_to
 
 BUDGET = 8
 SETTINGS = {
@@ -35,12 +35,6 @@ def test_error_by_evaluation_holds_each_fit_until_the_next():
     curve = error_by_evaluation(res, BUDGET)
     assert evaluations_to(curve, 3.0) == 6 and evaluations_to(curve, 1.0) == 8
     assert evaluations_to(curve, 0.1) is None
-
-
-def test_mean_sd():
-    assert mean_sd([1.0, 3.0]) == (2.0, pytest.approx(2**0.5))
-    assert mean_sd([4.0]) == (4.0, 0.0)
-    assert mean_sd([]) == (None, None)
 
 
 def summary_of(runs):
