@@ -34,7 +34,7 @@ from __future__ import annotations
 import inspect
 import math
 import numbers
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import torch
@@ -58,6 +58,12 @@ DEFAULT_MIN_SD_DEG: float = 1.0
 r"""The default floor on a fitted Gaussian's standard deviations, degrees."""
 
 _MAX_REJECTION_ROUNDS = 1000
+
+MAX_SPREAD_BOX_WIDTHS: float = 10.0
+r"""The widest SD floor or bandwidth, in widths of the search box's widest side.
+
+At 10 widths a Gaussian's density changes by 0.5 % across the box, so a wider prior is flat there;
+far wider, its mass in the box underflows (an SD of 1e10 deg) or its variance overflows (1e308)."""
 
 
 def _box_mass(mean: np.ndarray, cov: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> float:
@@ -295,6 +301,18 @@ def _weighted_cov(x: Tensor, w: Tensor) -> Tensor:
     return cov / denom if denom > 1e-12 else torch.zeros_like(cov)
 
 
+def _check_spread(name: str, value: Any, bounds: Tensor) -> float:
+    """``value`` as a float in ``(0, MAX_SPREAD_BOX_WIDTHS x the box's widest side]``."""
+    value = check_positive(name, value)
+    top = MAX_SPREAD_BOX_WIDTHS * float((bounds[1] - bounds[0]).max())
+    if value > top:
+        raise InvalidArgumentError(
+            f"{name}={value:g} is too large: at most {MAX_SPREAD_BOX_WIDTHS:g} times the search box's "
+            f"widest side ({top:g} deg here); a wider prior is flat over the box"
+        )
+    return value
+
+
 def _floor_eigenvalues(cov: Tensor, floor_deg: float, name: str = "min_sd_deg") -> Tensor:
     cov = 0.5 * (cov + cov.transpose(-1, -2))
     values, vectors = torch.linalg.eigh(cov)
@@ -335,7 +353,7 @@ def fit_gaussian_prior(
     """
     bounds = torch.as_tensor(bounds_deg, dtype=torch.double)
     x, w = _check_points(x_deg, bounds, weights)
-    min_sd_deg = check_positive("min_sd_deg", min_sd_deg)
+    min_sd_deg = _check_spread("min_sd_deg", min_sd_deg, bounds)
     mean = (w.unsqueeze(-1) * x).sum(0)
     cov = _floor_eigenvalues(_weighted_cov(x, w), min_sd_deg)
     return TruncatedGaussianMixturePrior(
@@ -373,10 +391,10 @@ def fit_kde_prior(
     """
     bounds = torch.as_tensor(bounds_deg, dtype=torch.double)
     x, w = _check_points(x_deg, bounds, weights)
-    min_bandwidth_deg = check_positive("min_bandwidth_deg", min_bandwidth_deg)
+    min_bandwidth_deg = _check_spread("min_bandwidth_deg", min_bandwidth_deg, bounds)
     d = x.shape[-1]
     if bandwidth_deg is not None:
-        h = check_positive("bandwidth_deg", bandwidth_deg)
+        h = _check_spread("bandwidth_deg", bandwidth_deg, bounds)
         kernel = torch.eye(d, dtype=torch.double) * h**2
     else:
         n_eff = 1.0 / float((w**2).sum())

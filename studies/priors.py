@@ -37,7 +37,7 @@ from rusopt_mobo import (
     load_demonstrations,
     select_demonstrations,
 )
-from rusopt_mobo.priors import PRIOR_KINDS
+from rusopt_mobo.priors import MAX_SPREAD_BOX_WIDTHS, PRIOR_KINDS
 from sim.cli import OneLineArgumentParser, budget_int, finite_float, positive_float, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from sim.probes import PROBES
@@ -110,6 +110,7 @@ def settings_from_args(args) -> Settings:
     space = search_space_from_flags(args.rotation, args.limits)
     if args.uniform_weight >= 1.0:
         raise StudyConfigError(f"--uniform-weight must be < 1, got {args.uniform_weight:g}")
+    _check_expert_flags(args, *space.limits_deg)
     demos = None
     if args.demonstrations is not None:
         demos = tuple(load_demonstrations(args.demonstrations, space))
@@ -130,6 +131,24 @@ def settings_from_args(args) -> Settings:
         misleading_spread_deg=args.misleading_spread_deg,
         demonstrations=demos,
     )
+
+
+def _check_expert_flags(args, lo: float, hi: float) -> None:
+    """Refuse experts and priors wider than the search window, which were clipped to it silently.
+
+    An offset or bias beyond the window's width puts every demonstration on a limit whatever the
+    truth; a spread or SD floor beyond :data:`~rusopt_mobo.priors.MAX_SPREAD_BOX_WIDTHS` widths is
+    flat over the window (and ``--min-sd-deg 1e308`` overflowed in the fit of every run).
+    """
+    width = hi - lo
+    window = f"for --limits {lo:g} {hi:g}"
+    for flag, value in (("--misleading-offset-deg", args.misleading_offset_deg), ("--expert-bias-deg", max(abs(v) for v in args.expert_bias_deg))):
+        if value > width:
+            raise StudyConfigError(f"{flag} {value:g}: at most the search window's width ({width:g} deg {window}); every demonstration would be clipped to a limit")
+    top = MAX_SPREAD_BOX_WIDTHS * width
+    for flag, value in (("--expert-spread-deg", args.expert_spread_deg), ("--misleading-spread-deg", args.misleading_spread_deg), ("--min-sd-deg", args.min_sd_deg)):
+        if value > top:
+            raise StudyConfigError(f"{flag} {value:g}: at most {MAX_SPREAD_BOX_WIDTHS:g} times the search window's width ({top:g} deg {window}); a wider spread is flat over the window")
 
 
 def _check_file_covers(settings: Settings, surfaces: list[str], seed: int) -> None:

@@ -1,6 +1,7 @@
 """Tests of rusopt_mobo/priors.py: truncated Gaussian-mixture priors fitted from demonstrations."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -152,6 +153,15 @@ def test_bad_weights_floors_and_draw_counts_are_named():
     # Collinear points with a vanishing floor: the floor is named, not a covariance never passed.
     with pytest.raises(InvalidArgumentError, match="min_sd_deg=1e-09 is too small"):
         fit_gaussian_prior(x, b, min_sd_deg=1e-9)
+    # A floor far wider than the box: its mass there underflowed (1e10) or its square overflowed
+    # (1e308, an OverflowError); refused by name at 10 box widths, and 10 widths still fit.
+    for name, fit in (("min_sd_deg", fit_gaussian_prior), ("min_bandwidth_deg", fit_kde_prior), ("bandwidth_deg", fit_kde_prior)):
+        for too_wide in (300.001, 1e10, 1e308):
+            with pytest.raises(InvalidArgumentError, match=re.escape(f"{name}={too_wide:g}") + r" is too large: at most 10 times the search box's widest side \(300 deg here\)"):
+                fit(x, b, **{name: too_wide})
+        wide = fit(x, b, **{name: 300.0})
+        density = wide.log_prob(torch.tensor([[-15.0, -15.0], [15.0, 15.0]])).exp()
+        assert float(density.max() / density.min()) < 1.01  # flat over the box, as the docstring says
     prior = fit_gaussian_prior(x, b)
     with pytest.raises(InvalidArgumentError, match="n must be an integer >= 0; got -1"):
         prior.sample(-1, 0)

@@ -61,6 +61,27 @@ def test_bad_flags_and_uncovered_surfaces_exit_2(tmp_path, capsys):
     assert info.value.code == 2 and "no demonstrations for scene 'planar'" in err and err.count("\n") == 1
 
 
+@pytest.mark.parametrize(
+    "flags, said",
+    [
+        (["--misleading-offset-deg", "1e308"], "--misleading-offset-deg 1e+308: at most the search window's width (30 deg for --limits -15 15)"),
+        (["--misleading-offset-deg", "21", "--limits", "0", "20"], "--misleading-offset-deg 21: at most the search window's width (20 deg for --limits 0 20)"),
+        (["--expert-bias-deg", "1", "-31"], "--expert-bias-deg 31: at most the search window's width (30 deg"),
+        (["--expert-spread-deg", "301"], "--expert-spread-deg 301: at most 10 times the search window's width (300 deg for --limits -15 15)"),
+        (["--misleading-spread-deg", "1e300"], "--misleading-spread-deg 1e+300: at most 10 times"),
+        (["--min-sd-deg", "1e308"], "--min-sd-deg 1e+308: at most 10 times the search window's width (300 deg"),
+    ],
+)
+def test_experts_and_priors_wider_than_the_window_are_refused_before_any_run(flags, said, tmp_path, capsys):
+    # Before, a 1e308 deg offset was clipped to a limit in silence, and a 1e308 deg SD floor
+    # overflowed in the fit of every run after the store was made.
+    with pytest.raises(SystemExit) as info:
+        run([*flags, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert info.value.code == 2 and err.count("\n") == 1 and said in err, err
+    assert not (tmp_path / "o").exists()
+
+
 @pytest.mark.slow
 def test_tiny_study_writes_its_outputs_and_resumes(tmp_path, capsys):
     out = tmp_path / "priors"
