@@ -87,6 +87,9 @@ def register_anatomy(scene_name: str) -> Callable[[AnatomyFactory], AnatomyFacto
     """
 
     def decorate(factory: AnatomyFactory) -> AnatomyFactory:
+        # The built-ins first, so a plug-in's duplicate of one is refused here: registered before
+        # them, it made every later anatomy_for raise when the built-ins loaded.
+        _load_builtins()
         if scene_name in _REGISTRY:
             raise AnatomyError(f"scene name {scene_name!r} already has an anatomy ({_REGISTRY[scene_name].__name__}); unregister it first")
         _REGISTRY[scene_name] = factory

@@ -36,6 +36,7 @@ time-gain compensation for the nominal soft-tissue attenuation and log compressi
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from dataclasses import dataclass, field
 
@@ -98,14 +99,40 @@ class BModeSettings:
     gap_threshold_m: float = DEFAULT_GAP_THRESHOLD_M
 
     def __post_init__(self) -> None:
-        for name in ("specular_gain", "specular_lobe_deg", "psf_axial_m", "psf_lateral_m", "noise_rms", "dynamic_range_db"):
+        # Each field's range: its value is checked here, in one line naming it, not at the first
+        # render (a NaN reference level failed there as "the image holds NaN", and an infinite one
+        # rendered a black image that scored four times the normal's).
+        for name, lo, hi, open_lo in _RANGES:
             v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ImagingConfigError(f"{name} must be a finite number >= 0, got {v}")
-        if self.dynamic_range_db <= 0 or self.specular_lobe_deg <= 0:
-            raise ImagingConfigError("dynamic_range_db and specular_lobe_deg must be > 0")
-        if not 0 <= self.diffuse_fraction <= 1:
-            raise ImagingConfigError(f"diffuse_fraction must be within [0, 1], got {self.diffuse_fraction}")
+            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) and (lo < v if open_lo else lo <= v) and v <= hi
+            if not ok:
+                raise ImagingConfigError(f"{name} must be a number within {'(' if open_lo else '['}{lo:g}, {hi:g}], got {v!r}")
+        get_tissue(self.tgc_tissue)  # TissueError, naming the known tissues
+
+
+def check_seed(seed) -> int:
+    """``seed`` as an ``int``, if an integer (Python's or numpy's, not a bool) in ``[0, 2**63)``.
+
+    Raises:
+        ImagingConfigError: anything else (``None`` too: an unseeded image is not reproducible).
+    """
+    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or not 0 <= int(seed) < 2**63:
+        raise ImagingConfigError(f"seed must be an integer in [0, 2**63), got {seed!r}")
+    return int(seed)
+
+
+#: ``(field, lo, hi, lo excluded)`` of :class:`BModeSettings`: wide physical bounds.
+_RANGES: tuple[tuple[str, float, float, bool], ...] = (
+    ("specular_gain", 0.0, 1e4, False),  # up to 80 dB over the speckle
+    ("specular_lobe_deg", 0.1, 90.0, False),
+    ("diffuse_fraction", 0.0, 1.0, False),
+    ("psf_axial_m", 0.0, 0.01, False),
+    ("psf_lateral_m", 0.0, 0.01, False),
+    ("noise_rms", 0.0, 10.0, False),
+    ("dynamic_range_db", 0.0, 200.0, True),
+    ("reference_db", -200.0, 200.0, False),
+    ("gap_threshold_m", 0.0, 0.01, False),
+)
 
 
 @dataclass
@@ -156,6 +183,7 @@ class BModeRenderer:
     """
 
     def __init__(self, scene, transducer: Transducer, anatomy: Anatomy | None = None, settings: BModeSettings | None = None, seed: int = 0) -> None:
+        self.seed = check_seed(seed)
         self.scene = scene
         self.transducer = transducer
         self.anatomy = anatomy if anatomy is not None else anatomy_for(scene)
@@ -184,8 +212,13 @@ class BModeRenderer:
         self.reset(seed)
 
     def reset(self, seed: int | None = None) -> None:
-        """Re-seed the electronic noise; the same seed and poses give the same images."""
-        self._rng = np.random.default_rng(seed)
+        """Re-seed the electronic noise (default: the constructor's seed); the same seed and
+        poses give the same images.
+
+        Raises:
+            ImagingConfigError: a seed that is not an integer in [0, 2**63).
+        """
+        self._rng = np.random.default_rng(self.seed if seed is None else check_seed(seed))
 
     def _line_model(self, trace) -> tuple[np.ndarray, np.ndarray]:
         """Round-trip gain (attenuation x transmission) and interface echoes of one traced plane.

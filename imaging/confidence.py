@@ -81,6 +81,12 @@ class ConfidenceResult:
 
 #: Default pre-smoothing of the image, Gaussian sigma in pixels (see the module docstring).
 DEFAULT_SMOOTH_PX = 1.5
+#: The widest pre-solve blur, pixels: wider than any image's side, where OpenCV's kernel of
+#: about 6 sigma took seconds at 1e3 and did not finish at 1e6.
+MAX_SMOOTH_PX = 100.0
+#: The largest weight added to every edge: the intensity weights are in (0, 1], so at 1 the
+#: edges already carry half their information; at 1e308 the system overflowed to NaN.
+MAX_EPSILON = 1.0
 
 
 class ConfidenceMap:
@@ -92,15 +98,22 @@ class ConfidenceMap:
         gamma: penalty on horizontal (and ``sqrt 2`` times on diagonal) edges, ``>= 0``.
         solver: one of :data:`SOLVERS`.
         downsample: integer factor by which the image is shrunk before the solve, ``>= 1``.
-        smooth_px: Gaussian sigma (pixels of the full image) of a blur before the solve, ``>= 0``.
+        smooth_px: Gaussian sigma (pixels of the full image) of a blur before the solve, in
+            ``[0, MAX_SMOOTH_PX]``.
         tol: relative residual of the iterative solvers.
-        epsilon: weight added to every edge.
+        epsilon: weight added to every edge, in ``[0, MAX_EPSILON]``.
+
+    Raises:
+        ImagingConfigError: a parameter out of its range.
     """
 
     def __init__(self, alpha: float = 2.0, beta: float = 90.0, gamma: float = 0.05, solver: str = "banded", downsample: int = 1, smooth_px: float = DEFAULT_SMOOTH_PX, tol: float = 1e-6, epsilon: float = 1e-6) -> None:
         for name, v, lo in (("alpha", alpha, 0.0), ("gamma", gamma, 0.0), ("epsilon", epsilon, 0.0), ("smooth_px", smooth_px, 0.0)):
             if not (math.isfinite(v) and v >= lo):
                 raise ImagingConfigError(f"confidence-map {name} must be a finite number >= {lo:g}, got {v}")
+        for name, v, hi in (("epsilon", epsilon, MAX_EPSILON), ("smooth_px", smooth_px, MAX_SMOOTH_PX)):
+            if v > hi:
+                raise ImagingConfigError(f"confidence-map {name} must be at most {hi:g}, got {v:g}")
         if not (math.isfinite(beta) and beta > 0):
             raise ImagingConfigError(f"confidence-map beta must be a finite number > 0, got {beta}")
         if solver not in SOLVERS:
@@ -189,12 +202,17 @@ class ConfidenceMap:
 
         Raises:
             ImagingConfigError: an image that is not 2-D, has fewer than 3 rows or 3 lines
-                (after downsampling), or holds non-finite values.
+                (after downsampling), or holds non-finite values; an ``x0`` not of the image's
+                shape or not finite.
         """
         t0 = time.perf_counter()
         img = np.asarray(image, dtype=np.float32)
-        if img.ndim != 2 or img.shape[1] < 1:
+        if img.ndim != 2 or min(img.shape) < 1:
             raise ImagingConfigError(f"confidence maps need a 2-D image (samples x lines), got shape {img.shape}")
+        if x0 is not None:
+            x0 = np.asarray(x0, dtype=np.float64)
+            if x0.shape != img.shape or not np.all(np.isfinite(x0)):
+                raise ImagingConfigError(f"x0 must be a finite initial map of the image's shape {img.shape}, got shape {x0.shape}" + ("" if x0.shape != img.shape else " with NaN or infinity"))
         if not np.all(np.isfinite(img)):
             raise ImagingConfigError("confidence maps need a finite image; it holds NaN or infinity")
         n_s, n_l = img.shape

@@ -21,13 +21,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from imaging.errors import ImagingConfigError
-from imaging.pose import ProbePose
+from imaging.pose import RAY_BACK_M, ProbePose
 from imaging.transducer import Transducer
 
 #: Largest face-to-skin gap that still couples, metres: a film of gel.
 DEFAULT_GAP_THRESHOLD_M = 0.5e-3
-#: How far behind each face point its ray starts, metres (so pressed-in points get gap < 0).
-_BACK_M = 0.02
+#: Slack on the threshold, metres: a face held exactly 0.5 mm off the skin measures a gap of
+#: 0.5000000000000004 mm through the ray cast, and must couple as documented ("at most").
+_GAP_SLACK_M = 1.0e-9
 
 
 @dataclass(frozen=True)
@@ -51,13 +52,14 @@ class AcousticContact:
         straddle the threshold couples over the part below it.
         """
         g = np.where(np.isfinite(self.gaps_m), self.gaps_m, 1e3)
+        threshold = self.threshold_m + _GAP_SLACK_M
         if g.shape[1] == 1:
-            return (g[:, 0] <= self.threshold_m).astype(float)
+            return (g[:, 0] <= threshold).astype(float)
         a, b = g[:, :-1], g[:, 1:]
         lo, hi = np.minimum(a, b), np.maximum(a, b)
         span = np.where(hi > lo, hi - lo, 1.0)
-        part = np.clip((self.threshold_m - lo) / span, 0.0, 1.0)
-        part = np.where(hi > lo, part, (lo <= self.threshold_m).astype(float))
+        part = np.clip((threshold - lo) / span, 0.0, 1.0)
+        part = np.where(hi > lo, part, (lo <= threshold).astype(float))
         return part.mean(axis=1)
 
     @property
@@ -89,9 +91,9 @@ def acoustic_contact(scene, transducer: Transducer, pose: ProbePose, threshold_m
     shape = pts.shape[:2]
     world = pose.to_world(pts.reshape(-1, 3))
     axis = pose.axis
-    origins = world - _BACK_M * axis
+    origins = world - RAY_BACK_M * axis
     locations, index_ray, _ = scene.ray_engine.intersects_location(origins, np.tile(axis, (len(origins), 1)), multiple_hits=False)
     gaps = np.full(len(origins), np.inf)
     if len(locations):
-        gaps[index_ray] = np.einsum("ij,j->i", locations - origins[index_ray], axis) - _BACK_M
+        gaps[index_ray] = np.einsum("ij,j->i", locations - origins[index_ray], axis) - RAY_BACK_M
     return AcousticContact(gaps_m=gaps.reshape(shape), threshold_m=float(threshold_m))

@@ -26,9 +26,12 @@ import numpy as np
 from imaging.anatomy import Anatomy
 from imaging.bmode import BModeImage, BModeRenderer, BModeSettings
 from imaging.confidence import ConfidenceMap
+from imaging.errors import ImagingConfigError
 from imaging.pose import DEFAULT_INDENTATION_M, ProbePose
-from imaging.scores import DEFAULT_SCORE, available_scores, get_score
+from imaging.scores import DEFAULT_SCORE, available_scores, evaluate_score, get_score
 from imaging.transducer import Transducer, transducer_for
+from sim.probes import ProbeGeometry
+from sim.scenes import Scene
 
 #: Downsampling of the confidence solve in :class:`ImageQuality` (1: full resolution).
 DEFAULT_DOWNSAMPLE = 2
@@ -92,6 +95,8 @@ class ImageQuality:
 
     Raises:
         ScoreError: unknown ``score``.
+        ImagingConfigError: a scene or probe of the wrong type, or a seed that is not an
+            integer in [0, 2**63).
     """
 
     def __init__(
@@ -106,6 +111,10 @@ class ImageQuality:
         anatomy: Anatomy | None = None,
     ) -> None:
         get_score(score)  # fail early on an unknown name
+        if not isinstance(scene, Scene):
+            raise ImagingConfigError(f"scene must be a sim.scenes.Scene, got {type(scene).__name__}")
+        if not isinstance(probe, ProbeGeometry):
+            raise ImagingConfigError(f"probe must be a sim.probes.ProbeGeometry (sim.probes.get_probe), got {type(probe).__name__}")
         self.scene = scene
         self.probe = probe
         self.score = score
@@ -115,7 +124,8 @@ class ImageQuality:
         self._has_target = self.renderer.anatomy.has_target
 
     def reset(self, seed: int | None = None) -> None:
-        """Re-seed the electronic noise (the speckle field is fixed at construction)."""
+        """Re-seed the electronic noise (default: the constructor's seed; the speckle field is
+        fixed at construction)."""
         self.renderer.reset(seed)
 
     def evaluate(self, pose: ProbePose) -> QualityReport:
@@ -135,7 +145,7 @@ class ImageQuality:
             conf, ms_c = res.confidence, res.ms
             scores = {}
             for name in available_scores():
-                value, f = get_score(name)(image, conf)
+                value, f = evaluate_score(name, image, conf)
                 scores[name] = value
                 flags |= f
         return QualityReport(
@@ -166,5 +176,10 @@ class ImageQuality:
         return self(self.pose_at(in_plane_deg, out_plane_deg, indentation_m))
 
     def at_reading(self, reading) -> float:
-        """The score at the settled pose of a simulator :class:`~sim.sensing.Reading`."""
+        """The score at the settled pose of a simulator :class:`~sim.sensing.Reading`.
+
+        Raises:
+            NoContactError: the reading has no contact.
+            ImagingConfigError: its penetration is beyond 20 mm or not a number.
+        """
         return self(ProbePose.from_reading(self.scene, self.probe, reading))

@@ -15,10 +15,11 @@ import numpy as np
 
 from imaging.anatomy import Anatomy
 from imaging.errors import AnatomyError
+from imaging.pose import RAY_BACK_M
 from sim.rays import ray_intersector
 
-#: How far behind its element each line's ray starts, metres.
-START_BACK_M = 0.03
+#: How far behind its element each line's ray starts, metres (:data:`imaging.pose.RAY_BACK_M`).
+START_BACK_M = RAY_BACK_M
 #: Medium indices of the renderer: 0 coupling gel, 1 background, 2 + k structure k.
 GEL, BACKGROUND = 0, 1
 

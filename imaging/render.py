@@ -21,6 +21,7 @@ Bad input exits with code 2 and one line on stderr.
 from __future__ import annotations
 
 import json
+import math
 import os
 import statistics
 import sys
@@ -34,7 +35,7 @@ from imaging.pose import ProbePose
 from imaging.quality import DEFAULT_DOWNSAMPLE, ImageQuality
 from imaging.scan_conversion import ScanConverter
 from imaging.scores import DEFAULT_SCORE, available_scores
-from imaging.sweep import AXES, contact_sheet, picture, plot_sweep, sweep_axis
+from imaging.sweep import AXES, contact_sheet, picture, plot_sweep, sweep_axis, write_png
 from imaging.transducer import transducer_for
 from sim.cli import (
     OneLineArgumentParser,
@@ -53,6 +54,9 @@ from sim.errors import SimError
 
 PROG = "python -m imaging.render"
 DEFAULT_OUT = os.path.join("results", "imaging")
+DEFAULT_SWEEP_DEG = (-15.0, 15.0, 1.0)
+#: The most angles ``--sweep-deg`` gives: 0.1 deg steps over [-45, 45] are 901.
+MAX_SWEEP_POINTS = 1001
 
 
 def build_parser() -> OneLineArgumentParser:
@@ -73,7 +77,7 @@ def build_parser() -> OneLineArgumentParser:
     i.add_argument("--solver", choices=SOLVERS, default="banded", help="confidence-map solver (default: banded)")
     i.add_argument("--repeat", type=positive_int, default=3, help="evaluations timed for ms_image and ms_confidence (median; default: 3)")
     i.add_argument("--sweep", action="store_true", help="also sweep each angle over --sweep-deg and plot every score against it")
-    i.add_argument("--sweep-deg", nargs=3, type=finite_float, default=(-15.0, 15.0, 1.0), metavar=("LO", "HI", "STEP"), help="sweep range and step, degrees (default: -15 15 1)")
+    i.add_argument("--sweep-deg", nargs=3, type=finite_float, default=None, metavar=("LO", "HI", "STEP"), help=f"with --sweep: sweep range and step, degrees, at most {MAX_SWEEP_POINTS} angles (default: -15 15 1)")
     return p
 
 
@@ -83,9 +87,17 @@ def _check(args) -> None:
             raise ImagingConfigError(f"--angles-deg must be within [-45, 45] deg, got {list(args.angles_deg)}")
     if args.score not in available_scores():
         raise ImagingConfigError(f"unknown --score {args.score!r}; allowed: {', '.join(available_scores())}")
+    if args.sweep_deg is not None and not args.sweep:
+        raise ImagingConfigError("--sweep-deg applies to --sweep; add --sweep to sweep the angles")
+    args.sweep_deg = args.sweep_deg or DEFAULT_SWEEP_DEG
     lo, hi, step = args.sweep_deg
     if args.sweep and not (-45.0 <= lo < hi <= 45.0 and 0 < step <= hi - lo):
         raise ImagingConfigError(f"--sweep-deg needs -45 <= LO < HI <= 45 and 0 < STEP <= HI - LO, got {list(args.sweep_deg)}")
+    if args.sweep and (hi - lo) / step + 1 > MAX_SWEEP_POINTS:
+        # Each angle is a render (and with --pose sim a force reading) on both axes.
+        raise ImagingConfigError(
+            f"--sweep-deg {lo:g} {hi:g} {step:g} gives {math.floor((hi - lo) / step) + 1:g} angles; at most {MAX_SWEEP_POINTS} (a STEP of at least {(hi - lo) / (MAX_SWEEP_POINTS - 1):.4g} deg)"
+        )
     if args.indentation_mm is not None and args.pose != "geometry":
         raise ImagingConfigError("--indentation-mm applies to --pose geometry; with --pose sim the settled penetration is used")
     if args.indentation_mm is None:
@@ -135,9 +147,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"(acoustic contact needs <= {quality.renderer.settings.gap_threshold_m * 1e3:g} mm); nothing to image"
             )
         converter = ScanConverter(transducer)
-        cv2.imwrite(os.path.join(args.out, "bmode.png"), picture(report, converter))
+        write_png(os.path.join(args.out, "bmode.png"), picture(report, converter))
         conf8 = cv2.convertScaleAbs(report.confidence.astype(np.float32), alpha=255.0)
-        cv2.imwrite(os.path.join(args.out, "confidence.png"), cv2.applyColorMap(converter.convert(conf8), cv2.COLORMAP_VIRIDIS))
+        write_png(os.path.join(args.out, "confidence.png"), cv2.applyColorMap(converter.convert(conf8), cv2.COLORMAP_VIRIDIS))
         out = report.as_dict()
         out["ms_image"] = round(statistics.median(times_i), 3)
         out["ms_confidence"] = round(statistics.median(times_c), 3)
@@ -193,8 +205,12 @@ def _sweep(args, scene, probe, quality, simulator, converter) -> dict:
         sw.pop("reports")
         summary[sw["axis"]] = {k: sw[k] for k in ("image_optimum_deg", "image_optimum_quality", "force_optimum_deg")}
         summary[sw["axis"]]["true_normal_deg"] = round(float(normal_deg[sw["axis"]]), 4)
-    with open(os.path.join(args.out, "sweep.json"), "w") as f:
-        json.dump({"sweeps": sweeps, "optima": summary}, f, indent=1)
+    path = os.path.join(args.out, "sweep.json")
+    try:
+        with open(path, "w") as f:
+            json.dump({"sweeps": sweeps, "optima": summary}, f, indent=1)
+    except OSError as exc:
+        raise ImagingError(f"cannot write {path!r}: {exc.strerror or exc}") from None
     return summary
 
 

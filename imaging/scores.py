@@ -1,7 +1,8 @@
 """Named image-quality scores, computed from a B-mode image and its confidence map.
 
-Every score maps ``(image, confidence) -> (value, flags)``: a float in ``[0, 1]`` (the CNR is not
-bounded above), larger is better, never NaN, and a set of flags saying why a value is degenerate.
+Every score maps ``(image, confidence) -> (value, flags)``: a finite float, larger is better (the
+built-ins' are in ``[0, 1]`` but the CNR's, which is not bounded above), and a set of flags saying
+why a value is degenerate; a plug-in's result is checked at each evaluation (:func:`evaluate_score`).
 Scores are looked up by name (:func:`get_score`) and registered with :func:`register_score`,
 which refuses a second registration of a name. Built-ins:
 
@@ -28,6 +29,8 @@ An image with no line in contact scores 0 on every score, with the flag ``no_con
 
 from __future__ import annotations
 
+import math
+import numbers
 from typing import Callable
 
 import numpy as np
@@ -47,11 +50,20 @@ _SCORES: dict[str, ScoreFn] = {}
 def register_score(name: str) -> Callable[[ScoreFn], ScoreFn]:
     """Decorator registering ``fn(image, confidence) -> (value, flags)`` as score ``name``.
 
+    ``value`` must be a finite real number, larger better; ``flags`` a set of strings (checked at
+    each evaluation, :func:`evaluate_score`).
+
     Raises:
-        ScoreError: ``name`` is already registered.
+        ScoreError: ``name`` is not one word (a non-empty string without whitespace or commas:
+            it is a ``--score`` value and a key of the JSON), or is already registered; ``fn``
+            is not callable.
     """
+    if not isinstance(name, str) or not name or any(c.isspace() or c == "," for c in name):
+        raise ScoreError(f"an image-quality score's name must be one word (no whitespace or commas); got {name!r}")
 
     def decorate(fn: ScoreFn) -> ScoreFn:
+        if not callable(fn):
+            raise ScoreError(f"image-quality score {name!r} must be a function (image, confidence) -> (value, flags); got {type(fn).__name__}")
         if name in _SCORES:
             raise ScoreError(f"image-quality score {name!r} is already registered")
         _SCORES[name] = fn
@@ -76,9 +88,35 @@ def get_score(name: str) -> ScoreFn:
     Raises:
         ScoreError: unknown name (the message lists the registered ones).
     """
-    if name not in _SCORES:
-        raise ScoreError(f"unknown image-quality score {name!r}; allowed: {', '.join(available_scores())}")
+    if not isinstance(name, str) or name not in _SCORES:
+        raise ScoreError(f"unknown image-quality score {_short(name)}; allowed: {', '.join(available_scores())}")
     return _SCORES[name]
+
+
+def evaluate_score(name: str, image: BModeImage, confidence: np.ndarray) -> tuple[float, set[str]]:
+    """Score ``name`` of ``image`` and its ``confidence`` map, its result checked.
+
+    Raises:
+        ScoreError: unknown name, or a result that is not ``(finite real number, set of str)``
+            (a plug-in's NaN became the objective's value, and a bare float broke every
+            evaluation with a ``TypeError``).
+    """
+    result = get_score(name)(image, confidence)
+    shape = "a score returns (value, flags): a finite real number and a set of strings"
+    if not (isinstance(result, tuple) and len(result) == 2):
+        raise ScoreError(f"image-quality score {name!r} returned {type(result).__name__} {_short(result)}; {shape}")
+    value, flags = result
+    if isinstance(value, np.ndarray) and value.size == 1:
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        raise ScoreError(f"image-quality score {name!r} returned the value {_short(value)}; {shape}")
+    if not isinstance(flags, (set, frozenset, list, tuple)) or not all(isinstance(f, str) for f in flags):
+        raise ScoreError(f"image-quality score {name!r} returned the flags {_short(flags)}; {shape}")
+    return float(value), set(flags)
+
+
+def _short(value: object) -> str:
+    return " ".join(repr(value).split())[:60]
 
 
 def _finite(v: float) -> float:

@@ -16,6 +16,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from imaging.errors import ImagingError
 from imaging.pose import ProbePose
 from imaging.quality import ImageQuality
 from imaging.scan_conversion import ScanConverter
@@ -103,8 +104,12 @@ def plot_sweep(sweeps: list[dict[str, Any]], path: str, title: str) -> None:
         ax.grid(alpha=0.3)
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        fig.savefig(path, dpi=110)
+    except OSError as exc:
+        raise ImagingError(f"cannot write {path!r}: {exc.strerror or exc}") from None
+    finally:
+        plt.close(fig)
 
 
 def contact_sheet(rows: list[list[tuple[str, np.ndarray]]], path: str) -> None:
@@ -122,7 +127,21 @@ def contact_sheet(rows: list[list[tuple[str, np.ndarray]]], path: str) -> None:
         while len(line) < max(len(r) for r in rows):
             line.append(np.full_like(line[0], 90))
         tiles.append(np.hstack(line))
-    cv2.imwrite(path, np.vstack(tiles))
+    write_png(path, np.vstack(tiles))
+
+
+def write_png(path: str, image: np.ndarray) -> None:
+    """Write ``image`` to ``path`` with OpenCV, which returns ``False`` instead of raising.
+
+    Raises:
+        ImagingError: the file was not written.
+    """
+    try:
+        written = cv2.imwrite(path, image)
+    except cv2.error as exc:
+        raise ImagingError(f"cannot write {path!r}: {' '.join(str(exc).split())[:200]}") from None
+    if not written:
+        raise ImagingError(f"cannot write {path!r} (OpenCV wrote nothing: is its directory writable?)")
 
 
 def picture(report, converter: ScanConverter) -> np.ndarray:

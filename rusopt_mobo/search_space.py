@@ -22,6 +22,10 @@ r"""The rotations a search can cover; ``"both"`` searches in-plane and out-plane
 MAX_LIMIT_DEG: float = 45.0
 r"""The largest absolute search limit, degrees (the paper's widest limits are well inside)."""
 
+LIMITS_SLACK_DEG: float = 1e-6
+r"""How far past its limits :meth:`SearchSpace.angles_deg` takes a point, degrees (round-off of
+the optimisers and of the unit-cube transforms)."""
+
 _AXES: dict[str, tuple[str, ...]] = {
     "in-plane": ("in_plane",),
     "out-plane": ("out_plane",),
@@ -107,13 +111,20 @@ class SearchSpace:
             ``{"in_plane": ..., "out_plane": ...}`` in degrees; the axis not searched is 0.0.
 
         Raises:
-            InvalidSearchSpaceError: if ``x_deg`` does not have shape ``(d,)``.
+            InvalidSearchSpaceError: if ``x_deg`` does not have shape ``(d,)``, or an angle is
+                not finite or outside the limits (by more than :data:`LIMITS_SLACK_DEG`): an
+                objective called at 40 deg in a [-15, 15] space measured there in silence.
         """
         x_deg = torch.as_tensor(x_deg, dtype=torch.double)
         if tuple(x_deg.shape) != (self.dim,):
             raise InvalidSearchSpaceError(
                 f"x_deg must have shape ({self.dim},) for rotation {self.rotation!r}; "
                 f"got {tuple(x_deg.shape)}"
+            )
+        lo, hi = self.limits_deg
+        if not bool(torch.isfinite(x_deg).all()) or bool(((x_deg < lo - LIMITS_SLACK_DEG) | (x_deg > hi + LIMITS_SLACK_DEG)).any()):
+            raise InvalidSearchSpaceError(
+                f"x_deg {[round(v, 6) for v in x_deg.tolist()]} is outside the search space's limits [{lo:g}, {hi:g}] deg"
             )
         angles = {"in_plane": 0.0, "out_plane": 0.0}
         for name, value in zip(self.names, x_deg.tolist()):

@@ -13,6 +13,7 @@ import os
 import re
 import signal
 import sys
+import tempfile
 from typing import NoReturn
 
 from sim.control import ControlConfig
@@ -216,6 +217,13 @@ def make_output_dir(flag: str, path: str, error: type[Exception] = SimError) -> 
         raise error(f"{flag} {path!r}: cannot create the directory ({exc.strerror})") from None
     if not os.access(path, os.W_OK):
         raise error(f"{flag} {path!r}: the directory is not writable")
+    # os.access says yes to root on a read-only file system (/sys): write a file to be sure,
+    # before the work whose outputs would go nowhere.
+    try:
+        with tempfile.TemporaryFile(dir=path):
+            pass
+    except OSError as exc:
+        raise error(f"{flag} {path!r}: the directory is not writable ({exc.strerror})") from None
 
 
 def _check_render_dir(args: argparse.Namespace) -> None:

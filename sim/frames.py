@@ -16,12 +16,48 @@ only one factor is not the identity, so the order matters only for the joint 2-D
 from __future__ import annotations
 
 import math
+import numbers
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sim.errors import ConfigError
+
 #: Nominal probe orientation for a surface whose outward normal is world +z (rows: world axes).
 R_NOMINAL = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+
+#: The largest probe angle from the nominal frame, degrees, on either axis: the search spaces'
+#: bound (``rusopt_mobo.SearchSpace``) and the CLIs' ``--angles-deg``. Beyond it the free probe
+#: turns toward the skin's tangent and, at 180 deg, would face out of the body.
+MAX_ANGLE_DEG = 45.0
+
+
+def check_angles(in_plane_deg: Any, out_plane_deg: Any, error: type[Exception] = ConfigError) -> tuple[float, float]:
+    """The two probe angles as floats, if each is a real number within :data:`MAX_ANGLE_DEG`.
+
+    A real number is Python's or numpy's, or a one-element array or tensor; not a bool or a
+    string, which ``float()`` would also take.
+
+    Raises:
+        error (default :class:`~sim.errors.ConfigError`): in one line, with the angles given.
+    """
+    out = []
+    for value in (in_plane_deg, out_plane_deg):
+        if hasattr(value, "shape") and hasattr(value, "item") and math.prod(value.shape) == 1:
+            value = value.item()
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not abs(float(value)) <= MAX_ANGLE_DEG:
+            raise error(
+                f"probe angles must be real numbers within [-{MAX_ANGLE_DEG:g}, {MAX_ANGLE_DEG:g}] deg; "
+                f"got ({_shown(in_plane_deg)}, {_shown(out_plane_deg)})"
+            )
+        out.append(float(value))
+    return out[0], out[1]
+
+
+def _shown(value: Any) -> str:
+    text = repr(value) if isinstance(value, (str, bool)) or value is None else str(value)
+    return " ".join(text.split())[:40]
 
 
 def rot_x(angle_rad: float) -> np.ndarray:

@@ -57,7 +57,7 @@ from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.clearance import LinkSamples
 from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, ReachabilityError, RobotError, SettleError
 from sim.footprint import PosedCollision
-from sim.frames import angle_between_deg, at_angles, probe_rotation, quaternion_xyzw
+from sim.frames import angle_between_deg, at_angles, check_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, mean_contact_wrench, mean_ft_wrench, penetration_error, travel_error
@@ -355,10 +355,13 @@ class ArmSimulator(ClientOwner):
             The settled :class:`~sim.sensing.Reading`.
 
         Raises:
+            ConfigError: an angle that is not a real number within [-45, 45] deg
+                (:func:`sim.frames.check_angles`).
             ReachabilityError: the arm cannot reach the pose or lost it while pressing.
             ContactLostError, PenetrationError, SettleError, NonFiniteReadingError,
                 ContactArtifactError, FootprintError: as the free probe's.
         """
+        in_plane_deg, out_plane_deg = check_angles(in_plane_deg, out_plane_deg)
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id
         where = at_angles(in_plane_deg, out_plane_deg)

@@ -26,7 +26,7 @@ from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedfo
 from sim.engine import GRAVITY, ClientOwner, pybullet
 from sim.errors import ContactLostError, NonFiniteReadingError, SettleError
 from sim.footprint import PosedCollision
-from sim.frames import at_angles, probe_rotation, quaternion_xyzw
+from sim.frames import at_angles, check_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, Wrench, ft_sensor_wrench, mean_contact_wrench, mean_ft_wrench, penetration_error, travel_error
@@ -98,6 +98,8 @@ class ProbeSimulator(ClientOwner):
             The settled :class:`~sim.sensing.Reading` (noisy and noise-free read-outs).
 
         Raises:
+            ConfigError: an angle that is not a real number within [-45, 45] deg
+                (:func:`sim.frames.check_angles`).
             ContactLostError: no contact within the probe's travel.
             PenetrationError: the probe went through the surface.
             SettleError: the controller did not settle within ``max_steps``.
@@ -106,6 +108,7 @@ class ProbeSimulator(ClientOwner):
             FootprintError: the probe's footprint reaches beyond the skin a footprint scene cut
                 (:mod:`sim.footprint`).
         """
+        in_plane_deg, out_plane_deg = check_angles(in_plane_deg, out_plane_deg)
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id
         where = at_angles(in_plane_deg, out_plane_deg)

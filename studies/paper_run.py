@@ -22,10 +22,26 @@ from studies.methods import get_method
 from studies.normalization import run_normalization
 
 
-def scene_for(surface: dict[str, Any], friction: float) -> Scene:
-    """The scene a run's ``surface`` entry describes."""
-    tissue = TissueContact(friction=friction)
+#: The keys each surface kind's entry needs besides ``kind``.
+SURFACE_KEYS: dict[str, tuple[str, ...]] = {"planar": (), "tilted": ("tilt_deg",), "rough": ("seed",), "body": ("body", "region")}
+
+
+def scene_for(surface: dict[str, Any] | str, friction: float) -> Scene:
+    """The scene a run's ``surface`` entry describes (a bare kind for one without parameters).
+
+    Raises:
+        StudyConfigError: an unknown kind, or an entry without the keys its kind needs
+            (:data:`SURFACE_KEYS`; a bare ``"tilted"`` raised ``KeyError: 'tilt_deg'``).
+    """
+    if isinstance(surface, str):
+        surface = {"kind": surface}
+    if not isinstance(surface, dict):
+        raise StudyConfigError(f"a surface entry is a dict with 'kind' (one of {', '.join(SURFACE_KEYS)}), got {type(surface).__name__}")
     kind = surface.get("kind")
+    missing = [k for k in SURFACE_KEYS.get(kind, ()) if k not in surface]
+    if missing:
+        raise StudyConfigError(f"surface {kind!r} needs {', '.join(repr(k) for k in missing)} in its entry, e.g. {_example(kind)}")
+    tissue = TissueContact(friction=friction)
     if kind == "planar":
         return PlanarPhantom(tissue=tissue)
     if kind == "tilted":
@@ -38,7 +54,19 @@ def scene_for(surface: dict[str, Any], friction: float) -> Scene:
         except ImportError as exc:
             raise StudyConfigError(f"body scenes need sim.bodies and anny: {exc}") from None
         return body_scene(surface["body"], region=surface["region"], tissue=tissue, align=surface.get("align"))
-    raise StudyConfigError(f"unknown surface kind {kind!r}; allowed: planar, tilted, rough, body")
+    raise StudyConfigError(f"unknown surface kind {kind!r}; allowed: {', '.join(SURFACE_KEYS)}")
+
+
+def config_key(config: Any, key: str) -> Any:
+    """``config[key]``, or a :class:`StudyConfigError` naming the missing key (not a ``KeyError``)."""
+    if not isinstance(config, dict) or key not in config:
+        have = sorted(config) if isinstance(config, dict) else type(config).__name__
+        raise StudyConfigError(f"the configuration needs {key!r}; it has {have}")
+    return config[key]
+
+
+def _example(kind: str) -> str:
+    return {"tilted": "{'kind': 'tilted', 'tilt_deg': [10, 0]}", "rough": "{'kind': 'rough', 'seed': 0}", "body": "{'kind': 'body', 'body': 'H0', 'region': 'suprapubic'}"}[kind]
 
 
 def run_paper_config(config: dict[str, Any], plot_path: str | None = None) -> dict[str, Any]:

@@ -62,10 +62,10 @@ def bmode_at(config: dict[str, Any], angles_deg: dict[str, float], seed: int) ->
     simulation is needed to draw a figure.
     """
     from sim.probes import get_probe
-    from studies.paper_run import scene_for
+    from studies.paper_run import config_key as _key, scene_for
 
-    probe = get_probe(config["probe"])
-    scene = scene_for({"kind": config["surface"]}, friction=0.0)
+    probe = get_probe(_key(config, "probe"))
+    scene = scene_for(_key(config, "surface"), friction=0.0)
     quality = ImageQuality(scene, probe, seed=seed, confidence=ConfidenceMap(**CONFIDENCE))
-    pose = quality.pose_at(angles_deg["in_plane"], angles_deg["out_plane"])
+    pose = quality.pose_at(_key(angles_deg, "in_plane"), _key(angles_deg, "out_plane"))
     return quality.evaluate(pose).image.to_uint8()

@@ -72,21 +72,26 @@ def open_scan_objective(config: dict[str, Any], seed: int) -> Iterator[ScanObjec
     """Build the scan objective a study configuration describes; close the simulator after.
 
     Args:
-        config: with ``surface``, ``probe``, ``rotation``, ``limits_deg``, ``noise_n``, ``force_n``.
+        config: with ``surface`` (a kind, or a surface entry: :func:`studies.paper_run.scene_for`),
+            ``probe``, ``rotation``, ``limits_deg``, ``noise_n``, ``force_n``.
         seed: seeds the sensor noise and the image noise.
+
+    Raises:
+        StudyConfigError: a missing key, or a surface entry without its kind's parameters.
     """
     from sim.control import ControlConfig
     from sim.probes import get_probe
     from sim.sensing import NoiseModel
     from sim.simulator import ProbeSimulator
     from sim.tissue import DEFAULT_FRICTION
-    from studies.paper_run import scene_for
+    from studies.paper_run import config_key, scene_for
     from studies.scan_image import image_scorer
 
-    probe = get_probe(config["probe"])
-    scene = scene_for({"kind": config["surface"]}, friction=float(config.get("friction", DEFAULT_FRICTION)))
-    space = SearchSpace(config["rotation"], tuple(config["limits_deg"]))
-    noise = NoiseModel(force_sd_n=float(config["noise_n"]), torque_sd_nm=float(config["noise_n"]) * NoiseModel.torque_sd_nm / NoiseModel.force_sd_n)
-    with ProbeSimulator(scene, probe, ControlConfig(force_n=float(config["force_n"])), noise, seed=seed) as sim:
+    probe = get_probe(config_key(config, "probe"))
+    scene = scene_for(config_key(config, "surface"), friction=float(config.get("friction", DEFAULT_FRICTION)))
+    space = SearchSpace(config_key(config, "rotation"), tuple(config_key(config, "limits_deg")))
+    noise_n = float(config_key(config, "noise_n"))
+    noise = NoiseModel(force_sd_n=noise_n, torque_sd_nm=noise_n * NoiseModel.torque_sd_nm / NoiseModel.force_sd_n)
+    with ProbeSimulator(scene, probe, ControlConfig(force_n=float(config_key(config, "force_n"))), noise, seed=seed) as sim:
         force = SimulatedForceObjective(sim, space, force_score(probe), wrench=True)
         yield ScanObjective(force, image_scorer(scene, probe, seed))

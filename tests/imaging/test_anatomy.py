@@ -54,3 +54,26 @@ def test_registration_refuses_a_duplicate_and_can_be_undone():
     finally:
         unregister_anatomy("test-scene")
     assert "test-scene" not in registered_anatomies()
+
+
+def test_a_plug_in_anatomy_for_a_built_in_scene_name_is_refused_at_once():
+    # Registered before the built-ins had loaded, it was accepted, and every later anatomy_for
+    # raised "already has an anatomy" when they did (in a fresh process: the built-ins unloaded).
+    import subprocess
+    import sys
+
+    code = (
+        "from imaging.anatomy import Anatomy, anatomy_for, register_anatomy\n"
+        "from imaging.errors import AnatomyError\n"
+        "from imaging.tissues import get_tissue\n"
+        "from sim.scenes import PlanarPhantom, TiltedPhantom\n"
+        "try:\n"
+        "    register_anatomy('planar')(lambda s: Anatomy('mine', get_tissue('soft_tissue')))\n"
+        "except AnatomyError as exc:\n"
+        "    print('refused:', exc)\n"
+        "print(anatomy_for(PlanarPhantom()).name, anatomy_for(TiltedPhantom()).name)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "refused: scene name 'planar' already has an anatomy (bladder_phantom_anatomy)" in out.stdout
+    assert out.stdout.strip().endswith("bladder_phantom bladder_phantom")

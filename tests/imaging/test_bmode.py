@@ -104,3 +104,38 @@ def test_a_mesh_surface_without_structures_renders_soft_tissue(tmp_path):
     assert r.anatomy.name == "soft_tissue" and not im.target.any()
     assert im.contact.in_contact.all()
     assert 0.3 < im.image[_rows(5 * MM, 40 * MM)].mean() < 0.8  # speckle throughout
+
+
+def test_settings_out_of_range_are_refused_by_name_at_construction():
+    import pytest
+
+    from imaging.bmode import BModeSettings
+    from imaging.errors import ImagingConfigError, TissueError
+
+    # An infinite reference level rendered a black image that scored 4x the normal one; NaN
+    # failed at the first render as "the image holds NaN", naming no setting.
+    for name, value in [("reference_db", float("inf")), ("reference_db", float("nan")), ("specular_gain", 1e308), ("noise_rms", 1e308),
+                        ("dynamic_range_db", 1e308), ("dynamic_range_db", 0.0), ("specular_lobe_deg", 1e-300), ("gap_threshold_m", float("nan")),
+                        ("gap_threshold_m", -1.0), ("diffuse_fraction", 1.5), ("psf_axial_m", "1"), ("noise_rms", True)]:
+        with pytest.raises(ImagingConfigError, match=rf"^{name} must be a number within"):
+            BModeSettings(**{name: value})
+    with pytest.raises(TissueError):
+        BModeSettings(tgc_tissue="x")
+    BModeSettings(reference_db=-200.0, dynamic_range_db=200.0, specular_lobe_deg=90.0)  # the bounds are allowed
+
+
+def test_seeds_are_integers_in_range_and_reset_without_one_replays_the_first():
+    import pytest
+
+    from imaging.errors import ImagingConfigError
+
+    scene = PlanarPhantom()
+    for seed in (-1, 1.5, None, True, 2**63):
+        with pytest.raises(ImagingConfigError, match="seed must be an integer in \\[0, 2\\*\\*63\\)"):
+            BModeRenderer(scene, transducer_for(LINEAR), seed=seed)
+    renderer = BModeRenderer(scene, transducer_for(LINEAR), seed=np.int64(3))
+    pose = ProbePose.at_angles(scene, LINEAR, 0.0, 0.0)
+    first = renderer.render(pose).image
+    renderer.render(pose)
+    renderer.reset()  # the constructor's seed (None drew fresh entropy: not reproducible)
+    assert np.array_equal(renderer.render(pose).image, first)

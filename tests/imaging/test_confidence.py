@@ -106,3 +106,22 @@ def test_too_few_lines_are_refused_not_a_scipy_traceback():
     with pytest.raises(ImagingConfigError, match="3 lines after downsampling by 1, got 16 x 2"):
         ConfidenceMap()(np.ones((16, 2)))
     assert ConfidenceMap()(np.ones((16, 3))).confidence.shape == (16, 3)
+
+
+def test_parameters_beyond_their_range_and_a_bad_initial_map_are_refused():
+    img = np.random.default_rng(0).random((32, 16))
+    # epsilon 1e308 gave a map of NaN; smooth_px 1e6 did not finish (OpenCV's ~6-sigma kernel).
+    with pytest.raises(ImagingConfigError, match="epsilon must be at most 1, got 1e\\+308"):
+        ConfidenceMap(epsilon=1e308)
+    with pytest.raises(ImagingConfigError, match="smooth_px must be at most 100, got 1e\\+06"):
+        ConfidenceMap(smooth_px=1e6)
+    assert np.isfinite(ConfidenceMap(epsilon=1.0, smooth_px=100.0)(img).confidence).all()  # the bounds themselves work
+    cm = ConfidenceMap(solver="cg")
+    with pytest.raises(ImagingConfigError, match=r"x0 must be a finite initial map of the image's shape \(32, 16\), got shape \(3,\)"):
+        cm(img, x0=np.zeros(3))
+    with pytest.raises(ImagingConfigError, match="with NaN or infinity"):
+        cm(img, x0=np.full((32, 16), np.nan))  # returned a map holding NaN
+    good = cm(img, x0=cm(img).confidence).confidence
+    assert np.allclose(good, cm(img).confidence, atol=1e-4)
+    with pytest.raises(ImagingConfigError, match=r"2-D image \(samples x lines\), got shape \(0, 16\)"):
+        cm(np.zeros((0, 16)))  # was a cv2.error

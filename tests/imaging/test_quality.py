@@ -73,3 +73,12 @@ def test_every_score_is_finite_over_a_wide_sweep(convex_quality):
         rep = convex_quality.evaluate(convex_quality.pose_at(a, -a / 2))
         assert all(math.isfinite(v) for v in rep.scores.values())
         assert 0.0 <= rep.quality <= 1.0
+
+
+def test_a_scene_or_probe_of_the_wrong_type_is_refused_at_construction():
+    from imaging.errors import ImagingConfigError
+
+    with pytest.raises(ImagingConfigError, match="scene must be a sim.scenes.Scene, got NoneType"):
+        ImageQuality(None, LINEAR)
+    with pytest.raises(ImagingConfigError, match="probe must be a sim.probes.ProbeGeometry"):
+        ImageQuality(PlanarPhantom(), "linear")

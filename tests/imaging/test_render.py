@@ -85,6 +85,9 @@ def test_convex_mesh_and_sweep(tmp_path):
         (("--lines", 5), "--lines 5 gives 2 lines after --downsample 2; the confidence map needs at least 3"),
         (("--robot", "panda"), "--robot does not apply to imaging.render"),
         (("--gui",), "--gui does not apply to imaging.render"),
+        # Session 32 (helper findings): a traceback from numpy, and a flag ignored in silence.
+        (("--pose", "geometry", "--sweep", "--sweep-deg", -2, 2, 1e-300), "--sweep-deg -2 2 1e-300 gives 4e+300 angles; at most 1001"),
+        (("--sweep-deg", -2, 2, 1), "--sweep-deg applies to --sweep; add --sweep"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
@@ -97,3 +100,31 @@ def test_an_out_directory_that_cannot_be_made_is_one_line(tmp_path):
     blocker.write_text("")
     line = one_line_error(render("--out", blocker / "sub"))
     assert "cannot create the directory" in line and "sub" in line, line
+
+
+@pytest.mark.skipif(os.geteuid() != 0 or not os.path.isdir("/sys/kernel"), reason="needs root and a read-only /sys")
+def test_a_directory_that_takes_no_files_is_refused_before_the_work():
+    # /sys/kernel passes os.access for root, but no file can be made there: the run ended with
+    # exit 0 and a JSON naming PNGs that were never written (cv2.imwrite returns False).
+    line = one_line_error(render("--out", "/sys/kernel", "--pose", "geometry", "--json", "--repeat", 1))
+    assert "--out '/sys/kernel': the directory is not writable" in line, line
+
+
+def test_a_png_opencv_cannot_write_is_an_imaging_error(tmp_path):
+    import numpy as np
+
+    from imaging.errors import ImagingError
+    from imaging.sweep import write_png
+
+    write_png(str(tmp_path / "ok.png"), np.zeros((4, 4), np.uint8))
+    assert (tmp_path / "ok.png").stat().st_size > 0
+    with pytest.raises(ImagingError, match="cannot write .*missing.*OpenCV wrote nothing"):
+        write_png(str(tmp_path / "missing" / "x.png"), np.zeros((4, 4), np.uint8))
+
+
+def test_the_deepest_indentation_images(tmp_path):
+    # It exited 2 with "the probe face is 80.0 mm from the skin": the face was 20 mm in.
+    proc = render("--out", tmp_path, "--pose", "geometry", "--indentation-mm", 20, "--json", "--repeat", 1)
+    assert proc.returncode == 0, proc.stderr
+    out = json.loads(proc.stdout)
+    assert out["lines_in_contact"] == 128 and out["flags"] == []

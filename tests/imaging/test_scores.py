@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import pytest
 
@@ -29,6 +30,38 @@ def test_a_plugged_in_score_is_computed_with_the_others(linear_quality):
         assert 0.5 < rep.scores["top_row_confidence"] <= 1.0
     finally:
         unregister_score("top_row_confidence")
+
+
+@pytest.mark.parametrize(
+    "result, said",
+    [
+        ((float("nan"), set()), "returned the value nan"),
+        ((float("inf"), set()), "returned the value inf"),
+        ((True, set()), "returned the value True"),
+        (("0.5", set()), "returned the value '0.5'"),
+        ((0.5, {1}), "returned the flags {1}"),
+        (0.5, "returned float 0.5"),  # a bare float broke every later evaluation with a TypeError
+    ],
+)
+def test_a_plug_in_score_s_result_is_checked_at_each_evaluation(linear_quality, result, said):
+    register_score("lab_score")(lambda image, conf: result)
+    try:
+        with pytest.raises(ScoreError, match=rf"image-quality score 'lab_score' {re.escape(said)}; a score returns \(value, flags\)"):
+            linear_quality.evaluate(linear_quality.pose_at(0.0, 0.0))
+    finally:
+        unregister_score("lab_score")
+    assert linear_quality.evaluate(linear_quality.pose_at(0.0, 0.0)).quality > 0  # the others, once it is gone
+
+
+def test_a_score_s_name_is_one_word_and_its_function_callable():
+    for name in (123, "", "two words", "a,b", None):
+        with pytest.raises(ScoreError, match="name must be one word"):
+            register_score(name)
+    with pytest.raises(ScoreError, match="must be a function"):
+        register_score("lab_not_callable")(0.5)
+    assert "lab_not_callable" not in available_scores()
+    with pytest.raises(ScoreError, match=r"unknown image-quality score \['x'\]"):
+        get_score(["x"])  # unhashable: was a TypeError
 
 
 def test_no_contact_gives_zero_with_a_flag_never_nan(linear_quality):

@@ -127,3 +127,13 @@ def test_limits_may_be_any_iterable_of_two_numbers():
     # Read once: the string check must not use up an iterator (it raised before it was mended).
     assert SearchSpace("in-plane", iter((-15, 15))).limits_deg == (-15.0, 15.0)
     assert SearchSpace("in-plane", [-15, 15.5]).limits_deg == (-15.0, 15.5)
+
+
+def test_angles_deg_refuses_points_outside_the_limits_or_not_finite():
+    # An objective called at 40 deg in a [-15, 15] space measured there in silence.
+    space = SearchSpace("both", (-15, 15))
+    for x in ([40.0, 0.0], [0.0, -15.001], [float("nan"), 0.0], [0.0, float("inf")]):
+        with pytest.raises(InvalidSearchSpaceError, match=r"is outside the search space's limits \[-15, 15\] deg"):
+            space.angles_deg(torch.tensor(x))
+    # At the limits, and past them by round-off, the point is taken.
+    assert space.angles_deg(torch.tensor([15.0 + 1e-9, -15.0], dtype=torch.double)) == {"in_plane": 15.0 + 1e-9, "out_plane": -15.0}

@@ -34,3 +34,33 @@ def test_a_pose_in_a_message_has_four_decimals_and_no_negative_zero():
     assert at_angles(3.4155346502460553, -0.0) == "at angles (3.4155, 0.0) deg"
     assert at_angles(-0.5, 1e-9) == "at angles (-0.5, 0.0) deg"
     assert at_angles(-12.00004, 15) == "at angles (-12.0, 15.0) deg"
+
+
+def test_probe_angles_are_real_numbers_within_45_degrees():
+    import numpy as np
+    import pytest
+
+    from sim.errors import ConfigError
+    from sim.frames import MAX_ANGLE_DEG, check_angles
+
+    assert check_angles(np.float32(45.0), np.array([-45.0])) == (45.0, -45.0)
+    assert MAX_ANGLE_DEG == 45.0
+    for angles in [(float("nan"), 0.0), (0.0, float("inf")), (180.0, 0.0), (True, 0.0), ("5", 0.0), (None, 1.0), (np.zeros(2), 0.0)]:
+        with pytest.raises(ConfigError, match=r"^probe angles must be real numbers within \[-45, 45\] deg; got \("):
+            check_angles(*angles)
+
+
+def test_the_simulator_refuses_bad_angles_in_one_line():
+    # NaN reached SciPy's rotation as "SVD did not converge" and inf "math domain error".
+    import pytest
+
+    from sim.errors import ConfigError
+    from sim.probes import LINEAR
+    from sim.scenes import PlanarPhantom
+    from sim.simulator import ProbeSimulator
+
+    with ProbeSimulator(PlanarPhantom(), LINEAR, seed=0) as sim:
+        for angles in [(float("nan"), 0.0), (0.0, float("inf")), (50.0, 0.0)]:
+            with pytest.raises(ConfigError, match="probe angles must be real numbers within"):
+                sim.measure(*angles)
+        assert sim.measure(0.0, 0.0).contact  # still usable after a refusal

@@ -34,3 +34,22 @@ def test_bmode_thumbnail_is_an_8_bit_image():
     img = bmode_at(scene_config(Settings()), {"in_plane": 0.0, "out_plane": 5.0}, seed=0)
     assert img.dtype == np.uint8 and img.ndim == 2
     assert 10 < float(img.mean()) < 245
+
+
+def test_a_surface_with_parameters_is_imaged_and_one_without_them_is_named():
+    # bmode_at and open_scan_objective built every surface as {"kind": name}: "tilted" raised
+    # KeyError: 'tilt_deg', "rough" KeyError: 'seed'.
+    from studies.errors import StudyConfigError
+
+    angles = {"in_plane": 0.0, "out_plane": 0.0}
+    tilted = bmode_at({"probe": "linear", "surface": {"kind": "tilted", "tilt_deg": [10.0, 0.0]}}, angles, seed=0)
+    planar = bmode_at({"probe": "linear", "surface": "planar"}, angles, seed=0)
+    assert tilted.shape == planar.shape and not np.array_equal(tilted, planar)
+    for surface, said in [("tilted", "surface 'tilted' needs 'tilt_deg' in its entry"), ("rough", "surface 'rough' needs 'seed'"),
+                          ({"kind": "body"}, "surface 'body' needs 'body', 'region'"), ("moon", "unknown surface kind 'moon'")]:
+        with pytest.raises(StudyConfigError, match=said):
+            bmode_at({"probe": "linear", "surface": surface}, angles, seed=0)
+    with pytest.raises(StudyConfigError, match=r"the configuration needs 'probe'; it has \['surface'\]"):
+        bmode_at({"surface": "planar"}, angles, seed=0)
+    with pytest.raises(StudyConfigError, match="the configuration needs 'out_plane'"):
+        bmode_at({"probe": "linear", "surface": "planar"}, {"in_plane": 0.0}, seed=0)

@@ -16,3 +16,14 @@ def test_scan_at_the_normal_and_tilted_out_of_plane():
     assert abs(at_normal["axial_force_n"] - 5.0) < 0.2  # pressed to f_d
     assert at_normal["contact_fraction"] == 1.0
     assert len(info["force_n"]) == 3 and "target_confidence" in info["image"]["scores"]
+
+
+def test_a_point_outside_the_limits_or_not_finite_is_refused():
+    import pytest
+
+    from rusopt_mobo import InvalidSearchSpaceError
+
+    with open_scan_objective(scene_config(Settings()), seed=0) as scan:
+        for x in (40.0, float("nan"), float("inf")):  # 40 was measured; NaN raised LinAlgError
+            with pytest.raises(InvalidSearchSpaceError, match=r"outside the search space's limits \[-15, 15\] deg"):
+                scan(torch.tensor([x], dtype=torch.double))
