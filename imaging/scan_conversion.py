@@ -10,6 +10,7 @@ transducer.
 from __future__ import annotations
 
 import math
+import numbers
 
 import cv2
 import numpy as np
@@ -27,8 +28,8 @@ class ScanConverter:
     """
 
     def __init__(self, transducer: Transducer, height_px: int = 400) -> None:
-        if height_px < 8:
-            raise ImagingConfigError(f"scan-converted height must be >= 8 px, got {height_px}")
+        if isinstance(height_px, bool) or not isinstance(height_px, (numbers.Integral, np.integer)) or not 8 <= height_px <= 8192:
+            raise ImagingConfigError(f"scan-converted height must be an integer in [8, 8192] px, got {height_px!r}")
         t = transducer
         self.transducer = t
         n_s, n_l = t.n_samples, t.n_lines

@@ -15,6 +15,7 @@ Each element is sampled at :attr:`Transducer.elevation_samples` points across th
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,16 @@ from sim.probes import ProbeGeometry
 DEFAULTS = {"linear": (0.060, 7.5, None), "convex": (0.080, 6.5, 100.0)}
 MAX_LINES = 1024
 MAX_SAMPLES = 4096
+#: Most contact points per element, and slice sub-planes.
+MAX_SUBSAMPLES = 64
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, (numbers.Integral, np.integer)) and not isinstance(value, bool)
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -57,10 +68,18 @@ class Transducer:
     slice_planes: int = 5
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.n_lines, (int, np.integer)) and 1 <= self.n_lines <= MAX_LINES):
+        if not isinstance(self.probe, ProbeGeometry):
+            raise ImagingConfigError(f"a transducer needs a sim.probes.ProbeGeometry, got {type(self.probe).__name__}")
+        if not (_is_int(self.n_lines) and 1 <= self.n_lines <= MAX_LINES):
             raise ImagingConfigError(f"the number of scan lines must be an integer in [1, {MAX_LINES}], got {self.n_lines!r}")
-        if not (isinstance(self.n_samples, (int, np.integer)) and 2 <= self.n_samples <= MAX_SAMPLES):
+        if not (_is_int(self.n_samples) and 2 <= self.n_samples <= MAX_SAMPLES):
             raise ImagingConfigError(f"the number of samples per line must be an integer in [2, {MAX_SAMPLES}], got {self.n_samples!r}")
+        for name in ("elevation_samples", "slice_planes"):
+            if not (_is_int(getattr(self, name)) and 1 <= getattr(self, name) <= MAX_SUBSAMPLES):
+                raise ImagingConfigError(f"{name} must be an integer in [1, {MAX_SUBSAMPLES}], got {getattr(self, name)!r}")
+        for name in ("depth_m", "frequency_mhz", "slice_thickness_m") + (("fan_deg",) if self.fan_deg is not None else ()):
+            if not _is_real(getattr(self, name)):
+                raise ImagingConfigError(f"{name} must be a real number, got {type(getattr(self, name)).__name__} {getattr(self, name)!r}")
         if not (math.isfinite(self.depth_m) and 0.005 <= self.depth_m <= 0.3):
             raise ImagingConfigError(f"imaging depth must be within [5, 300] mm, got {self.depth_m * 1e3:g} mm")
         if not (math.isfinite(self.frequency_mhz) and 0.5 <= self.frequency_mhz <= 30.0):

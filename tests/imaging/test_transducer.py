@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -42,3 +43,18 @@ def test_slice_weights_are_a_normalised_symmetric_profile():
 def test_bad_settings_are_refused(kw, match):
     with pytest.raises(ImagingConfigError, match=match):
         Transducer(probe=LINEAR, **kw)
+
+
+def test_counts_are_integers_and_lengths_real_numbers():
+    # 2.5 elevation samples, True lines and a string depth passed and failed at the render.
+    from imaging.scan_conversion import ScanConverter
+
+    base = transducer_for(LINEAR)
+    for field, value, said in [("elevation_samples", 2.5, "elevation_samples must be an integer in [1, 64]"), ("slice_planes", 2.5, "slice_planes must be an integer"),
+                               ("n_lines", True, "scan lines must be an integer"), ("depth_m", "0.06", "depth_m must be a real number"),
+                               ("elevation_samples", 10**6, "elevation_samples must be an integer in [1, 64]"), ("probe", None, "needs a sim.probes.ProbeGeometry, got NoneType")]:
+        with pytest.raises(ImagingConfigError, match=re.escape(said)):
+            Transducer(**{**base.__dict__, field: value})
+    for height in (float("nan"), 7, 2.5, 10**6):
+        with pytest.raises(ImagingConfigError, match=r"scan-converted height must be an integer in \[8, 8192\] px"):
+            ScanConverter(base, height_px=height)
