@@ -324,7 +324,8 @@ def _trend_value(value: Any) -> str:
 
 
 def _fmt(stat: dict[str, Any]) -> str:
-    return mean_sd_text(stat.get("mean"), stat.get("sd"), sep="±", missing="—")
+    # The run count follows each cell: one run reads "4.81±— (1)".
+    return mean_sd_text(stat.get("mean"), stat.get("sd"), sep="±", missing="—", no_sd="±—")
 
 
 def render_report(summary: dict[str, Any], protocol_doc: str, figures: list[str]) -> str:

@@ -42,12 +42,15 @@ def mean_sd(values: Sequence[float], digits: int | None = None) -> tuple[float |
     return mean, sd
 
 
-def mean_sd_text(mean: float | None, sd: float | None, digits: int = 2, *, sep: str = " ± ", missing: str = "n/a") -> str:
-    """``mean ± sd`` to ``digits`` decimals; ``mean (1 run)`` without an SD; ``missing`` without a mean."""
+def mean_sd_text(
+    mean: float | None, sd: float | None, digits: int = 2, *, sep: str = " ± ", missing: str = "n/a", no_sd: str = " (1 run)"
+) -> str:
+    """``mean ± sd`` to ``digits`` decimals; ``mean`` and ``no_sd`` without an SD (a table that
+    gives the run count beside it says ``±—``); ``missing`` without a mean."""
     if mean is None or not math.isfinite(mean):
         return missing
     if sd is None:
-        return f"{mean:.{digits}f} (1 run)"
+        return f"{mean:.{digits}f}{no_sd}"
     return f"{mean:.{digits}f}{sep}{sd:.{digits}f}"
 
 

@@ -36,3 +36,7 @@ def test_the_text_says_one_run_instead_of_a_zero_sd():
     assert mean_sd_text(None, None) == "n/a" and mean_sd_text(None, None, missing="—") == "—"
     assert mean_sd_text(1.23456, 0.5, 3, sep="±") == "1.235±0.500"
     assert sd_or_zero(None) == 0.0 and sd_or_zero(0.3) == 0.3
+
+
+def test_a_table_that_gives_the_run_count_can_say_no_sd_its_own_way():
+    assert mean_sd_text(4.81, None, sep="±", no_sd="±—") == "4.81±—"
