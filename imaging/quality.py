@@ -95,8 +95,8 @@ class ImageQuality:
 
     Raises:
         ScoreError: unknown ``score``.
-        ImagingConfigError: a scene or probe of the wrong type, or a seed that is not an
-            integer in [0, 2**63).
+        ImagingConfigError: a scene, probe, transducer, settings, confidence map or anatomy of
+            the wrong type, or a seed that is not an integer in [0, 2**63).
     """
 
     def __init__(
@@ -115,6 +115,9 @@ class ImageQuality:
             raise ImagingConfigError(f"scene must be a sim.scenes.Scene, got {type(scene).__name__}")
         if not isinstance(probe, ProbeGeometry):
             raise ImagingConfigError(f"probe must be a sim.probes.ProbeGeometry (sim.probes.get_probe), got {type(probe).__name__}")
+        for name, value, kind in (("transducer", transducer, Transducer), ("settings", settings, BModeSettings), ("confidence", confidence, ConfidenceMap), ("anatomy", anatomy, Anatomy)):
+            if value is not None and not isinstance(value, kind):
+                raise ImagingConfigError(f"{name} must be an imaging {kind.__name__} or None, got {type(value).__name__} {value!r:.40}")
         self.scene = scene
         self.probe = probe
         self.score = score

@@ -82,3 +82,7 @@ def test_a_scene_or_probe_of_the_wrong_type_is_refused_at_construction():
         ImageQuality(None, LINEAR)
     with pytest.raises(ImagingConfigError, match="probe must be a sim.probes.ProbeGeometry"):
         ImageQuality(PlanarPhantom(), "linear")
+    with pytest.raises(ImagingConfigError, match="confidence must be an imaging ConfidenceMap or None, got str 'banded'"):
+        ImageQuality(PlanarPhantom(), LINEAR, confidence="banded")
+    with pytest.raises(ImagingConfigError, match="anatomy must be an imaging Anatomy or None, got str"):
+        ImageQuality(PlanarPhantom(), LINEAR, anatomy="x")
