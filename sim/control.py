@@ -27,11 +27,11 @@ digit).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from sim.checks import integer, real
 from sim.engine import GRAVITY
 from sim.errors import ConfigError
 
@@ -80,19 +80,14 @@ class ControlConfig:
     lateral_damping_n_s_per_m: float = 150.0
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
-            if not math.isfinite(float(value)):
-                raise ConfigError(f"{name} must be finite, got {value}")
-        if self.force_n <= 0:
-            raise ConfigError(f"force must be > 0 N, got {self.force_n}")
-        if self.force_n > 50:
-            raise ConfigError(f"force must be <= 50 N (ultrasound contact forces are 1-20 N), got {self.force_n}")
-        if self.timestep_s <= 0 or self.max_steps < 1 or self.settle_window < 1:
-            raise ConfigError("timestep must be > 0 s and max_steps, settle_window >= 1")
-        if self.lateral_stiffness_n_per_m <= 0 or self.lateral_damping_n_s_per_m < 0:
-            raise ConfigError("lateral stiffness must be > 0 N/m and lateral damping >= 0 N s/m")
-        if self.settle_position_m <= 0 or self.settle_lateral_m <= 0 or self.settle_force_tol <= 0:
-            raise ConfigError("settle_position_m, settle_lateral_m and settle_force_tol must be > 0")
+        # Every field in one table of ranges (sim.checks): a bool force was a 1 N target, a
+        # fractional max_steps a TypeError inside measure, and a 1e308 settle tolerance settled
+        # at 4.68 N against 5.
+        real("force_n", self.force_n, 0.0, 50.0, lo_open=True, unit=" N (ultrasound contact forces are 1-20 N)")
+        for name, lo, hi, lo_open, unit in _CONTROL_RANGES:
+            real(name, getattr(self, name), lo, hi, lo_open=lo_open, unit=unit)
+        integer("max_steps", self.max_steps, 1, 10**6)
+        integer("settle_window", self.settle_window, 1, 10**6)
 
     def settled(self, axial_m: np.ndarray, lateral_m: np.ndarray, axial_force_n: float) -> bool:
         """The settle rule over one window: the probe at rest on its axis and sideways, at f_d.
@@ -104,6 +99,22 @@ class ControlConfig:
         """
         still = np.ptp(axial_m) < self.settle_position_m and np.ptp(lateral_m, axis=0).max() < self.settle_lateral_m
         return bool(still and abs(axial_force_n - self.force_n) < self.settle_force_tol * self.force_n)
+
+
+#: ``(field, lo, hi, lo excluded, unit)`` of :class:`ControlConfig`'s real fields: wide bounds
+#: around the defaults, each a value a controller of this rig can be run at.
+_CONTROL_RANGES: tuple[tuple[str, float, float, bool, str], ...] = (
+    ("damping_n_s_per_m", 0.0, 1e5, False, " N s/m"),
+    ("timestep_s", 1e-5, 0.05, False, " s"),
+    ("settle_position_m", 0.0, 0.01, True, " m"),
+    ("settle_lateral_m", 0.0, 0.01, True, " m"),
+    ("settle_force_tol", 0.0, 0.5, True, ""),
+    ("standoff_m", 0.0, 0.5, True, " m"),
+    ("max_travel_m", 0.0, 1.0, True, " m"),
+    ("max_penetration_m", 0.0, 0.1, True, " m"),
+    ("lateral_stiffness_n_per_m", 0.0, 1e9, True, " N/m"),
+    ("lateral_damping_n_s_per_m", 0.0, 1e6, False, " N s/m"),
+)
 
 
 def lateral_weight_feedforward(rotation: np.ndarray, mass_x_kg: float, mass_y_kg: float) -> tuple[float, float]:

@@ -157,5 +157,11 @@ class ClientOwner:
         """The PyBullet client (for rendering and tests); ``None`` once closed."""
         return self._client
 
+    def check_open(self) -> None:
+        """Raise :class:`~sim.errors.ConfigError` once closed (a reading then was an
+        ``AttributeError`` on ``None``)."""
+        if self._client is None:
+            raise ConfigError(f"this {type(self).__name__} is closed; make a new one to measure")
+
 
 __all__ = ["pybullet", "bullet_client", "connect", "ClientOwner", "GRAVITY"]

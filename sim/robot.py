@@ -54,6 +54,7 @@ from sim import contact_normals
 from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
 from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedforward
 from sim.engine import GRAVITY, ClientOwner, pybullet
+from sim.checks import integer, shown, vector
 from sim.clearance import LinkSamples
 from sim.errors import ArmCollisionError, ContactLostError, NonFiniteReadingError, ReachabilityError, RobotError, SettleError
 from sim.footprint import PosedCollision
@@ -61,7 +62,7 @@ from sim.frames import angle_between_deg, at_angles, check_angles, probe_rotatio
 from sim.probes import ProbeGeometry
 from sim.scenes import Scene
 from sim.sensing import NoiseModel, Reading, mean_contact_wrench, mean_ft_wrench, penetration_error, travel_error
-from sim.simulator import APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG, X_CARRIAGE_MASS_KG
+from sim.simulator import APPROACH_GAP_M, CARRIAGE_MASS_KG, WRIST_MASS_KG, X_CARRIAGE_MASS_KG, check_parts
 from sim.tissue import check_contact_rigidity
 
 ROBOTS: tuple[str, ...] = ("none", "panda", "iiwa")
@@ -76,6 +77,8 @@ IK_RESTARTS: tuple[tuple[int, float], ...] = ((0, 0.6), (0, -0.6), (2, 0.6), (2,
 #: the base is placed where every link clears them by this margin with the probe at the normal.
 COLLISION_TOL_M = 0.005
 BASE_CLEARANCE_M = 0.01
+#: The farthest an arm's base may stand from the contact point, metres (a Panda reaches 0.86 m).
+MAX_BASE_OFFSET_M = 3.0
 #: Base positions tried on a body, in order: for each extra reach (the offset moved this much
 #: further out), each extra height, each turn of the offset about the vertical through the
 #: contact point (towards the head or the feet: a tall slim body's spread arms reach |y| = 0.7 m
@@ -270,6 +273,9 @@ class ArmSimulator(ClientOwner):
         gui: bool = False,
         base_offset_m=None,
     ) -> None:
+        check_parts(scene, probe, control, noise, seed)
+        if not isinstance(arm, ArmModel):
+            raise RobotError(f"arm must be a sim.robot.ArmModel (sim.robot.get_arm), got {type(arm).__name__} {shown(arm)}")
         self.scene, self.probe, self.arm = scene, probe, arm
         self.control = control or ControlConfig()
         self.noise = noise or NoiseModel()
@@ -282,8 +288,10 @@ class ArmSimulator(ClientOwner):
             # A hull under the probe's footprint (sim.footprint) is placed per pose, in measure.
             self._posed = PosedCollision(c, scene, probe, self._contact_planes) if scene.follows_probe else None
             self._samples = probe.face_samples()
-            offset = np.asarray(arm.base_offset_m if base_offset_m is None else base_offset_m, dtype=float)
-            if offset.shape != (3,) or not np.all(np.isfinite(offset)) or np.linalg.norm(offset[:2]) < 0.2:
+            # Within 3 m (sim.checks): an offset of 1e308 overflowed the side check's norm to inf
+            # and passed it, and the IK then spun without end.
+            offset = np.asarray(vector("base offset", arm.base_offset_m if base_offset_m is None else base_offset_m, 3, MAX_BASE_OFFSET_M, error=RobotError, unit=" m"))
+            if np.linalg.norm(offset[:2]) < 0.2:
                 raise RobotError(f"base offset must be three finite numbers, at least 0.2 m to the side of the contact point; got {list(np.ravel(offset))}")
             self.base_position = scene.contact_point_m + offset
             yaw = math.atan2(-offset[1], -offset[0])
@@ -341,8 +349,12 @@ class ArmSimulator(ClientOwner):
 
     # -- Gymnasium-style API -------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> None:
-        """Re-seed the sensor noise; the next readings repeat exactly for the same seed."""
-        self._rng = np.random.default_rng(seed)
+        """Re-seed the sensor noise; the next readings repeat exactly for the same seed.
+
+        Raises:
+            ConfigError: a seed that is not an integer in [0, 2**63) (``None``: fresh entropy).
+        """
+        self._rng = np.random.default_rng(None if seed is None else integer("seed", seed, 0, 2**63 - 1))
 
     def measure(self, in_plane_deg: float, out_plane_deg: float) -> Reading:
         """Move the probe to the angles, press it to ``f_d`` by admittance and read the wrench.
@@ -361,6 +373,7 @@ class ArmSimulator(ClientOwner):
             ContactLostError, PenetrationError, SettleError, NonFiniteReadingError,
                 ContactArtifactError, FootprintError: as the free probe's.
         """
+        self.check_open()
         in_plane_deg, out_plane_deg = check_angles(in_plane_deg, out_plane_deg)
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, ClassVar
 import numpy as np
 import trimesh
 
+from sim.checks import integer, real, vector
 from sim.errors import MeasurementError, SceneError
 from sim.frames import R_NOMINAL, quaternion_xyzw
 from sim.ground_truth import GROUND_TRUTHS, ground_truth_description, ray_cast_surface, ray_hits, topmost_hit, vertical_footprint_normal
@@ -188,11 +189,8 @@ class PlanarPhantom(Scene):
 
     def __post_init__(self) -> None:
         self.name = "planar"
-        for a in self.tilt_deg:
-            if not math.isfinite(a):
-                raise SceneError(f"tilt angles must be finite, got {list(self.tilt_deg)}")
-            if abs(a) > 45.0:
-                raise SceneError(f"tilt angles must be within [-45, 45] deg, got {list(self.tilt_deg)}")
+        # Two real numbers (sim.checks): (5,) and "5" were TypeErrors, (True, 0) a 1 deg tilt.
+        self.tilt_deg = vector("tilt_deg", self.tilt_deg, 2, 45.0, error=SceneError, unit=" deg")
         self._rotation = _tilt_rotation(*self.tilt_deg)
         sx, sy, sz = PHANTOM_SIZE_M
         box = trimesh.creation.box(extents=(sx, sy, sz))
@@ -549,6 +547,15 @@ class RoughPhantom(_MeshSurface):
     def __post_init__(self) -> None:
         super().__post_init__()
         self.name = "rough"
+        # Ranges (sim.checks): a negative rms flipped the bumps, a negative correlation read as
+        # 0, rms=True made 1 m bumps, and a 0 resolution or a bad seed raised bare errors.
+        self.seed = integer("seed", self.seed, 0, 2**63 - 1, error=SceneError)
+        self.rms_m = real("rms_m", self.rms_m, 0.0, 0.01, error=SceneError, unit=" m")
+        self.correlation_m = real("correlation_m", self.correlation_m, 0.0, 1.0, error=SceneError, unit=" m")
+        self.size_m = real("size_m", self.size_m, 0.0, 2.0, lo_open=True, error=SceneError, unit=" m")
+        self.resolution_m = real("resolution_m", self.resolution_m, 1e-4, self.size_m / 2, error=SceneError, unit=" m (at least two cells across size_m)")
+        if self.size_m / self.resolution_m > 2000:
+            raise SceneError(f"size_m / resolution_m must be at most 2000 cells across, got {self.size_m / self.resolution_m:g}")
         from scipy.ndimage import gaussian_filter
 
         n = int(round(self.size_m / self.resolution_m)) + 1
@@ -580,6 +587,18 @@ class RoughPhantom(_MeshSurface):
     def true_normal(self) -> np.ndarray:
         """The mean plane's normal, ``+z`` (the paper's ground truth for the rough phantom)."""
         return np.array([0.0, 0.0, 1.0])
+
+    def check_probe(self, probe: ProbeGeometry) -> None:
+        """Refuse a phantom narrower than the probe's reach, as well as a too narrow patch.
+
+        Raises:
+            SceneError: ``size_m / 2`` below the probe's reach: a 30 mm phantom read no lateral
+                force at 15 deg, the face resting on its rim.
+        """
+        super().check_probe(probe)
+        if self.size_m / 2 < probe.reach_m:
+            least_mm = math.ceil(2 * probe.reach_m * 1e5) / 100
+            raise SceneError(f"rough phantom size {self.size_m * 1e3:g} mm is narrower than the {probe.name} probe's reach; allowed: at least {least_mm:g} mm")
 
     def describe(self) -> dict:
         d = super().describe()

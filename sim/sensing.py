@@ -18,14 +18,14 @@ contacts); a test checks it.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from sim.checks import real, vector
 from sim.control import ControlConfig
-from sim.errors import ConfigError, ContactLostError, MeasurementError, PenetrationError, SettleError
+from sim.errors import ContactLostError, MeasurementError, PenetrationError, SettleError
 
 
 @dataclass(frozen=True)
@@ -247,6 +247,12 @@ def penetration_error(depth_m: float, control: ControlConfig, where: str) -> Pen
     )
 
 
+#: The largest force noise SD or bias per axis, N: twice the largest desired force (50 N).
+MAX_FORCE_NOISE_N = 100.0
+#: The largest moment noise SD or bias per axis, N m (the force's bound times a 0.1 m arm).
+MAX_TORQUE_NOISE_NM = 10.0
+
+
 @dataclass(frozen=True)
 class NoiseModel:
     """Seeded sensor noise and bias, added to the true wrench.
@@ -275,11 +281,12 @@ class NoiseModel:
     torque_bias_nm: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
-        values = [self.force_sd_n, self.torque_sd_nm, *self.force_bias_n, *self.torque_bias_nm]
-        if not all(math.isfinite(v) for v in values):
-            raise ConfigError(f"noise parameters must be finite, got {values}")
-        if self.force_sd_n < 0 or self.torque_sd_nm < 0:
-            raise ConfigError(f"noise SDs must be >= 0, got force {self.force_sd_n} N, torque {self.torque_sd_nm} N m")
+        # Bounded: a 1e308 SD or bias made readings of inf that passed as readings, and a
+        # one-element bias was broadcast to all three axes (sim.checks).
+        real("force_sd_n", self.force_sd_n, 0.0, MAX_FORCE_NOISE_N, unit=" N")
+        real("torque_sd_nm", self.torque_sd_nm, 0.0, MAX_TORQUE_NOISE_NM, unit=" N m")
+        object.__setattr__(self, "force_bias_n", vector("force_bias_n", self.force_bias_n, 3, MAX_FORCE_NOISE_N, unit=" N"))
+        object.__setattr__(self, "torque_bias_nm", vector("torque_bias_nm", self.torque_bias_nm, 3, MAX_TORQUE_NOISE_NM, unit=" N m"))
 
     def apply(self, wrench: Wrench, rng: np.random.Generator) -> Wrench:
         """The noisy reading of ``wrench``; draws 6 normals from ``rng``."""

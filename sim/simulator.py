@@ -23,8 +23,9 @@ import trimesh
 from sim import contact_normals
 from sim.contact_normals import MAX_CONTACT_NORMAL_DEG, check_contact_normals, contact_planes, worst_normal_error_deg
 from sim.control import ControlConfig, check_lateral_loop, lateral_weight_feedforward
+from sim.checks import integer, shown
 from sim.engine import GRAVITY, ClientOwner, pybullet
-from sim.errors import ContactLostError, NonFiniteReadingError, SettleError
+from sim.errors import ConfigError, ContactLostError, NonFiniteReadingError, SettleError
 from sim.footprint import PosedCollision
 from sim.frames import at_angles, check_angles, probe_rotation, quaternion_xyzw
 from sim.probes import ProbeGeometry
@@ -42,6 +43,22 @@ _PRISMATIC, _SENSOR = 2, 3  # joint (= link) indices of the rig
 #: Link index of the probe in the rig (``getContactPoints(bodyA=sim.rig_id, linkIndexA=PROBE_LINK)``).
 PROBE_LINK = _SENSOR
 APPROACH_GAP_M = 5e-4  # the probe starts this far short of first contact
+
+
+def check_parts(scene, probe, control, noise, seed) -> None:
+    """Refuse a simulator's parts of the wrong type before anything is built.
+
+    Raises:
+        ConfigError: naming the part and the type it must be (``ProbeSimulator(scene, "linear")``
+            was an ``AttributeError`` deep in the build, and a dict of noise settings failed
+            only in ``measure``, after the settle).
+    """
+    for name, value, kind, optional in (("scene", scene, Scene, False), ("probe", probe, ProbeGeometry, False),
+                                        ("control", control, ControlConfig, True), ("noise", noise, NoiseModel, True)):
+        if not (isinstance(value, kind) or (optional and value is None)):
+            hint = " (sim.probes.get_probe)" if kind is ProbeGeometry else ""
+            raise ConfigError(f"{name} must be a {kind.__module__}.{kind.__name__}{hint}{' or None' if optional else ''}, got {type(value).__name__} {shown(value)}")
+    integer("seed", seed, 0, 2**63 - 1)
 
 
 class ProbeSimulator(ClientOwner):
@@ -65,6 +82,7 @@ class ProbeSimulator(ClientOwner):
         seed: int = 0,
         gui: bool = False,
     ) -> None:
+        check_parts(scene, probe, control, noise, seed)
         self.scene = scene
         self.probe = probe
         self.control = control or ControlConfig()
@@ -84,8 +102,12 @@ class ProbeSimulator(ClientOwner):
 
     # -- Gymnasium-style API -------------------------------------------------------------------
     def reset(self, seed: int | None = None) -> None:
-        """Re-seed the sensor noise; the next readings repeat exactly for the same seed."""
-        self._rng = np.random.default_rng(seed)
+        """Re-seed the sensor noise; the next readings repeat exactly for the same seed.
+
+        Raises:
+            ConfigError: a seed that is not an integer in [0, 2**63) (``None``: fresh entropy).
+        """
+        self._rng = np.random.default_rng(None if seed is None else integer("seed", seed, 0, 2**63 - 1))
 
     def measure(self, in_plane_deg: float, out_plane_deg: float) -> Reading:
         """Hold the probe at the angles, press it to ``f_d`` and read the settled wrench.
@@ -108,6 +130,7 @@ class ProbeSimulator(ClientOwner):
             FootprintError: the probe's footprint reaches beyond the skin a footprint scene cut
                 (:mod:`sim.footprint`).
         """
+        self.check_open()
         in_plane_deg, out_plane_deg = check_angles(in_plane_deg, out_plane_deg)
         t0 = time.perf_counter()
         c, cfg, rig = self._client, self.control, self.rig_id
@@ -211,6 +234,7 @@ class ProbeSimulator(ClientOwner):
     # -- internals --------------------------------------------------------------------------------
     def read_sensor(self, in_plane_deg: float, out_plane_deg: float) -> Wrench:
         """The joint sensor's noise-free wrench in the current state (probe held at the angles)."""
+        self.check_open()
         r = probe_rotation(in_plane_deg, out_plane_deg, self.scene.nominal)
         return ft_sensor_wrench(self._client, self.rig_id, _SENSOR, self.probe.mass_kg, self._probe_com, r, GRAVITY)
 

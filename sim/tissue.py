@@ -35,9 +35,9 @@ pressure of the linear face pressed flat on the planar phantom (``|torque| / f_z
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
+from sim.checks import real
 from sim.errors import ConfigError
 
 DEFAULT_FRICTION = 0.05
@@ -65,9 +65,8 @@ class TissueContact:
 
     def __post_init__(self) -> None:
         for name in ("friction", "stiffness_n_per_m", "damping_n_s_per_m"):
-            value = getattr(self, name)
-            if not math.isfinite(value):
-                raise ConfigError(f"{name} must be finite, got {value}")
+            # A real number first (sim.checks): friction=True was mu = 1, "0.1" a TypeError.
+            real(name, getattr(self, name))
         if not 0.0 <= self.friction <= 2.0:
             raise ConfigError(f"friction must be in [0, 2], got {self.friction}")
         if self.stiffness_n_per_m <= 0:
