@@ -83,7 +83,12 @@ def probe_rotation(in_plane_deg: float, out_plane_deg: float, nominal: np.ndarra
 
     Returns:
         ``3 x 3`` rotation whose columns are the probe's ``x, y, z`` axes in the world frame.
+
+    Raises:
+        ConfigError: an angle that is not finite (a NaN gave a rotation of NaN, in silence).
     """
+    if not (math.isfinite(in_plane_deg) and math.isfinite(out_plane_deg)):
+        raise ConfigError(f"probe angles must be finite, got ({in_plane_deg}, {out_plane_deg}) deg")
     return nominal @ rot_x(math.radians(out_plane_deg)) @ rot_y(math.radians(in_plane_deg))
 
 
@@ -97,8 +102,15 @@ def angles_for_axis(axis_world: np.ndarray, nominal: np.ndarray = R_NOMINAL) -> 
 
     With ``R = N R_x(b) R_y(a)`` the axis in nominal coordinates is
     ``(sin a, -sin b cos a, cos b cos a)``.
+
+    Raises:
+        ConfigError: an axis that is not 3 finite numbers of non-zero length (it gave NaN angles).
     """
-    a = np.asarray(nominal).T @ (np.asarray(axis_world, dtype=float) / np.linalg.norm(axis_world))
+    axis = np.asarray(axis_world, dtype=float)
+    norm = float(np.linalg.norm(axis)) if axis.shape == (3,) else 0.0
+    if not (math.isfinite(norm) and norm > 0):
+        raise ConfigError(f"an axis must be 3 finite numbers of non-zero length, got {np.ravel(axis).tolist()}")
+    a = np.asarray(nominal).T @ (axis / norm)
     in_plane = math.asin(float(np.clip(a[0], -1.0, 1.0)))
     out_plane = math.atan2(-a[1], a[2])
     return math.degrees(in_plane), math.degrees(out_plane)

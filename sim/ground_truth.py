@@ -52,8 +52,12 @@ def ray_cast_surface(
         SceneError: if the ray misses the mesh.
     """
     d = np.asarray(direction, dtype=float)
-    d = d / np.linalg.norm(d)
     p = np.asarray(point_m, dtype=float)
+    norm = float(np.linalg.norm(d)) if d.shape == (3,) else 0.0
+    if not (math.isfinite(norm) and norm > 0) or p.shape != (3,) or not np.all(np.isfinite(p)):
+        # Both reached the ray engine as an RTreeError.
+        raise SceneError(f"a ray needs a finite point and a direction of non-zero length, got point {np.ravel(p).tolist()} and direction {np.ravel(d).tolist()}")
+    d = d / norm
     origin = p - standoff_m * d
     engine = intersector if intersector is not None else ray_intersector(mesh)
     locations, faces, offset = ray_hits(engine, origin, d)

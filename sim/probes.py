@@ -17,6 +17,7 @@ import math
 import numpy as np
 from dataclasses import dataclass
 
+from sim.checks import integer, real
 from sim.errors import ProbeError
 
 PROBES = ("linear", "convex")
@@ -44,6 +45,16 @@ class ProbeGeometry:
     sensor_offset_m: float = 0.10
     mass_kg: float = 0.2
     arc_segments: int = 128  # 1.4-deg facets; 16 made the centre of pressure an 11-deg staircase
+
+    def __post_init__(self) -> None:
+        # A NaN length failed in the ray cast (RTreeError), arc_segments=0 divided by zero and a
+        # 1 m face rested on the phantom's edge in silence: each in a range, by name.
+        for name, hi in (("face_length_m", 0.1), ("face_width_m", 0.05), ("body_height_m", 0.5), ("sensor_offset_m", 0.5)):
+            real(name, getattr(self, name), 0.0, hi, lo_open=True, error=ProbeError, unit=" m")
+        if self.tip_radius_m is not None:
+            real("tip_radius_m", self.tip_radius_m, 0.002, 1.0, error=ProbeError, unit=" m")
+        real("mass_kg", self.mass_kg, 0.0, 5.0, lo_open=True, error=ProbeError, unit=" kg")
+        integer("arc_segments", self.arc_segments, 4, 4096, error=ProbeError)
 
     @property
     def is_convex(self) -> bool:

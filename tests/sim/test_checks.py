@@ -126,3 +126,32 @@ def test_an_arm_base_far_away_is_refused_at_construction():
             ArmSimulator(PlanarPhantom(), LINEAR, get_arm("panda"), base_offset_m=offset)
     with pytest.raises(RobotError, match="arm must be a sim.robot.ArmModel"):
         ArmSimulator(PlanarPhantom(), LINEAR, "panda")
+
+
+def test_a_probe_s_geometry_is_checked():
+    import dataclasses
+
+    from sim.errors import ProbeError
+    from sim.probes import CONVEX
+
+    # NaN failed in the ray cast, 0 arc segments divided by zero, a 1 m face rested on the edge.
+    for probe, kw, said in [(LINEAR, {"face_length_m": float("nan")}, "face_length_m must be a finite number in (0, 0.1] m"),
+                            (LINEAR, {"face_length_m": 1.0}, "face_length_m must be"), (LINEAR, {"mass_kg": -0.2}, "mass_kg must be"),
+                            (CONVEX, {"arc_segments": 0}, "arc_segments must be an integer in [4, 4096]"), (CONVEX, {"tip_radius_m": -0.01}, "tip_radius_m")]:
+        with pytest.raises(ProbeError) as info:
+            dataclasses.replace(probe, **kw)
+        assert said in str(info.value)
+
+
+def test_frames_and_the_ray_cast_refuse_what_has_no_direction():
+    from sim.frames import angles_for_axis, probe_axis
+    from sim.ground_truth import ray_cast_surface
+
+    with pytest.raises(ConfigError, match="probe angles must be finite"):
+        probe_axis(float("nan"), 0.0)  # returned NaNs
+    with pytest.raises(ConfigError, match="an axis must be 3 finite numbers of non-zero length"):
+        angles_for_axis(np.zeros(3))  # returned (nan, nan)
+    mesh = PlanarPhantom().surface_mesh
+    for point, direction in ((np.zeros(3), np.zeros(3)), (np.full(3, np.nan), np.array([0.0, 0.0, -1.0]))):
+        with pytest.raises(SceneError, match="a ray needs a finite point and a direction of non-zero length"):
+            ray_cast_surface(mesh, point, direction)  # RTreeError
