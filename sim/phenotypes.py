@@ -27,6 +27,7 @@ H2    older man, high BMI, uncommon build   0.0     0.90    0.20   1.00    0.40 
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, replace
 from typing import Mapping
 
@@ -54,7 +55,7 @@ class Phenotype:
     def __post_init__(self) -> None:
         for key in PHENOTYPE_KEYS:
             value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):  # numpy's too
                 raise BodyError(f"phenotype {key}={value!r} is not a finite number; allowed: a number in [0, 1]")
             if not 0.0 <= float(value) <= 1.0:
                 raise BodyError(f"phenotype {key}={value!r} is out of range; allowed: [0, 1]")
@@ -72,6 +73,8 @@ class Phenotype:
         """
         if not overrides:
             return self
+        if not isinstance(overrides, Mapping):
+            raise BodyError(f"a phenotype is a mapping of {', '.join(PHENOTYPE_KEYS)} to numbers in [0, 1], got {type(overrides).__name__}")
         unknown = sorted(set(overrides) - set(PHENOTYPE_KEYS))
         if unknown:
             raise BodyError(f"unknown phenotype key {unknown[0]!r}; allowed: {', '.join(PHENOTYPE_KEYS)}")

@@ -54,3 +54,16 @@ def test_bad_phenotype_items_get_one_line_errors(items, message):
     with pytest.raises(BodyError, match=message) as info:
         parse_phenotype_items(items)
     assert "\n" not in str(info.value)
+
+
+def test_numpy_values_are_numbers_and_a_list_is_not_a_phenotype():
+    import numpy as np
+    import pytest
+
+    from sim.errors import BodyError
+    from sim.phenotypes import Phenotype
+
+    assert Phenotype(weight=np.float32(0.5)).weight == 0.5  # was "not a finite number"
+    assert type(Phenotype(weight=np.float32(0.5)).weight) is float  # one cache key for 0.5
+    with pytest.raises(BodyError, match="a phenotype is a mapping of gender, .* got list"):
+        Phenotype().with_overrides([("weight", 0.5)])  # was a bare TypeError
