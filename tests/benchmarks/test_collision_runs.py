@@ -5,6 +5,7 @@ import pytest
 pytest.importorskip("anny")
 
 
+@pytest.mark.slow  # 9-20 s: CI's -m slow run keeps it (the default run stays under 10 min; session 32 measured it at 8 min 20 s)
 def test_the_footprint_follows_the_ribs_the_patch_bridges(load_benchmark):
     # H0's lower ribs, convex probe, 2-D, seed 0: the README's 14.39 deg on the fixed patch (its
     # facet bridges the concave skin, 14.73 deg off) and 0.54 on the hull under the footprint.

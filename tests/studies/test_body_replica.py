@@ -21,6 +21,7 @@ def test_summarise_counts_the_share_below_3_degrees():
     assert summarise([2.5, None]) == {"runs": 1, "failed": 1, "mean_deg": 2.5, "sd_deg": None, "share_below_3deg": 1.0, "max_deg": 2.5}
 
 
+@pytest.mark.slow  # 9-20 s: CI's -m slow run keeps it (the default run stays under 10 min; session 32 measured it at 8 min 20 s)
 def test_runs_that_fail_are_stored_and_every_run_failing_exits_2_after_the_outputs(tmp_path, monkeypatch, capsys):
     import studies.body_replica as body_replica
     from sim.errors import MeasurementError
@@ -65,6 +66,7 @@ def test_a_quick_run_writes_the_summary_the_table_and_the_plot(tmp_path):
     assert "| H0/in-plane | 2 |" in (out / "report.md").read_text()
 
 
+@pytest.mark.slow  # 9-20 s: CI's -m slow run keeps it (the default run stays under 10 min; session 32 measured it at 8 min 20 s)
 def test_a_region_alias_is_taken_as_studies_normalize_takes_it(tmp_path):
     out = tmp_path / "br"
     assert main(["--bodies", "H0", "--region", "llq", "--seeds", "1", "--budget", "4", "--out", str(out), "--json"]) == 0

@@ -192,7 +192,8 @@ def test_a_study_releases_its_lock_when_it_returns_or_raises(tmp_path):
     [
         ("noise_sweep", ["--noise-n", "0", "0.05", "--method", "best", "--probe", "linear", "--rotation", "in-plane", "--surface", "planar", "--seeds", "1", "--budget", "4"], 2),
         ("unsearched_tilt", ["--unsearched-deg", "0.5", "--method", "best", "--probe", "linear", "--rotation", "in-plane", "--seeds", "2", "--budget", "4"], 2),
-        ("body_replica", ["--bodies", "H0", "--seeds", "1", "--budget", "4"], 2),
+        # 20 s (anny bodies): CI's -m slow run keeps it, the default run stays under 10 min.
+        pytest.param("body_replica", ["--bodies", "H0", "--seeds", "1", "--budget", "4"], 2, marks=pytest.mark.slow),
     ],
 )
 def test_a_grid_study_rerun_reuses_its_stored_runs_whatever_the_executor(study, argv, runs, tmp_path, capsys):
