@@ -641,17 +641,22 @@ class MeshScene(_MeshSurface):
         self.name = "mesh"
         if self.ground_truth not in GROUND_TRUTHS:
             raise SceneError(f"unknown ground truth {self.ground_truth!r}; allowed: {', '.join(GROUND_TRUTHS)}")
-        if self.mesh is None or len(self.mesh.faces) == 0:
+        if not isinstance(self.mesh, trimesh.Trimesh):
+            # A path given as the mesh was an AttributeError: files go through from_file.
+            raise SceneError(f"mesh must be a trimesh.Trimesh (for a file: MeshScene.from_file), got {type(self.mesh).__name__} {self.mesh!r:.60}")
+        if len(self.mesh.faces) == 0:
             raise SceneError(f"mesh {self.source!r} has no triangles")
+        faces = np.asarray(self.mesh.faces)
+        if faces.min() < 0 or faces.max() >= len(self.mesh.vertices) or not np.all(np.isfinite(self.mesh.vertices)):
+            # An out-of-range face index was an IndexError, and a NaN vertex read as a mesh in mm.
+            raise SceneError(f"mesh {self.source!r} has faces indexing past its {len(self.mesh.vertices)} vertices or vertices that are not finite")
         extent = float(np.max(self.mesh.extents))
         if not extent <= MAX_MESH_EXTENT_M:
             raise SceneError(
                 f"mesh {self.source!r} spans {extent:.3g} m; a body or phantom in metres spans at most "
                 f"{MAX_MESH_EXTENT_M:g} m (a mesh in millimetres? scale it by 0.001)"
             )
-        p = np.asarray(self.point_m, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
-            raise SceneError(f"contact point must be three finite numbers X Y Z in metres, got {self.point_m}")
+        p = np.asarray(vector("contact point", self.point_m, 3, error=SceneError, unit=" m"))
         gap = bounds_gap_m(self.mesh, p)
         if gap > MAX_POINT_OFFSET_M:
             raise SceneError(

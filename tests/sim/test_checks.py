@@ -155,3 +155,23 @@ def test_frames_and_the_ray_cast_refuse_what_has_no_direction():
     for point, direction in ((np.zeros(3), np.zeros(3)), (np.full(3, np.nan), np.array([0.0, 0.0, -1.0]))):
         with pytest.raises(SceneError, match="a ray needs a finite point and a direction of non-zero length"):
             ray_cast_surface(mesh, point, direction)  # RTreeError
+
+
+def test_a_mesh_scene_built_directly_checks_its_mesh_and_point():
+    import trimesh
+
+    from sim.scenes import MeshScene
+
+    plate = trimesh.creation.box(extents=(0.2, 0.2, 0.05))
+    plate.apply_translation((0.0, 0.0, -0.025))
+    with pytest.raises(SceneError, match="mesh must be a trimesh.Trimesh \\(for a file: MeshScene.from_file\\), got str"):
+        MeshScene(mesh="x.ply")  # was an AttributeError
+    broken = trimesh.Trimesh(plate.vertices, np.vstack([plate.faces, [[0, 1, 10**6]]]), process=False)
+    with pytest.raises(SceneError, match="faces indexing past its 8 vertices"):
+        MeshScene(mesh=broken)  # was an IndexError
+    nan = trimesh.Trimesh(np.vstack([plate.vertices[:-1], [[np.nan, 0.0, 0.0]]]), plate.faces, process=False)
+    with pytest.raises(SceneError, match="vertices that are not finite"):
+        MeshScene(mesh=nan)  # read as "spans nan m: a mesh in millimetres?"
+    with pytest.raises(SceneError, match="contact point must be 3 finite numbers, got 'abc'"):
+        MeshScene(mesh=plate, point_m="abc")  # was a numpy ValueError
+    assert MeshScene(mesh=plate, point_m=np.zeros(3)).contact_point_m.shape == (3,)
