@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from imaging.errors import ImagingConfigError, NoContactError
+from sim.checks import scalar
 from sim.frames import at_angles, check_angles, probe_rotation
 from sim.probes import ProbeGeometry
 
@@ -147,8 +148,7 @@ class ProbePose:
 
 def _indentation(value, what: str = "indentation") -> float:
     """``value`` in metres as a float, if a real number within ``[-20, 20]`` mm."""
-    if hasattr(value, "shape") and hasattr(value, "item") and math.prod(value.shape) == 1:
-        value = value.item()
+    value = scalar(value)
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not abs(float(value)) <= MAX_INDENTATION_M:
         shown = f"{float(value) * 1e3:g} mm" if isinstance(value, numbers.Real) and not isinstance(value, bool) else repr(value)
         raise ImagingConfigError(

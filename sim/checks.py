@@ -17,7 +17,8 @@ import numpy as np
 from sim.errors import ConfigError
 
 
-def _scalar(value: Any) -> Any:
+def scalar(value: Any) -> Any:
+    """The item of a one-element array or tensor; anything else as it is."""
     if hasattr(value, "shape") and hasattr(value, "item") and math.prod(value.shape) == 1:
         return value.item()
     return value
@@ -43,7 +44,7 @@ def real(
     Raises:
         error: in one line naming ``name``, the range and the value given.
     """
-    v = _scalar(value)
+    v = scalar(value)
     ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(float(v))
     if ok:
         v = float(v)
@@ -59,7 +60,7 @@ def integer(name: str, value: Any, lo: int, hi: int | None = None, *, error: typ
     Raises:
         error: in one line naming ``name``, the range and the value given.
     """
-    v = _scalar(value)
+    v = scalar(value)
     if isinstance(v, bool) or not isinstance(v, (numbers.Integral, np.integer)) or not (lo <= int(v) and (hi is None or int(v) <= hi)):
         top = "" if hi is None else f", {hi}"
         raise error(f"{name} must be an integer in [{lo}{top or ', ...'}], got {shown(value)}")

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sim.checks import scalar
 from sim.errors import ConfigError
 
 #: Nominal probe orientation for a surface whose outward normal is world +z (rows: world axes).
@@ -44,8 +45,7 @@ def check_angles(in_plane_deg: Any, out_plane_deg: Any, error: type[Exception] =
     """
     out = []
     for value in (in_plane_deg, out_plane_deg):
-        if hasattr(value, "shape") and hasattr(value, "item") and math.prod(value.shape) == 1:
-            value = value.item()
+        value = scalar(value)
         if isinstance(value, bool) or not isinstance(value, numbers.Real) or not abs(float(value)) <= MAX_ANGLE_DEG:
             raise error(
                 f"probe angles must be real numbers within [-{MAX_ANGLE_DEG:g}, {MAX_ANGLE_DEG:g}] deg; "
