@@ -27,6 +27,7 @@ from sim.errors import ConfigError
 
 #: Nominal probe orientation for a surface whose outward normal is world +z (rows: world axes).
 R_NOMINAL = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
+R_NOMINAL.flags.writeable = False  # shared by every scene and default argument
 
 #: The largest probe angle from the nominal frame, degrees, on either axis: the search spaces'
 #: bound (``rusopt_mobo.SearchSpace``) and the CLIs' ``--angles-deg``. Beyond it the free probe

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
-from abc import ABC, abstractmethod
+from abc import ABCMeta, abstractmethod
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import TYPE_CHECKING, ClassVar
@@ -43,9 +43,24 @@ MAX_MESH_EXTENT_M = 10.0
 OCCLUSION_TOL_M = 1e-4
 
 
+class _SealedOnceBuilt(ABCMeta):
+    """Seals a scene once its constructor (and every ``__post_init__``) has returned."""
+
+    def __call__(cls, *args, **kwargs):
+        scene = super().__call__(*args, **kwargs)
+        object.__setattr__(scene, "_sealed", True)
+        return scene
+
+
 @dataclass
-class Scene(ABC):
+class Scene(metaclass=_SealedOnceBuilt):
     """A static surface with a contact point.
+
+    A scene is fixed once built: its geometry, contact point and ground truth are computed in the
+    constructor, so an attribute set afterwards (``scene.tilt_deg = ...``) would change
+    :meth:`describe` but not the surface a probe meets. Setting one raises :class:`SceneError`;
+    build another (``dataclasses.replace(scene, tilt_deg=(5.0, 0.0))``). The arrays it hands out
+    (:attr:`contact_point_m`, :attr:`nominal`, a rough phantom's ``heights_m``) are read-only.
 
     Attributes:
         tissue: friction and compliance of the surface.
@@ -54,6 +69,19 @@ class Scene(ABC):
     tissue: TissueContact = field(default_factory=TissueContact)
 
     name: str = field(init=False, default="scene")
+
+    def __setattr__(self, name: str, value) -> None:
+        if self.__dict__.get("_sealed", False):
+            raise SceneError(
+                f"a {type(self).__name__} is fixed once built, so {name!r} cannot be set; "
+                f"build another: dataclasses.replace(scene, {name}=...)"
+            )
+        if isinstance(value, np.ndarray) and value.flags.writeable:
+            # A caller's in-place edit of an array the scene hands out would move the scene; a
+            # copy, so that an array the caller passed in stays theirs to write.
+            value = value.copy()
+            value.flags.writeable = False
+        super().__setattr__(name, value)
 
     @property
     def nominal(self) -> np.ndarray:

@@ -64,3 +64,11 @@ def test_the_simulator_refuses_bad_angles_in_one_line():
             with pytest.raises(ConfigError, match="probe angles must be real numbers within"):
                 sim.measure(*angles)
         assert sim.measure(0.0, 0.0).contact  # still usable after a refusal
+
+
+def test_the_shared_nominal_frame_cannot_be_changed_in_place():
+    from sim.frames import R_NOMINAL
+
+    with pytest.raises(ValueError, match="read-only"):
+        R_NOMINAL[0, 0] = -1.0
+    assert np.array_equal(probe_rotation(0.0, 0.0), R_NOMINAL)

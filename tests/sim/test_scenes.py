@@ -427,3 +427,64 @@ def test_a_patch_narrower_than_the_probe_is_refused_before_the_scene_is_built():
         ProbeSimulator(scene, linear)
     RoughPhantom(patch_radius_m=0.02062).check_probe(linear)  # the least radius the message names
     TiltedPhantom().check_probe(linear)  # a box holds any probe
+
+
+def _sphere_scene(point=(0.0, 0.0, 0.1)) -> MeshScene:
+    return MeshScene(mesh=trimesh.creation.icosphere(subdivisions=4, radius=0.1), point_m=point)
+
+
+@pytest.mark.parametrize(
+    ("make", "attribute", "value"),
+    [
+        (lambda: TiltedPhantom(tilt_deg=(5.0, 3.0)), "tilt_deg", (10.0, 0.0)),
+        (lambda: RoughPhantom(seed=1), "seed", 2),
+        (lambda: RoughPhantom(seed=1), "tissue", TissueContact(friction=0.5)),
+        (_sphere_scene, "point_m", (0.01, 0.0, 0.1)),
+    ],
+)
+def test_a_built_scene_refuses_a_new_attribute_value_and_replace_builds_another(make, attribute, value):
+    import dataclasses
+
+    scene = make()
+    before = scene.describe()
+    with pytest.raises(SceneError, match=f"fixed once built, so '{attribute}' cannot be set"):
+        setattr(scene, attribute, value)
+    # The refused value changed neither the description nor the geometry behind it.
+    assert scene.describe() == before
+    other = dataclasses.replace(scene, **{attribute: value})
+    assert other.describe() != before or attribute == "tissue"
+    if attribute == "tissue":
+        assert other.tissue.friction == 0.5 and scene.tissue.friction != 0.5
+
+
+def test_a_tilt_given_to_replace_moves_the_normal_as_well_as_the_description():
+    import dataclasses
+
+    moved = dataclasses.replace(TiltedPhantom(tilt_deg=(5.0, 3.0)), tilt_deg=(-4.0, 7.0))
+    assert np.allclose(angles_for_axis(-moved.true_normal()), (-4.0, 7.0), atol=1e-9)
+    assert np.allclose(angles_for_axis(-moved.ray_cast_normal()), (-4.0, 7.0), atol=1e-6)
+
+
+def test_arrays_a_scene_hands_out_are_read_only_and_a_callers_array_stays_writable():
+    rough = RoughPhantom(seed=2)
+    for array in (rough.contact_point_m, rough.heights_m, rough.nominal):
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 1.0
+    point = np.array([0.0, 0.0, 0.1])
+    sphere = _sphere_scene(point)
+    point[0] = 0.05  # the caller's array is still theirs
+    assert sphere.point_m[0] == 0.0 and sphere.contact_point_m[0] == pytest.approx(0.0, abs=1e-12)
+    # A copy is the caller's to change.
+    copied = rough.contact_point_m.copy()
+    copied[0] = 1.0
+    assert rough.contact_point_m[0] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_a_pickled_scene_comes_back_sealed_with_the_same_geometry():
+    import pickle
+
+    rough = RoughPhantom(seed=4)
+    back = pickle.loads(pickle.dumps(rough))
+    assert np.array_equal(back.heights_m, rough.heights_m) and np.array_equal(back.contact_point_m, rough.contact_point_m)
+    with pytest.raises(SceneError, match="fixed once built"):
+        back.rms_m = 0.001
