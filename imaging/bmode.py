@@ -51,6 +51,7 @@ from imaging.raycast import LineTrace, LineTracer
 from imaging.speckle import ScattererField
 from imaging.tissues import get_tissue
 from imaging.transducer import Transducer
+from sim.checks import real
 
 
 def envelope(iq: np.ndarray) -> np.ndarray:
@@ -103,10 +104,8 @@ class BModeSettings:
         # render (a NaN reference level failed there as "the image holds NaN", and an infinite one
         # rendered a black image that scored four times the normal's).
         for name, lo, hi, open_lo in _RANGES:
-            v = getattr(self, name)
-            ok = isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) and (lo < v if open_lo else lo <= v) and v <= hi
-            if not ok:
-                raise ImagingConfigError(f"{name} must be a number within {'(' if open_lo else '['}{lo:g}, {hi:g}], got {v!r}")
+            # Stored as the float checked: a one-element array passes and would stay an array.
+            object.__setattr__(self, name, real(name, getattr(self, name), lo, hi, lo_open=open_lo, error=ImagingConfigError))
         get_tissue(self.tgc_tissue)  # TissueError, naming the known tissues
 
 

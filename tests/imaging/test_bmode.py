@@ -117,11 +117,13 @@ def test_settings_out_of_range_are_refused_by_name_at_construction():
     for name, value in [("reference_db", float("inf")), ("reference_db", float("nan")), ("specular_gain", 1e308), ("noise_rms", 1e308),
                         ("dynamic_range_db", 1e308), ("dynamic_range_db", 0.0), ("specular_lobe_deg", 1e-300), ("gap_threshold_m", float("nan")),
                         ("gap_threshold_m", -1.0), ("diffuse_fraction", 1.5), ("psf_axial_m", "1"), ("noise_rms", True)]:
-        with pytest.raises(ImagingConfigError, match=rf"^{name} must be a number within"):
+        with pytest.raises(ImagingConfigError, match=rf"^{name} must be a finite number in [\[(]"):
             BModeSettings(**{name: value})
     with pytest.raises(TissueError):
         BModeSettings(tgc_tissue="x")
     BModeSettings(reference_db=-200.0, dynamic_range_db=200.0, specular_lobe_deg=90.0)  # the bounds are allowed
+    # A one-element array is taken as its number, and stored as one.
+    assert type(BModeSettings(reference_db=np.array([3.0])).reference_db) is float
 
 
 def test_seeds_are_integers_in_range_and_reset_without_one_replays_the_first():
