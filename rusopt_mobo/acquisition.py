@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import inspect
 import math
+import numbers
 import re
 import warnings
 from contextlib import contextmanager
@@ -60,7 +61,7 @@ from botorch.sampling import SobolQMCNormalSampler
 from gpytorch.utils.warnings import NumericalWarning
 from torch import Tensor
 
-from rusopt_mobo.checks import as_real
+from rusopt_mobo.checks import as_real, check_int
 from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError, PluginError, RusoptError, one_line
 from rusopt_mobo.one_shot import augmented_batch, is_one_shot, maximize_one_shot
 
@@ -181,10 +182,18 @@ def registrations_undone_on_error() -> Iterator[None]:
 def unregister_acquisition(name: str) -> None:
     r"""Remove a registration (a plug-in's, typically in a test's teardown).
 
+    A plug-in registered over a built-in name (``overwrite=True``) gives the name back to the
+    package's own factory: deleting it would have removed ``"logei"`` for the rest of the process.
+
     Raises:
         AcquisitionError: if the name is not registered.
     """
     get_acquisition_factory(name)
+    builtin = _BUILTIN_NAMES.get(name)
+    if builtin is not None:
+        factory, multi_objective = builtin
+        register_acquisition(name, factory, multi_objective=multi_objective, overwrite=True)
+        return
     del _REGISTRY[name]
     _MULTI_OBJECTIVE.discard(name)
 
@@ -292,12 +301,13 @@ def ucb(
 
 
 def _mc_samples(name: str, mc_samples: Any) -> int:
-    if isinstance(mc_samples, bool) or not isinstance(mc_samples, int) or mc_samples < 1:
+    # numpy's integers too, as budgets, q and seeds take them.
+    if isinstance(mc_samples, bool) or not isinstance(mc_samples, numbers.Integral) or mc_samples < 1:
         raise AcquisitionError(
             f"option mc_samples of acquisition {name!r} must be an integer >= 1; "
             f"got {mc_samples!r}"
         )
-    return mc_samples
+    return int(mc_samples)
 
 
 def qlognehvi(
@@ -399,6 +409,9 @@ for _name, _factory in (("paper_ei", paper_ei), ("ei", ei), ("logei", logei), ("
 for _name, _factory in (("qlognehvi", qlognehvi), ("qlognparego", qlognparego)):
     register_acquisition(_name, _factory, multi_objective=True)
 
+# The built-in registrations, restored by unregister_acquisition.
+_BUILTIN_NAMES: dict[str, tuple[AcquisitionFactory, bool]] = {name: (_REGISTRY[name], name in _MULTI_OBJECTIVE) for name in _REGISTRY}
+
 # Identity, not name: a user who overwrites "ei" with their own factory gets plug-in checks.
 _BUILTIN_FACTORIES: tuple[AcquisitionFactory, ...] = (
     paper_ei,
@@ -442,6 +455,8 @@ def check_acquisition_options(
         allowed = available_acquisitions(multi_objective=multi_objective)
         raise AcquisitionError(f"unknown acquisition {name!r}; allowed: {', '.join(allowed)}")
     factory = get_acquisition_factory(name)
+    if not isinstance(options, Mapping):
+        raise AcquisitionError(f"options of acquisition {name!r} must be a mapping; got {type(options).__name__}")
     if multi_objective is not None and is_multi_objective(name) != multi_objective:
         kind = "single-objective" if multi_objective else "multi-objective"
         allowed = available_acquisitions(multi_objective=multi_objective)
@@ -664,10 +679,11 @@ def checked_acquisition(acqf: AcquisitionFunction, name: str) -> AcquisitionFunc
 
 
 _GRID_DEFAULT: dict[int, int] = {1: 1001, 2: 101}
-# The refined grid's first level: 1/1000 of the range in 1-D, 1/34 of it a side in 2-D (0.9 deg
-# on the paper's [-15, 15]), finer than the smallest length-scale the GP may take (2.5 % of the
-# range, models.paper_gp); the levels below refine the best five points, down to
-# _REFINE_RESOLUTION (2 levels in 1-D and in 2-D).
+# The refined grid's first level: 1/1000 of the range in 1-D, 1/34 of it a side in 2-D (2.9 %,
+# 0.88 deg on the paper's [-15, 15]). In 1-D that is far finer than the smallest length-scale the
+# GP may take (2.5 % of the range, models.paper_gp); in 2-D it is a little coarser, so a peak as
+# narrow as that bound could fall between the first level's points, and the levels below refine
+# only the best five points, down to _REFINE_RESOLUTION (2 levels in 1-D and in 2-D).
 # The 1-D grid also decides ties where EI is flat (zero far from the data), and the replica's
 # runs, which often meet such plateaus, depend on it: with 401 points instead of 1001 its
 # planar in-plane cell (test_accuracy, 5 seeds) went from 2.29 to 3.52 deg through different
@@ -806,9 +822,7 @@ def maximize_acquisition(
             return candidate.detach().reshape(d)
 
         default = _GRID_DEFAULT_REFINED[d] if refine == "grid" else _GRID_DEFAULT[d]
-        n_axis = grid_points if grid_points is not None else default
-        if n_axis < 2:
-            raise InvalidArgumentError(f"grid_points must be >= 2; got {n_axis!r}")
+        n_axis = default if grid_points is None else check_int("grid_points", grid_points, 2)
         grid = _grid(bounds, n_axis)
         # A seeded shuffle makes ties (flat regions) resolve at random, not at the lower bound.
         grid = grid[torch.randperm(grid.shape[0])]

@@ -50,6 +50,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import torch
 from torch import Tensor
 
+from rusopt_mobo.checks import as_real
 from rusopt_mobo.errors import DemonstrationError
 from rusopt_mobo.search_space import MAX_LIMIT_DEG, SearchSpace
 
@@ -84,10 +85,39 @@ class Demonstration:
     force_n: float | None = None
     quality: float | None = None
 
+    def __post_init__(self) -> None:
+        # The file loaders' rules for one record, for records built in Python too: a string
+        # angle was a bare ValueError, and quality 5 weighed a demonstration five times.
+        for key in ("scene", "region"):
+            text = getattr(self, key)
+            if not isinstance(text, str) or not text.strip():
+                # A blank one would be written by save_demonstrations and refused by the loaders.
+                raise DemonstrationError(f"demonstration {key} must be non-blank text; got {text!r}")
+        where = f"demonstration {self.scene}/{self.region}"
+        for key in ("in_plane_deg", "out_plane_deg"):
+            object.__setattr__(self, key, _real(where, key, getattr(self, key)))
+        if self.force_n is not None:
+            force = _real(where, "force_n", self.force_n)
+            if force <= 0:
+                raise DemonstrationError(f"{where}: force_n {force:g} must be > 0 N")
+            object.__setattr__(self, "force_n", force)
+        if self.quality is not None:
+            quality = _real(where, "quality", self.quality)
+            if not 0.0 <= quality <= 1.0:
+                raise DemonstrationError(f"{where}: quality {quality:g} outside [0, 1]")
+            object.__setattr__(self, "quality", quality)
+
     def angles_deg(self, space: SearchSpace) -> Tensor:
         r"""The searched angles of this pose, a ``d`` double tensor in ``space.names`` order, deg."""
         angles = {"in_plane": self.in_plane_deg, "out_plane": self.out_plane_deg}
         return torch.tensor([angles[name] for name in space.names], dtype=torch.double)
+
+
+def _real(where: str, key: str, value: Any) -> float:
+    number = as_real(value)
+    if number is None or not math.isfinite(number):
+        raise DemonstrationError(f"{where}: {key} must be a finite number; got {value!r}")
+    return number
 
 
 def _where(path: str, row: int | None, line: int | None) -> str:
@@ -106,6 +136,8 @@ def _number(where: str, key: str, raw: Any) -> float:
         value = float(raw)
     except (TypeError, ValueError):
         raise DemonstrationError(f"{where}: {key} {raw!r} is not a number") from None
+    except OverflowError:  # a JSON integer of hundreds of digits
+        value = math.inf if raw > 0 else -math.inf
     if not math.isfinite(value):
         raise DemonstrationError(f"{where}: {key} is {value}; a finite number is required")
     return value
@@ -342,6 +374,16 @@ def demonstration_angles(
             f"demonstrations must be Demonstration records (load_demonstrations reads a file); "
             f"got {type(wrong[0]).__name__}"
         )
+    lo, hi = space.limits_deg
+    for d in demonstrations:
+        # A file's searched angles are checked against the limits as it is read; these may
+        # have been built in Python (40 deg in a [-15, 15] space had fitted a prior silently).
+        for name in space.names:
+            value = getattr(d, f"{name}_deg")
+            if not lo <= value <= hi:
+                raise DemonstrationError(
+                    f"demonstration {d.scene}/{d.region}: {name}_deg {value:g} outside the search limits [{lo:g}, {hi:g}] deg"
+                )
     x_deg = torch.stack([d.angles_deg(space) for d in demonstrations])
     weights = torch.tensor(
         [1.0 if d.quality is None else d.quality for d in demonstrations], dtype=torch.double

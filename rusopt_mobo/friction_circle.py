@@ -52,6 +52,7 @@ chose the readings is unchanged.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -60,6 +61,7 @@ import torch
 from scipy.optimize import least_squares
 from torch import Tensor
 
+from rusopt_mobo.checks import as_real, flat_items, shown
 from rusopt_mobo.errors import InvalidArgumentError
 from rusopt_mobo.pressure_bracket import brackets_of_readings, check_flat_face_axes
 from rusopt_mobo.search_space import SearchSpace
@@ -152,10 +154,10 @@ def _info_rows(history: Sequence[Any], key: str, required: bool) -> Tensor | Non
         if key not in info:
             missing.append(e.index)
             continue
-        row = torch.as_tensor(info[key], dtype=torch.double).reshape(-1)
-        if row.numel() != 2 or not bool(torch.isfinite(row).all()):
-            raise InvalidArgumentError(f"evaluation {e.index} has {key} {row.tolist()}; need two finite values")
-        rows.append(row)
+        values = [as_real(v) for v in flat_items(info[key])]
+        if len(values) != 2 or not all(v is not None and math.isfinite(v) for v in values):
+            raise InvalidArgumentError(f"evaluation {e.index} has {key} {shown(info[key])}; need two finite values")
+        rows.append(torch.tensor(values, dtype=torch.double))
     if missing and (required or rows):
         raise InvalidArgumentError(
             f"evaluation {missing[0]} has no {key!r} in its info; "
@@ -204,6 +206,21 @@ def pressure_centre_sds_of(history: Sequence[Any]) -> Tensor | None:
     if sds is not None and bool((sds < 0).any()):
         raise InvalidArgumentError(f"{PRESSURE_CENTRE_SD_KEY} must be >= 0; got {sds[(sds < 0).any(dim=-1)][0].tolist()}")
     return sds
+
+
+def check_friction_circle_info(history: Sequence[Any], bracket: bool = True) -> None:
+    r"""Check the info :func:`friction_circle_recommendation` will read: the force normals, the
+    centres of pressure (every reading or none) and, with ``bracket``, their SDs; the loops check
+    after each reading, not after the whole budget.
+
+    Raises:
+        InvalidArgumentError: as :func:`force_normals_of`, :func:`pressure_centres_of` and
+            :func:`pressure_centre_sds_of` do.
+    """
+    force_normals_of(history)
+    pressure_centres_of(history)
+    if bracket:
+        pressure_centre_sds_of(history)
 
 
 def fit_friction_circle(

@@ -25,9 +25,9 @@ from rusopt_mobo.acquisition import (
     checked_acquisition,
     maximize_acquisition,
 )
-from rusopt_mobo.checks import as_real, check_int
+from rusopt_mobo.checks import as_real, check_callable, check_int
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, keeping_partial_history
-from rusopt_mobo.friction_circle import force_normals_of, friction_circle_recommendation
+from rusopt_mobo.friction_circle import check_friction_circle_info, friction_circle_recommendation
 from rusopt_mobo.models import ModelFactory, fit_model, paper_gp
 from rusopt_mobo.preflight import preflight
 from rusopt_mobo.pressure_bracket import check_flat_face_axes
@@ -36,6 +36,7 @@ from rusopt_mobo.residuals import residual_recommendation, residuals_of
 from rusopt_mobo.search_space import SearchSpace
 from rusopt_mobo.seeding import check_seed, derived_seed
 from rusopt_mobo.stopping import BOState, StoppingRule
+from rusopt_mobo.variance_floors import scale_invariant_floors
 
 Objective = Callable[[Tensor], float | tuple[float, Mapping[str, Any]]]
 r"""``objective(x_deg (d,)) -> value`` or ``(value, info)``; larger values are better."""
@@ -331,6 +332,7 @@ def run_bo(
     _validate(
         objective, space, budget, n_init, recommend, acquisition, acquisition_options, stopping, seed
     )
+    check_callable("callback", callback)
     recommend_options = check_recommend_options(recommend, recommend_options)
     if initial_design not in INITIAL_DESIGNS:
         raise InvalidArgumentError(
@@ -352,12 +354,13 @@ def run_bo(
 
     def evaluate(x_deg: Tensor) -> None:
         evaluation = _call(objective, x_deg.detach().clone().to(torch.double), len(history))
-        if evaluation.failed is None:  # fail at the first reading, not after the whole run
-            if recommend == "residuals":
-                residuals_of([evaluation])
-            elif recommend.startswith("friction-circle"):
-                force_normals_of([evaluation])
+        # Kept before its info is checked: a refused reading is in the error's partial_history.
         history.append(evaluation)
+        if evaluation.failed is None:  # fail at the first bad reading, not after the whole run
+            if recommend == "residuals":
+                residuals_of(history)  # their number, too, must not change
+            elif recommend.startswith("friction-circle"):
+                check_friction_circle_info(history, bracket=recommend == "friction-circle")
         if callback is not None:
             callback(evaluation)
 
@@ -387,10 +390,8 @@ def run_bo(
         timings: dict[str, list[float]] = {"fit_s": [], "acq_s": []}
         recommendations: list[Tensor] = []
         hyper: dict[str, Tensor] | None = None
-        residual_state: list[dict[str, Tensor]] | None = None
 
         def recommendation(model: Model, train_X: Tensor, iteration: int) -> Tensor:
-            nonlocal residual_state
             rec_seed = _seed_for(seed, "rec", iteration)
             if recommend.startswith("friction-circle"):
                 return friction_circle_recommendation(history, space, bracket=recommend == "friction-circle", **recommend_options)
@@ -398,13 +399,9 @@ def run_bo(
                 return maximize_acquisition(PosteriorMean(model), bounds, seed=rec_seed)
             with torch.random.fork_rng():
                 torch.manual_seed(_seed_for(seed, "fit-residuals", iteration))
-                x, residual_state = residual_recommendation(
-                    train_X,
-                    residuals_of(history),
-                    bounds,
-                    warm_start=residual_state if warm_start else None,
-                    seed=rec_seed,
-                )
+                # Cold fits: warm-started from the previous iteration's, which only a stopping
+                # rule computes, they made the result depend on whether one was given.
+                x, _ = residual_recommendation(train_X, residuals_of(history), bounds, seed=rec_seed)
             return x
 
         model: Model | None = None
@@ -449,7 +446,7 @@ def run_bo(
                 start = time.perf_counter()
                 # A plug-in's build may draw (qMES's max values, an unseeded sampler, qLogNEI's
                 # baseline pruning): seeded here, and the caller's generator left as it was.
-                with torch.random.fork_rng():
+                with torch.random.fork_rng(), scale_invariant_floors(model):
                     torch.manual_seed(_seed_for(seed, "acq", iteration))
                     acqf = build_acquisition(acquisition, model, train_X, train_Y, bounds, **options)
                     if prior is not None:

@@ -28,10 +28,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Mapping, Sequence
 
+import numpy as np
 import torch
 from botorch.acquisition.multi_objective.objective import IdentityMCMultiOutputObjective
 from botorch.models.model import Model
-from botorch.utils.sampling import draw_sobol_samples
 from torch import Tensor
 
 from rusopt_mobo.acquisition import (
@@ -42,7 +42,7 @@ from rusopt_mobo.acquisition import (
     maximize_acquisition,
     set_pending,
 )
-from rusopt_mobo.checks import as_real, check_int
+from rusopt_mobo.checks import as_real, check_callable, check_int, flat_items
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError, PluginError, keeping_partial_history
 from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp
 from rusopt_mobo.preflight import preflight
@@ -50,6 +50,7 @@ from rusopt_mobo.pareto import as_ref_point, hypervolume_trace, infer_ref_point,
 from rusopt_mobo.prior_guided import PriorGuidance
 from rusopt_mobo.search_space import SearchSpace
 from rusopt_mobo.seeding import check_seed, derived_seed
+from rusopt_mobo.variance_floors import scale_invariant_floors
 
 VectorObjective = Callable[[Tensor], Any]
 r"""``objective(x_deg (d,)) -> outcomes`` or ``(outcomes, info)``.
@@ -88,13 +89,13 @@ class OutcomeConstraint:
             raise InvalidArgumentError(
                 f"constraint operator must be '>=' or '<='; got {self.op!r}"
             )
-        try:
-            bound = float(self.bound)
-        except (TypeError, ValueError):
-            bound = math.nan
-        if not math.isfinite(bound):
+        if not isinstance(self.outcome, str) or not self.outcome:
+            raise InvalidArgumentError(f"constraint outcome must be a name; got {self.outcome!r}")
+        # A real number (as_real): float() took True as a bound of 1.0 and "2" as 2.0.
+        bound = as_real(self.bound)
+        if bound is None or not math.isfinite(bound):
             raise InvalidArgumentError(
-                f"constraint bound on {self.outcome!r} must be finite; got {self.bound!r}"
+                f"constraint bound on {self.outcome!r} must be a finite number; got {self.bound!r}"
             )
         object.__setattr__(self, "bound", bound)
 
@@ -186,7 +187,8 @@ class MOBOResult:
         pareto_Y: ``p x m`` Pareto front (objective values) at ``pareto_X``.
         hypervolume: after each evaluation, the hypervolume of the feasible observations so
             far with respect to ``ref_point`` (one entry per ``history`` entry).
-        model: the last fitted model, or ``None`` if fewer than 2 evaluations succeeded.
+        model: the model fitted on every successful evaluation (``train_X``, ``train_Y``), or
+            ``None`` if fewer than 2 succeeded.
         timings: ``{"fit_s": [...], "acq_s": [...]}``, seconds per fit and per batch proposal.
     """
 
@@ -237,6 +239,10 @@ def _as_constraints(constraints: Any, outcomes: tuple[str, ...]) -> tuple[Outcom
         return ()
     if isinstance(constraints, (str, OutcomeConstraint)):
         constraints = [constraints]
+    if not isinstance(constraints, Sequence):
+        raise InvalidArgumentError(
+            f"constraints must be a constraint, a 'NAME>=BOUND' string or a sequence of them; got {type(constraints).__name__} {constraints!r:.60}"
+        )
     parsed = tuple(
         c if isinstance(c, OutcomeConstraint) else OutcomeConstraint.parse(c) for c in constraints
     )
@@ -268,13 +274,13 @@ def _call(
             )
         raw = [result[n] for n in outcomes]
     else:
-        try:
-            raw = torch.as_tensor(result, dtype=torch.double).reshape(-1).tolist()
-        except (TypeError, ValueError, RuntimeError):
+        if isinstance(result, (str, bytes)) or not isinstance(result, (Tensor, np.ndarray, Sequence, numbers.Real)):
             raise InvalidArgumentError(
                 "objective must return a mapping of outcomes, a sequence of floats or "
                 f"(outcomes, info); got {type(result).__name__}"
-            ) from None
+            )
+        # Element by element, each checked below as run_bo checks its value.
+        raw = flat_items(result)
         if len(raw) != len(outcomes):
             raise InvalidArgumentError(
                 f"objective returned {len(raw)} values; expected {len(outcomes)} "
@@ -436,6 +442,7 @@ def run_mobo(
     n_init = 2 * (space.dim + 1) if n_init is None else check_int("n_init", n_init, 1)
     n_init = min(n_init, budget)
     seed = check_seed(seed)
+    check_callable("callback", callback)
     if acquisition_options is not None and not isinstance(acquisition_options, Mapping):
         raise InvalidArgumentError(
             f"acquisition_options must be a mapping; got {type(acquisition_options).__name__}"
@@ -505,7 +512,7 @@ def run_mobo(
         if prior is not None:
             initial = prior.initial_design(space, n_init, seed)
         else:
-            initial = draw_sobol_samples(bounds=bounds, n=n_init, q=1, seed=seed).squeeze(-2)
+            initial = space.sample_sobol(n_init, seed)
         for x_deg in initial:
             evaluate(x_deg)
 
@@ -536,7 +543,7 @@ def run_mobo(
                 hyper = {k: v.detach().clone() for k, v in model.state_dict().items()}
                 start = time.perf_counter()
                 batch = []
-                with torch.random.fork_rng():
+                with torch.random.fork_rng(), scale_invariant_floors(model):
                     # Seeds the QMC samplers and ParEGO's weights: same seed, same proposals.
                     torch.manual_seed(_seed_for(seed, "acq", iteration))
                     for j in range(n_next):
@@ -573,13 +580,21 @@ def run_mobo(
             for x_deg in batch:
                 evaluate(x_deg)
 
+        train_X, train_Y = data()
+        if train_X.shape[0] >= 2:
+            # The model on every reading, as run_bo returns it: the one above predates the last
+            # batch, and a design-only run (n_init = budget) had none.
+            start = time.perf_counter()
+            with torch.random.fork_rng():
+                torch.manual_seed(_seed_for(seed, "fit", iteration))
+                model = fit_model(model_factory(train_X, train_Y, bounds), hyper)
+            timings["fit_s"].append(time.perf_counter() - start)
         ok = [e for e in history if e.values is not None]
         if ref is None:  # a design-only run (n_init = budget), or nothing succeeded before the end
             ref = inferred_ref()
         if ref is None:
             # Every evaluation failed: no data to infer from, nothing dominates anything.
             ref = torch.zeros(len(objectives_), dtype=torch.double)
-        train_X, train_Y = data()
         feas = [e for e in ok if e.feasible]
         X_f = torch.stack([e.x_deg for e in feas]) if feas else torch.empty(0, space.dim).double()
         pareto_X, pareto_Y = pareto_front(X_f, objective_values(feas))

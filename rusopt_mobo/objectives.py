@@ -14,12 +14,12 @@ from __future__ import annotations
 import functools
 import inspect
 import math
-import numbers
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import torch
 from torch import Tensor
 
+from rusopt_mobo.checks import as_real
 from rusopt_mobo.errors import EvaluationFailed, InvalidArgumentError
 
 ForceObjective = Callable[[Tensor], Tensor]
@@ -27,8 +27,8 @@ r"""A map from ``... x 3`` forces (newtons, probe frame) to ``...`` values, larg
 
 
 def as_reading(value: Any, name: str, width: int) -> Tensor:
-    r"""A force or wrench reading as a ``... x width`` tensor: a tensor as is, else (a numpy
-    array, a list) converted to double.
+    r"""A force or wrench reading as a ``... x width`` tensor: a floating-point tensor as is, else
+    (an integer tensor, a numpy array, a list) converted to double.
 
     Raises:
         InvalidArgumentError: if it is not numeric or its last dimension is not ``width``.
@@ -44,7 +44,8 @@ def as_reading(value: Any, name: str, width: int) -> Tensor:
         raise InvalidArgumentError(
             f"{name} must have shape ... x {width} (real numbers); got {tuple(value.shape)} {value.dtype}"
         )
-    return value
+    # An integer tensor (torch.tensor([0, 0, 5])) is a reading too; norms and atan2 need floats.
+    return value if value.is_floating_point() else value.to(torch.double)
 
 
 def _finite_reading(force_n: Any) -> Tensor:
@@ -274,7 +275,7 @@ def get_residuals(name: str, **params: Any) -> Callable[[Tensor], Tensor] | None
         InvalidArgumentError: on a parameter the objective itself does not take (a typo would
             otherwise be dropped silently).
     """
-    function = RESIDUALS.get(name)
+    function = RESIDUALS.get(_known_name(name))
     if function is None:
         return None
     objective = WRENCH_OBJECTIVES.get(name) or FORCE_OBJECTIVES[name]
@@ -283,13 +284,18 @@ def get_residuals(name: str, **params: Any) -> Callable[[Tensor], Tensor] | None
         raise InvalidArgumentError(
             f"objective {name!r} has no parameter(s) {', '.join(unknown)} for its residuals"
         )
+    _check_params(name, objective, params)
     allowed = set(inspect.signature(function).parameters) - {"wrench"}
     return functools.partial(function, **{k: v for k, v in params.items() if k in allowed})
 
 
 def takes_wrench(name: str) -> bool:
-    r"""Whether the named objective takes the ``... x 6`` tip wrench (else ``... x 3`` forces)."""
-    return name in WRENCH_OBJECTIVES
+    r"""Whether the named objective takes the ``... x 6`` tip wrench (else ``... x 3`` forces).
+
+    Raises:
+        InvalidArgumentError: an unknown name (or not a string).
+    """
+    return _known_name(name) in WRENCH_OBJECTIVES
 
 
 FORCE_OBJECTIVES: dict[str, Callable[..., Tensor]] = {
@@ -317,9 +323,7 @@ def get_force_objective(name: str, **params: Any) -> ForceObjective:
         InvalidArgumentError: on an unknown name or a parameter the objective does not take.
     """
     known = {**FORCE_OBJECTIVES, **WRENCH_OBJECTIVES}
-    if name not in known:
-        raise InvalidArgumentError(f"unknown force objective {name!r}; allowed: {', '.join(known)}")
-    function = known[name]
+    function = known[_known_name(name)]
     allowed = [p for p in inspect.signature(function).parameters if p not in ("force_n", "wrench")]
     unknown = sorted(set(params) - set(allowed))
     if unknown:
@@ -327,6 +331,30 @@ def get_force_objective(name: str, **params: Any) -> ForceObjective:
             f"force objective {name!r} has no parameter(s) {', '.join(unknown)}; "
             f"allowed: {', '.join(allowed)}"
         )
+    _check_params(name, function, params)
+    return functools.partial(function, **params)
+
+
+#: ``(lo, hi, lo open, hi open)`` of the objectives' parameters that have a range: a zero lever
+#: divided by zero, a zero floor made a perfect wrench's value infinite (a failed reading), and
+#: tan(90 deg) has no meaning as a weight or a floor.
+_PARAM_RANGES: dict[str, tuple[float, float, bool, bool]] = {
+    "lever_x_m": (0.0, math.inf, True, True),
+    "lever_y_m": (0.0, math.inf, True, True),
+    "floor_deg": (0.0, 90.0, True, True),
+    "cop_weight_deg": (0.0, 90.0, False, True),
+    "min_axial_n": (0.0, math.inf, True, True),
+}
+
+
+def _known_name(name: Any) -> str:
+    known = {**FORCE_OBJECTIVES, **WRENCH_OBJECTIVES}
+    if not isinstance(name, str) or name not in known:
+        raise InvalidArgumentError(f"unknown force objective {name!r}; allowed: {', '.join(known)}")
+    return name
+
+
+def _check_params(name: str, function: Callable[..., Tensor], params: Mapping[str, Any]) -> None:
     signature = inspect.signature(function).parameters
     for key, value in params.items():
         if isinstance(signature[key].default, str):
@@ -335,8 +363,15 @@ def get_force_objective(name: str, **params: Any) -> ForceObjective:
                     f"parameter {key}={value!r} of force objective {name!r} must be a string"
                 )
             continue  # the objective checks its own choices
-        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+        number = as_real(value)
+        if number is None or not math.isfinite(number):
             raise InvalidArgumentError(
                 f"parameter {key}={value!r} of force objective {name!r} must be a finite number"
             )
-    return functools.partial(function, **params)
+        if key in _PARAM_RANGES:
+            lo, hi, lo_open, hi_open = _PARAM_RANGES[key]
+            if not ((lo < number if lo_open else lo <= number) and (number < hi if hi_open else number <= hi)):
+                allowed = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+                raise InvalidArgumentError(
+                    f"parameter {key}={value!r} of force objective {name!r} must be in {allowed}"
+                )

@@ -14,12 +14,14 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numpy as np
 import torch
 from botorch.utils.multi_objective import is_non_dominated
 from botorch.utils.multi_objective.box_decompositions import DominatedPartitioning
 from botorch.utils.multi_objective.hypervolume import infer_reference_point
 from torch import Tensor
 
+from rusopt_mobo.checks import as_real, check_positive, flat_items, shown
 from rusopt_mobo.errors import InvalidArgumentError
 
 
@@ -55,6 +57,33 @@ def as_ref_point(ref_point: Sequence[float] | Tensor, objectives: Sequence[str])
     return point
 
 
+def _numbers(value: Tensor | Sequence, name: str, shape: str) -> Tensor:
+    r"""``value`` as a floating-point tensor (a floating-point tensor keeps its dtype), of real
+    numbers only: a bool or complex tensor, or a bool in a list, would be cast to 1.0 / 0.0 or lose
+    its imaginary part, and an integer beyond a float overflowed.
+
+    Raises:
+        InvalidArgumentError: naming ``name`` and the ``shape`` expected.
+    """
+    refusal = f"{name} must be an {shape} array of real numbers; got {type(value).__name__}"
+    if isinstance(value, Tensor):
+        if value.is_floating_point():
+            return value
+        if value.dtype == torch.bool or value.is_complex():
+            raise InvalidArgumentError(f"{refusal} of {value.dtype}")
+        return value.to(torch.double)
+    if isinstance(value, np.ndarray) and value.dtype.kind in "iuf":
+        return torch.as_tensor(value, dtype=torch.double)
+    try:
+        items = np.asarray(value, dtype=object)
+    except (TypeError, ValueError):
+        raise InvalidArgumentError(refusal) from None
+    numbers_ = [as_real(v) for v in items.reshape(-1)]
+    if any(v is None for v in numbers_) or isinstance(value, (str, bytes)):
+        raise InvalidArgumentError(refusal)
+    return torch.tensor(numbers_, dtype=torch.double).reshape(items.shape)
+
+
 def _objective_values(Y: Tensor | Sequence[Sequence[float]], name: str = "Y") -> Tensor:
     r"""``Y`` as an ``n x m`` floating-point tensor of finite values (a tensor keeps its dtype).
 
@@ -62,10 +91,7 @@ def _objective_values(Y: Tensor | Sequence[Sequence[float]], name: str = "Y") ->
         InvalidArgumentError: not numbers, not two-dimensional with ``m >= 1``, or a row that
             is not finite (a failed evaluation: leave it out).
     """
-    try:
-        values = Y if isinstance(Y, Tensor) and Y.is_floating_point() else torch.as_tensor(Y, dtype=torch.double)
-    except (TypeError, ValueError, RuntimeError):
-        raise InvalidArgumentError(f"{name} must be an n x m array of numbers; got {type(Y).__name__}") from None
+    values = _numbers(Y, name, "n x m")
     if values.dim() != 2 or values.shape[-1] < 1:
         raise InvalidArgumentError(
             f"{name} must be n x m (a row per point, a column per objective); got shape {tuple(values.shape)}"
@@ -149,6 +175,8 @@ def hypervolume(Y: Tensor, ref_point: Tensor) -> float:
     ref_point = as_ref_point(ref_point, [f"objective {i}" for i in range(Y.shape[-1])])
     if Y.shape[0] == 0:
         return 0.0
+    if Y.shape[-1] == 1:  # a length; BoTorch's box decompositions need two objectives or more
+        return max(float(Y.max()) - float(ref_point[0]), 0.0)
     partitioning = DominatedPartitioning(ref_point=ref_point.to(Y), Y=Y)
     return float(partitioning.compute_hypervolume())
 
@@ -164,7 +192,19 @@ def hypervolume_trace(Y: Tensor, feasible: Tensor, ref_point: Tensor) -> list[fl
 
     Returns:
         ``n`` non-decreasing hypervolumes; entry ``i`` covers evaluations ``0..i``.
+
+    Raises:
+        InvalidArgumentError: ``Y`` is not ``n x m`` numbers, ``feasible`` not ``n`` bools, a
+            feasible row not finite, or ``ref_point`` not ``m`` finite numbers.
     """
+    Y = _numbers(Y, "Y", "n x m")
+    if Y.dim() != 2 or Y.shape[-1] < 1:
+        raise InvalidArgumentError(f"Y must be n x m (a row per evaluation); got shape {tuple(Y.shape)}")
+    flags = flat_items(feasible)
+    if len(flags) != Y.shape[0] or not all(isinstance(v, (bool, np.bool_)) for v in flags):
+        # A shorter mask was an IndexError part way through.
+        raise InvalidArgumentError(f"feasible must be {Y.shape[0]} bools, one per row of Y; got {shown(feasible)}")
+    feasible = torch.tensor([bool(v) for v in flags])
     trace: list[float] = []
     current = 0.0
     for i in range(Y.shape[0]):
@@ -191,11 +231,19 @@ def infer_ref_point(Y: Tensor, scale: float = 0.1) -> Tensor:
     Raises:
         InvalidArgumentError: if ``Y`` has no rows or non-finite values.
     """
+    Y = _numbers(Y, "Y", "n x m")
+    if Y.dim() != 2 or Y.shape[-1] < 1:
+        raise InvalidArgumentError(f"Y must be n x m (a row per point, a column per objective); got shape {tuple(Y.shape)}")
     if Y.shape[0] == 0 or not bool(torch.isfinite(Y).all()):
         raise InvalidArgumentError(
             f"cannot infer a reference point from {Y.shape[0]} points"
             + ("" if Y.shape[0] == 0 else " with non-finite values")
         )
+    step = as_real(scale)
+    if step is None or not (math.isfinite(step) and step >= 0):
+        # NaN gave a NaN point, and a negative scale one above the front's nadir.
+        raise InvalidArgumentError(f"scale must be a finite number >= 0; got {scale!r}")
+    scale = step
     front = Y[pareto_mask(Y)]
     ref = infer_reference_point(front, scale=scale)
     span = front.max(0).values - front.min(0).values
@@ -218,5 +266,14 @@ def log_hypervolume_difference(
 
     Returns:
         One value per entry of ``hv``.
+
+    Raises:
+        InvalidArgumentError: ``floor`` not a finite number > 0 (0 was a math domain error), or
+            a hypervolume that is not a finite number.
     """
-    return [math.log10(max(max_hv - h, floor)) for h in hv]
+    floor = check_positive("floor", floor)
+    values = [as_real(h) for h in flat_items(hv)] + [as_real(max_hv)]
+    if any(v is None or not math.isfinite(v) for v in values):
+        raise InvalidArgumentError(f"hypervolumes must be finite numbers; got hv={shown(hv)}, max_hv={max_hv!r}")
+    *hv_values, top = values
+    return [math.log10(max(top - h, floor)) for h in hv_values]

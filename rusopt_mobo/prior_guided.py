@@ -66,6 +66,7 @@ from rusopt_mobo.errors import AcquisitionError, InvalidArgumentError
 from rusopt_mobo.one_shot import is_one_shot
 from rusopt_mobo.priors import TruncatedGaussianMixturePrior
 from rusopt_mobo.search_space import SearchSpace
+from rusopt_mobo.seeding import next_seed
 
 DEFAULT_BETA: float = 10.0
 r"""The default prior confidence ``beta`` (exponent ``beta / n`` after ``n`` evaluations)."""
@@ -277,5 +278,5 @@ class PriorGuidance:
         self.check_space(space)
         n_prior = min(n_init, math.ceil(self.init_fraction * n_init - 1e-9))
         from_prior = self.prior.sample(n_prior, seed)
-        uniform = space.sample_uniform(n_init - n_prior, seed + 1)
+        uniform = space.sample_uniform(n_init - n_prior, next_seed(seed))
         return torch.cat([from_prior, uniform])

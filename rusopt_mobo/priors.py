@@ -42,7 +42,7 @@ from scipy.stats import multivariate_normal
 from torch import Tensor
 from torch.nn import Module
 
-from rusopt_mobo.checks import check_positive
+from rusopt_mobo.checks import as_real, check_positive
 from rusopt_mobo.demonstrations import Demonstration, demonstration_angles
 from rusopt_mobo.errors import InvalidArgumentError
 from rusopt_mobo.seeding import check_seed
@@ -144,8 +144,8 @@ class TruncatedGaussianMixturePrior(Module):
             raise InvalidArgumentError(f"weights must be {k} finite numbers >= 0; got {w.tolist()}")
         if float(w.sum()) <= 0:
             raise InvalidArgumentError("weights must not all be zero")
-        eps = float(uniform_weight)
-        if not (math.isfinite(eps) and 0.0 <= eps < 1.0):
+        eps = as_real(uniform_weight)  # float() took "0.5" and raised a TypeError on None
+        if eps is None or not (math.isfinite(eps) and 0.0 <= eps < 1.0):
             raise InvalidArgumentError(f"uniform_weight must be in [0, 1); got {uniform_weight!r}")
         try:
             scale_tril = torch.linalg.cholesky(covs)
@@ -431,7 +431,7 @@ def fit_prior(
     """
     x_deg, weights = demonstration_angles(demonstrations, space)
     fitters = {"gaussian": fit_gaussian_prior, "kde": fit_kde_prior}
-    if kind not in fitters:
+    if not isinstance(kind, str) or kind not in fitters:
         raise InvalidArgumentError(f"unknown prior kind {kind!r}; allowed: {', '.join(PRIOR_KINDS)}")
     fitter = fitters[kind]
     try:

@@ -18,6 +18,7 @@ evaluation's info under :data:`RESIDUALS_KEY`.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping, Sequence
 
 import torch
@@ -29,6 +30,7 @@ from gpytorch.means import LinearMean
 from torch import Tensor
 
 from rusopt_mobo.acquisition import maximize_acquisition
+from rusopt_mobo.checks import as_real, flat_items, shown
 from rusopt_mobo.errors import InvalidArgumentError
 from rusopt_mobo.models import fit_model, paper_gp
 
@@ -79,14 +81,14 @@ def residuals_of(history: Sequence[Any]) -> Tensor:
                 f"evaluation {e.index} has no {RESIDUALS_KEY!r} in its info; "
                 "recommend='residuals' needs an objective that reports them"
             )
-        row = torch.as_tensor(info[RESIDUALS_KEY], dtype=torch.double).reshape(-1)
-        if rows and row.numel() != rows[0].numel():
+        values = [as_real(v) for v in flat_items(info[RESIDUALS_KEY])]
+        if not values or not all(v is not None and math.isfinite(v) for v in values):
+            raise InvalidArgumentError(f"evaluation {e.index} has residuals {shown(info[RESIDUALS_KEY])}; need finite values")
+        if rows and len(values) != rows[0].numel():
             raise InvalidArgumentError(
-                f"evaluation {e.index} has {row.numel()} residuals, earlier ones {rows[0].numel()}"
+                f"evaluation {e.index} has {len(values)} residuals, earlier ones {rows[0].numel()}"
             )
-        if row.numel() == 0 or not bool(torch.isfinite(row).all()):
-            raise InvalidArgumentError(f"evaluation {e.index} has residuals {row.tolist()}; need finite values")
-        rows.append(row)
+        rows.append(torch.tensor(values, dtype=torch.double))
     if not rows:
         raise InvalidArgumentError("no successful evaluation to take residuals from")
     return torch.stack(rows)

@@ -14,7 +14,9 @@ import torch
 from botorch.utils.sampling import draw_sobol_samples
 from torch import Tensor
 
+from rusopt_mobo.checks import check_int
 from rusopt_mobo.errors import InvalidSearchSpaceError
+from rusopt_mobo.seeding import check_seed
 
 ROTATIONS: tuple[str, ...] = ("in-plane", "out-plane", "both")
 r"""The rotations a search can cover; ``"both"`` searches in-plane and out-plane jointly."""
@@ -144,9 +146,18 @@ class SearchSpace:
         Returns:
             An ``n x d`` double tensor of angles, degrees.
         """
+        n, seed = check_int("n", n, 0), check_seed(seed)
         if n == 0:
             return torch.empty(0, self.dim, dtype=torch.double)
-        return draw_sobol_samples(self.bounds_deg, n=n, q=1, seed=int(seed)).reshape(n, self.dim)
+        # torch's SobolEngine computes its first point in the default dtype and then casts it, so
+        # under torch.set_default_dtype(torch.float64) the same seed gave another first pose
+        # (1.7e-7 deg off, and a different run after it): drawn under float32 always.
+        default = torch.get_default_dtype()
+        torch.set_default_dtype(torch.float32)
+        try:
+            return draw_sobol_samples(self.bounds_deg, n=n, q=1, seed=seed).reshape(n, self.dim)
+        finally:
+            torch.set_default_dtype(default)
 
     def sample_uniform(self, n: int, seed: int) -> Tensor:
         r"""Draw points uniformly in the box, deterministically for a seed.
@@ -158,7 +169,8 @@ class SearchSpace:
         Returns:
             An ``n x d`` double tensor of angles, degrees.
         """
-        generator = torch.Generator().manual_seed(int(seed))
+        n, seed = check_int("n", n, 0), check_seed(seed)
+        generator = torch.Generator().manual_seed(seed)
         u = torch.rand(n, self.dim, generator=generator, dtype=torch.double)
         lo, hi = self.limits_deg
         return lo + (hi - lo) * u

@@ -30,6 +30,12 @@ def check_seed(seed: Any) -> int:
     return int(seed)
 
 
+def next_seed(seed: int) -> int:
+    r"""``seed + 1``, wrapped to the bottom of :data:`SEED_RANGE` past its top (a second stream of
+    the same run: the top seed a loop accepts overflowed torch's generator)."""
+    return seed + 1 if seed + 1 < SEED_RANGE[1] else SEED_RANGE[0]
+
+
 def derived_seed(seed: int, *stream: object) -> int:
     r"""A 63-bit sub-seed for the step named by ``stream`` (e.g. ``"fit", 3``) of run ``seed``.
 

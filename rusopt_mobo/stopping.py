@@ -63,9 +63,11 @@ class StoppingRule(Protocol):
 class ConvergenceStop:
     r"""Stop once the recommended pose has settled.
 
-    The recommended pose is what the run would return after each fit (``run_bo``'s
-    ``recommend`` rule: the posterior mean's argmax, the residuals' zero or the friction circle's
-    centre). The rule stops when each of the last ``patience``
+    The recommended pose is ``BOResult.recommended_x_deg`` as it stood after each fit
+    (``run_bo``'s ``recommend`` rule: the posterior mean's argmax, the residuals' zero or the
+    friction circle's centre). With ``recommend="observed"``, which returns the best reading, it
+    is the posterior mean's argmax, the model's estimate of the optimum: the best reading moves
+    only when a better one comes, so its standing still would say only that none came. The rule stops when each of the last ``patience``
     recommendations before the latest lies within ``tol_deg`` (Euclidean, degrees) of the
     latest one, i.e. the recommendation moved less than ``tol_deg`` over the last ``patience``
     iterations. It therefore needs ``patience + 1`` fitted iterations before it can fire.

@@ -460,7 +460,7 @@ def test_acquisition_without_gradient_returns_the_grid_point():
 
 
 def test_grid_needs_two_points_per_axis():
-    with pytest.raises(InvalidArgumentError, match="grid_points must be >= 2; got 1"):
+    with pytest.raises(InvalidArgumentError, match="grid_points must be an integer >= 2; got 1"):
         maximize_acquisition(known([0.0]), BOUNDS_1D, grid_points=1)
 
 
@@ -538,3 +538,26 @@ def test_a_one_shot_plugin_may_view_its_batch(fitted, plugin_names):
     register_acquisition("views", lambda model, X, Y, bounds: _OneShotViewsItsBatch(model))
     acqf = build_acquisition("views", model, X, Y, BOUNDS_1D)
     assert isinstance(acqf, OneShotAcquisitionFunction)
+
+
+def test_unregistering_a_plugin_over_a_builtin_gives_the_name_back_to_the_builtin():
+    original = get_acquisition_factory("logei")
+    register_acquisition("logei", lambda model, X, Y, bounds: None, overwrite=True)
+    unregister_acquisition("logei")
+    # Before: "logei" was gone for the rest of the process.
+    assert "logei" in available_acquisitions(multi_objective=False)
+    assert get_acquisition_factory("logei") is original
+    multi = get_acquisition_factory("qlognehvi")
+    register_acquisition("qlognehvi", lambda model, X, Y, bounds: None, overwrite=True)
+    unregister_acquisition("qlognehvi")
+    assert get_acquisition_factory("qlognehvi") is multi and "qlognehvi" in available_acquisitions(multi_objective=True)
+
+
+def test_option_and_grid_types_are_typed_errors(fitted):
+    model, X, Y = fitted
+    with pytest.raises(AcquisitionError, match="options of acquisition 'ucb' must be a mapping; got NoneType"):
+        check_acquisition_options("ucb", None)
+    with pytest.raises(InvalidArgumentError, match="grid_points must be an integer >= 2; got 2.5"):  # a linspace TypeError
+        maximize_acquisition(PosteriorMean(model), BOUNDS_1D, grid_points=2.5)
+    # numpy's integers, as budgets, q and seeds take them (np.int64(32) was refused).
+    assert acquisition._mc_samples("qlognehvi", np.int64(32)) == 32

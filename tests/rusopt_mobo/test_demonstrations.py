@@ -167,3 +167,39 @@ def test_select_and_angles():
     with pytest.raises(DemonstrationError, match="must be Demonstration records.*got tuple"):
         demonstration_angles([(1.0, 2.0)], SPACE)
     assert math.isclose(float(DEMOS[0].angles_deg(SPACE)[1]), -7.1)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("a", "b", "x", 0.0), "in_plane_deg must be a finite number; got 'x'"),  # a bare ValueError
+        (("a", "b", 1.0, math.inf), "out_plane_deg must be a finite number; got inf"),
+        (("a", "b", 1.0, 0.0, None, 5.0), r"quality 5 outside \[0, 1\]"),  # weighed 5 times
+        (("a", "b", 1.0, 0.0, -1.0), "force_n -1 must be > 0 N"),
+        ((1, "b", 0.0, 0.0), "scene must be non-blank text; got 1"),
+        (("a", " ", 0.0, 0.0), "region must be non-blank text"),  # written, then refused on load
+    ],
+)
+def test_a_demonstration_built_in_python_is_checked_as_a_files_record_is(args, message):
+    with pytest.raises(DemonstrationError, match=message):
+        Demonstration(*args)
+
+
+def test_a_demonstration_outside_the_search_limits_is_refused_by_the_fit(tmp_path):
+    from rusopt_mobo import fit_prior
+
+    demos = [Demonstration("a", "b", 40.0, 0.0), Demonstration("a", "b", -14.0, 0.0)]
+    # Before: a Gaussian of mean 13 in a [-15, 15] space, silently.
+    with pytest.raises(DemonstrationError, match=r"a/b: in_plane_deg 40 outside the search limits \[-15, 15\] deg"):
+        fit_prior(demos, SearchSpace("in-plane", (-15.0, 15.0)))
+    # Unsearched, 40 deg is within what any search allows.
+    fit_prior(demos, SearchSpace("out-plane", (-15.0, 15.0)))
+    save_demonstrations(demos, tmp_path / "d.csv")
+    assert load_demonstrations(tmp_path / "d.csv") == demos
+
+
+def test_a_json_integer_of_hundreds_of_digits_is_not_finite(tmp_path):
+    path = tmp_path / "d.json"
+    path.write_text('{"demonstrations": [{"scene": "a", "region": "b", "in_plane_deg": %d, "out_plane_deg": 0}]}' % 10**400)
+    with pytest.raises(DemonstrationError, match="in_plane_deg is inf; a finite number is required"):  # was an OverflowError
+        load_demonstrations(str(path))

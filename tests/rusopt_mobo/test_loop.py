@@ -328,3 +328,94 @@ def test_force_objectives_on_friction_free_statics(objective_name, acquisition):
                     recommend="posterior")
     assert abs(float(result.x_deg) - normal_deg) < 0.5
     assert result.history[-1].info["force_n"].shape == (3,)
+
+
+def _residual_objective(x_deg):
+    """Two residuals that vanish at (4, -2) deg, and minus their squared norm as the value."""
+    r = [float(x_deg[0]) - 4.0, 0.5 * (float(x_deg[1]) + 2.0) + 0.1 * float(x_deg[0])]
+    return -(r[0] ** 2 + r[1] ** 2) / 100, {"residuals": r}
+
+
+def test_a_stopping_rule_that_never_fires_leaves_the_residual_recommendation_as_it_is():
+    # The residual fits were warm-started from each other only when a rule asked for a
+    # recommendation at each fit: (4.059, -2.259) without one, (4.024, -2.647) with.
+    kwargs = dict(budget=8, acquisition="logei", recommend="residuals", seed=2)
+    plain = run_bo(_residual_objective, SPACE_2D, **kwargs)
+    ruled = run_bo(_residual_objective, SPACE_2D, stopping=lambda state: None, **kwargs)
+    assert torch.equal(plain.x_deg, ruled.x_deg)
+
+
+@pytest.mark.parametrize(
+    ("info", "message"),
+    [
+        ({"residuals": [1.0, 2.0, 3.0]}, "has 3 residuals, earlier ones 2"),
+        ({"residuals": "ab"}, "has residuals 'ab'; need finite values"),
+        ({"residuals": None}, "has residuals None; need finite values"),
+    ],
+)
+def test_residuals_that_change_or_are_not_numbers_fail_at_that_reading(info, message):
+    calls = []
+
+    def objective(x_deg):
+        calls.append(x_deg)
+        return (0.0, {"residuals": [1.0, 2.0]}) if len(calls) == 1 else (0.0, info)
+
+    with pytest.raises(InvalidArgumentError, match=message) as caught:
+        run_bo(objective, SPACE_2D, budget=6, recommend="residuals")
+    assert len(calls) == 2  # not after the whole budget
+    assert len(caught.value.partial_history) == 2  # the refused reading is kept
+
+
+@pytest.mark.parametrize(
+    ("second", "message"),
+    [
+        ({"force_normal_deg": [0.1, 0.2]}, "evaluation 1 has no 'centre_of_pressure_mm'"),
+        ({"force_normal_deg": ["a", "b"]}, "has force_normal_deg \\['a', 'b'\\]; need two finite values"),
+        ({"force_normal_deg": [0.1, 0.2], "centre_of_pressure_mm": [0.0, 0.0], "centre_of_pressure_sd_mm": [-1.0, 0.1]}, "must be >= 0"),
+    ],
+)
+def test_friction_circle_info_is_checked_at_each_reading(second, message):
+    first = {"force_normal_deg": [0.1, 0.2], "centre_of_pressure_mm": [0.0, 0.0], "centre_of_pressure_sd_mm": [0.1, 0.1]}
+    calls = []
+
+    def objective(x_deg):
+        calls.append(x_deg)
+        return (0.0, first) if len(calls) == 1 else (0.0, second)
+
+    with pytest.raises(InvalidArgumentError, match=message):
+        run_bo(objective, SPACE_2D, budget=6, recommend="friction-circle")
+    assert len(calls) == 2
+
+
+def test_a_callback_that_is_not_callable_is_refused_before_the_first_reading():
+    calls = []
+    with pytest.raises(InvalidArgumentError, match="callback must be callable or None; got int"):
+        run_bo(lambda x: calls.append(x) or 0.0, SPACE_1D, budget=3, callback=5)
+    assert calls == []
+
+
+def test_an_integer_too_large_for_a_float_is_a_failed_reading():
+    result = run_bo(lambda x: 10**400, SPACE_1D, budget=3)  # was an OverflowError
+    assert [e.failed for e in result.history] == ["non-finite objective value inf"] * 3
+
+
+def test_a_sobol_design_does_not_depend_on_the_default_dtype():
+    kwargs = dict(budget=6, n_init=5, initial_design="sobol", acquisition="logei", seed=3)
+    first = run_bo(noisy_quadratic(OPT_2D), SPACE_2D, **kwargs)
+    default = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    try:
+        # torch's SobolEngine computes its first point in the default dtype: 1.7e-7 deg apart.
+        second = run_bo(noisy_quadratic(OPT_2D), SPACE_2D, **kwargs)
+    finally:
+        torch.set_default_dtype(default)
+    assert torch.equal(torch.stack([e.x_deg for e in first.history]), torch.stack([e.x_deg for e in second.history]))
+
+
+def test_a_prior_takes_the_top_seed_a_run_accepts():
+    from rusopt_mobo import PriorGuidance, fit_gaussian_prior
+
+    prior = PriorGuidance(fit_gaussian_prior(torch.tensor([[4.0], [5.0]], dtype=torch.double), SPACE_1D.bounds_deg))
+    # seed + 1 overflowed torch's generator: "Overflow when unpacking long long".
+    result = run_bo(noisy_quadratic(OPT_1D), SPACE_1D, budget=4, prior=prior, seed=2**64 - 1)
+    assert len(result.history) == 4

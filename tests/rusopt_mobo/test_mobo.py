@@ -258,7 +258,7 @@ def test_outcome_constraint_parse_and_slack():
         OutcomeConstraint.parse("x>=abc")
     with pytest.raises(InvalidArgumentError, match="'>=' or '<='"):
         OutcomeConstraint("x", "==", 1.0)
-    with pytest.raises(InvalidArgumentError, match="must be finite"):
+    with pytest.raises(InvalidArgumentError, match="must be a finite number"):
         OutcomeConstraint("x", "<=", float("nan"))
 
 
@@ -273,7 +273,9 @@ def test_design_only_run_is_sobol_search_with_an_inferred_ref_point():
     r = mobo(two_parabolas, outcomes=("a", "b", "x"), objectives=("a", "b"), budget=8, n_init=8)
     expected = draw_sobol_samples(bounds=SPACE.bounds_deg, n=8, q=1, seed=0).squeeze(-2)
     assert torch.equal(torch.stack([e.x_deg for e in r.history]), expected)
-    assert r.model is None and r.ref_point_inferred and r.final_hypervolume > 0
+    # The model on all eight readings, as run_bo returns one (it was None: no fit inside the loop).
+    assert r.model is not None and r.model.train_inputs[0].shape[-2] == 8
+    assert r.ref_point_inferred and r.final_hypervolume > 0
 
 
 @pytest.mark.parametrize(
@@ -299,3 +301,53 @@ def test_acquisition_inputs_select_the_objectives_in_the_ref_points_order(object
         Y = torch.tensor([[[10.0, 20.0, 30.0][: len(modelled)]]], dtype=torch.double)  # samples x batch x outputs
         assert objective(Y).squeeze().reshape(-1).tolist() == [Y[0, 0, i].item() for i in expected]
     assert (options["constraints"] is None) == (not constraints)
+
+
+@pytest.mark.parametrize(
+    ("values", "message"),
+    [
+        ([True, False], "outcomes must be numbers; got a=True, b=False"),  # were 1.0 and 0.0
+        (torch.tensor([1 + 2j, 1.0]), "outcomes must be numbers"),
+        ("ab", "must return a mapping of outcomes, a sequence of floats"),
+    ],
+)
+def test_outcomes_that_are_not_real_numbers_are_refused_at_the_first_reading(values, message):
+    calls = []
+
+    def objective(x_deg):
+        calls.append(x_deg)
+        return values
+
+    with pytest.raises(InvalidArgumentError, match=message):
+        mobo(objective, outcomes=("a", "b"), budget=4)
+    assert len(calls) == 1
+
+
+def test_an_integer_too_large_for_a_float_is_a_failed_reading_not_an_overflow():
+    r = mobo(lambda x: [10**400, float(x[0])], outcomes=("a", "b"), budget=3)
+    assert [e.failed for e in r.history] == ["non-finite outcome(s) a"] * 3
+
+
+def test_bad_constraints_and_callbacks_are_refused_before_any_reading():
+    calls = []
+
+    def objective(x_deg):
+        calls.append(x_deg)
+        return two_parabolas(x_deg)
+
+    for kwargs, message in [
+        (dict(constraints=5), "constraints must be a constraint, a 'NAME>=BOUND' string or a sequence"),
+        (dict(callback=5), "callback must be callable or None; got int"),
+    ]:
+        with pytest.raises(InvalidArgumentError, match=message):
+            mobo(objective, outcomes=("a", "b", "x"), objectives=("a", "b"), budget=4, **kwargs)
+    for bound in (True, "2"):  # float() took them as 1.0 and 2.0
+        with pytest.raises(InvalidArgumentError, match="must be a finite number"):
+            OutcomeConstraint("x", ">=", bound)
+    assert calls == []
+
+
+def test_the_returned_model_is_fitted_on_every_reading():
+    r = mobo(two_parabolas, outcomes=("a", "b", "x"), objectives=("a", "b"), budget=6, n_init=3, q=2)
+    # Before: the model of the last iteration, fitted before its batch of two was read.
+    assert r.model.train_inputs[0].shape[-2] == len(r.train_X) == 6

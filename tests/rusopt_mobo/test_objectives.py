@@ -166,3 +166,38 @@ def test_get_force_objective_refuses_unknown_names_and_parameters():
         get_force_objective("paper", lam=math.nan)
     with pytest.raises(InvalidArgumentError, match="finite number"):
         get_force_objective("paper", lam=True)
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        (dict(floor_deg=0.0), r"floor_deg=0.0 .* must be in \(0, 90\)"),  # a perfect wrench read inf
+        (dict(lever_x_m=0.0), r"lever_x_m=0.0 .* must be in \(0, inf\)"),  # divided by zero
+        (dict(lever_y_m=-0.005), r"lever_y_m=-0.005 .* must be in \(0, inf\)"),
+        (dict(cop_weight_deg=90.0), r"cop_weight_deg=90.0 .* must be in \[0, 90\)"),
+        (dict(min_axial_n=0.0), r"min_axial_n=0.0 .* must be in \(0, inf\)"),
+    ],
+)
+def test_centre_of_pressure_parameters_are_refused_outside_their_ranges(params, message):
+    from rusopt_mobo import get_force_objective, get_residuals
+
+    with pytest.raises(InvalidArgumentError, match=message):
+        get_force_objective("centre-of-pressure", **params)
+    with pytest.raises(InvalidArgumentError, match=message):
+        get_residuals("centre-of-pressure", **params)
+
+
+def test_an_objective_name_that_is_not_a_string_is_an_unknown_name():
+    from rusopt_mobo import get_force_objective, takes_wrench
+
+    for call in (lambda: get_force_objective(["paper"]), lambda: takes_wrench(["paper"])):
+        with pytest.raises(InvalidArgumentError, match=r"unknown force objective \['paper'\]"):
+            call()
+
+
+def test_an_integer_tensor_reading_is_a_reading():
+    from rusopt_mobo import force_tilt_deg, paper_force_objective
+
+    # Were a RuntimeError (vector_norm) and a NotImplementedError (atan2) on integer tensors.
+    assert float(paper_force_objective(torch.tensor([0, 0, 5]))) == pytest.approx(5.0 / (0.3 * 5.0 + 1.0))
+    assert float(force_tilt_deg(torch.tensor([0, 3, 4]))) == pytest.approx(math.degrees(math.atan2(3, 4)))

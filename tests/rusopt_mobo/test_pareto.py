@@ -92,7 +92,7 @@ def test_log_hypervolume_difference():
         (lambda Y: hypervolume(Y, torch.tensor([0.0, float("nan")])), r"ref_point must be finite"),
         (lambda Y: pareto_mask(torch.cat([Y, torch.tensor([[1.0, float("nan")]])])), r"Y must be finite; row\(s\) 3 hold NaN or inf"),
         (lambda Y: pareto_mask(Y.flatten()), r"Y must be n x m .*; got shape \(6,\)"),
-        (lambda Y: pareto_mask("front"), r"Y must be an n x m array of numbers; got str"),
+        (lambda Y: pareto_mask("front"), r"Y must be an n x m array of real numbers; got str"),
         (lambda Y: pareto_front([["a"], ["b"], ["c"]], Y), r"X must be an n x d array of numbers; got list"),
     ],
     ids=["rows", "ref-length", "ref-nan", "nan-row", "one-dim", "not-numbers", "x-not-numbers"],
@@ -108,3 +108,34 @@ def test_the_pareto_helpers_refuse_bad_input_in_one_typed_line(call, message):
 def test_the_pareto_helpers_take_nested_lists():
     assert pareto_mask([[1, 2], [2, 1], [0, 0]]).tolist() == [True, True, False]
     assert hypervolume([[1.0, 2.0], [2.0, 1.0]], [0.0, 0.0]) == pytest.approx(3.0)
+
+
+def test_hypervolume_of_one_objective_is_a_length():
+    # BoTorch's box decomposition needs two objectives: this was an IndexError.
+    assert hypervolume([[1.0], [2.0]], [0.0]) == pytest.approx(2.0)
+    assert hypervolume([[1.0], [2.0]], [3.0]) == 0.0
+
+
+def test_the_helpers_take_nested_lists_and_refuse_what_is_not_a_real_number():
+    assert infer_ref_point([[1.0, 2.0], [2.0, 1.0]]).tolist() == pytest.approx([0.9, 0.9])
+    assert hypervolume_trace([[1.0, 2.0], [2.0, 1.0]], [True, True], [0.0, 0.0]) == pytest.approx([2.0, 3.0])
+    for Y in (torch.tensor([[True, False]]), torch.tensor([[1 + 1j, 2.0]]), [[True, 1.0]]):
+        # A bool read as 1.0; a complex value lost its imaginary part with a warning.
+        with pytest.raises(InvalidArgumentError, match="array of real numbers"):
+            hypervolume(Y, [0.0, 0.0])
+    with pytest.raises(InvalidArgumentError, match="feasible must be 2 bools, one per row of Y"):
+        hypervolume_trace([[1.0, 2.0], [2.0, 1.0]], [True], [0.0, 0.0])  # an IndexError part way
+
+
+@pytest.mark.parametrize("scale", [math.nan, -1.0, "0.1", None])
+def test_a_reference_point_scale_is_a_finite_number_at_least_zero(scale):
+    # NaN gave a NaN point and -1 a point above the front's nadir.
+    with pytest.raises(InvalidArgumentError, match="scale must be a finite number >= 0"):
+        infer_ref_point([[1.0, 2.0], [2.0, 1.0]], scale=scale)
+
+
+def test_log_hypervolume_difference_refuses_a_floor_of_zero():
+    with pytest.raises(InvalidArgumentError, match="floor must be a finite number > 0"):
+        log_hypervolume_difference([1.0, 2.0], 2.0, floor=0)  # a math domain error
+    with pytest.raises(InvalidArgumentError, match="hypervolumes must be finite numbers"):
+        log_hypervolume_difference([1.0, math.nan], 2.0)

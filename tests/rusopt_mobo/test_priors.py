@@ -167,3 +167,15 @@ def test_bad_weights_floors_and_draw_counts_are_named():
         prior.sample(-1, 0)
     with pytest.raises(InvalidArgumentError, match="seed must be an integer"):
         prior.sample(2, 2**70)
+
+
+@pytest.mark.parametrize("weight", [None, "0.5", True])
+def test_a_uniform_weight_is_a_real_number(weight):
+    # None was a TypeError and the string "0.5" was taken as 0.5.
+    with pytest.raises(InvalidArgumentError, match=r"uniform_weight must be in \[0, 1\)"):
+        fit_gaussian_prior(torch.tensor([[1.0, 2.0]]), B2, uniform_weight=weight)
+
+
+def test_a_prior_kind_that_is_not_a_string_is_an_unknown_kind():
+    with pytest.raises(InvalidArgumentError, match=r"unknown prior kind \['kde'\]"):  # "unhashable"
+        fit_prior([Demonstration("s", "r", 0.0, 0.0)], SPACE_2D, kind=["kde"])

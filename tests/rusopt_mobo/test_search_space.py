@@ -137,3 +137,19 @@ def test_angles_deg_refuses_points_outside_the_limits_or_not_finite():
             space.angles_deg(torch.tensor(x))
     # At the limits, and past them by round-off, the point is taken.
     assert space.angles_deg(torch.tensor([15.0 + 1e-9, -15.0], dtype=torch.double)) == {"in_plane": 15.0 + 1e-9, "out_plane": -15.0}
+
+
+@pytest.mark.parametrize(
+    ("call", "message"),
+    [
+        (lambda s: s.sample_sobol(-1, 0), "n must be an integer >= 0; got -1"),  # RuntimeError
+        (lambda s: s.sample_uniform(-1, 0), "n must be an integer >= 0; got -1"),
+        (lambda s: s.sample_uniform(2, 2**64), r"seed must be an integer in \[-2\*\*63, 2\*\*64\)"),  # ValueError
+        (lambda s: s.sample_sobol(2.5, 0), "n must be an integer >= 0; got 2.5"),
+    ],
+)
+def test_sample_sizes_and_seeds_are_checked(call, message):
+    from rusopt_mobo import InvalidArgumentError
+
+    with pytest.raises(InvalidArgumentError, match=message):
+        call(SearchSpace("both", (-15, 15)))
