@@ -26,7 +26,8 @@ def test_run_returns_a_hypervolume_per_evaluation():
     cfg = run_config(replace(Settings(), budget=5), "qlognparego", 0, [3.0, 0.1])
     result = run_pareto_config(cfg)
     assert len(result["evaluations"]) == len(result["hypervolume"]) == 5
-    assert result["ref_point"] == [3.0, 0.1] and len(result["fit_s"]) == 1
+    # One fit before the fifth reading and one on all five (run_mobo's returned model).
+    assert result["ref_point"] == [3.0, 0.1] and len(result["fit_s"]) == 2
 
 
 def test_unknown_kind_is_refused():
