@@ -102,7 +102,8 @@ def scaled_min_stdv(train_Y: Tensor) -> float:
     15, ``logei``) proposed -15, 15, -15, ... and returned 15 deg, against 4.19 deg at ``1e-6``.
     Scaling the threshold by the outcomes' magnitude (``max |Y|``, per output, the smallest)
     when it is below 1 keeps it far above round-off; at 1 and above it is BoTorch's own, so the
-    replica's and the studies' fits are unchanged.
+    replica's and the studies' fits are unchanged. The fit is then the same in any units; the
+    acquisitions' variance floors are scaled to match by :mod:`rusopt_mobo.variance_floors`.
     """
     magnitude = float(train_Y.detach().abs().amax(dim=-2).min()) if train_Y.numel() else 1.0
     return max(BOTORCH_MIN_STDV * min(1.0, magnitude), torch.finfo(torch.double).tiny)
