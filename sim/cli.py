@@ -16,14 +16,15 @@ import sys
 import tempfile
 from typing import NoReturn
 
-from sim.control import ControlConfig
+from sim.control import MAX_FORCE_N, ControlConfig
 from sim.engine import check_display
 from sim.errors import ConfigError, SceneError, SimError
+from sim.frames import MAX_ANGLE_DEG
 from sim.ground_truth import GROUND_TRUTHS
 from sim.probes import PROBES, ProbeGeometry, get_probe
 from sim.scenes import MESH_COLLISIONS, PATCH_RADIUS_LIMITS_M, PATCH_RADIUS_M, SURFACES, MeshScene, PlanarPhantom, RoughPhantom, Scene, TiltedPhantom, check_patch_reach
 from sim.sensing import NoiseModel
-from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIFFNESS_N_PER_M, TissueContact, check_contact_rigidity
+from sim.tissue import DEFAULT_DAMPING_N_S_PER_M, DEFAULT_FRICTION, DEFAULT_STIFFNESS_N_PER_M, MAX_FRICTION, TissueContact, check_contact_rigidity
 
 EXIT_BAD_INPUT = 2
 
@@ -86,6 +87,20 @@ def nonnegative_float(text: str) -> float:
     return value
 
 
+def bounded_float(lo: float, hi: float, *, lo_open: bool = False, unit: str = ""):
+    """argparse type: a finite float in ``[lo, hi]`` (``(lo, hi]`` with ``lo_open``), so that the
+    error names the flag (the constructors' own checks name their fields: "friction must be...")."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if not ((lo < value if lo_open else lo <= value) and value <= hi):
+            raise argparse.ArgumentTypeError(f"{text!r} must be in {'(' if lo_open else '['}{lo:g}, {hi:g}]{unit}")
+        return value
+
+    parse.__name__ = "number"  # argparse names the type in "invalid number value"
+    return parse
+
+
 def _int_at_least(text: str, minimum: int) -> int:
     try:
         value = int(text)
@@ -127,6 +142,11 @@ def seed_int(text: str) -> int:
     return value
 
 
+#: argparse types of the contact flags, with the ranges the constructors check.
+FORCE_N = bounded_float(0.0, MAX_FORCE_N, lo_open=True, unit=" N")
+FRICTION = bounded_float(0.0, MAX_FRICTION)
+
+
 def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the scene, probe, contact and sensor flags to ``parser``."""
     g = parser.add_argument_group("scene and probe")
@@ -134,7 +154,7 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--tilt-deg",
         nargs=2,
-        type=finite_float,
+        type=bounded_float(-MAX_ANGLE_DEG, MAX_ANGLE_DEG, unit=" deg"),
         metavar=("IN", "OUT"),
         help="tilted phantom: in-plane and out-plane angles of its normal, degrees, within [-45, 45] "
         "(default: 10 on each searched axis, 0 on the other)",
@@ -172,8 +192,8 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--probe", choices=PROBES, default="linear", help="probe (default: linear)")
     add_body_arguments(parser)
     c = parser.add_argument_group("contact, control and sensor")
-    c.add_argument("--force", type=positive_float, default=ControlConfig.force_n, help="desired axial force f_d, N (default: %(default)s)")
-    c.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help="probe-skin friction coefficient (default: %(default)s, skin with gel)")
+    c.add_argument("--force", type=FORCE_N, default=ControlConfig.force_n, help=f"desired axial force f_d, N, in (0, {MAX_FORCE_N:g}] (default: %(default)s)")
+    c.add_argument("--friction", type=FRICTION, default=DEFAULT_FRICTION, help=f"probe-skin friction coefficient in [0, {MAX_FRICTION:g}] (default: %(default)s, skin with gel)")
     c.add_argument("--stiffness", type=positive_float, default=DEFAULT_STIFFNESS_N_PER_M, help="tissue contact stiffness, N/m; time step (1/240 s) x stiffness + damping must not exceed 400 N s/m (default: %(default)s)")
     c.add_argument("--damping", type=nonnegative_float, default=DEFAULT_DAMPING_N_S_PER_M, help="tissue contact damping, N s/m; see --stiffness (default: %(default)s)")
     c.add_argument("--noise-n", type=nonnegative_float, default=NoiseModel.force_sd_n, help="sensor force noise SD per axis, N (default: %(default)s)")
@@ -400,30 +420,60 @@ def run_cli(
 
     Ctrl-C (and SIGTERM, which is turned into the same interrupt so that a study stops its
     workers) ends with ``prog: interrupted`` (``terminated``) and ``interrupted_note`` on one line
-    and exit code 130 (143 for SIGTERM); a study with a results store notes that it resumes.
+    and exit code 130 (143 for SIGTERM); a study with a results store notes that it resumes. A
+    second signal ends the process at once, with the same line and code (the first one's
+    interrupt may have been lost: :func:`raise_if_interrupted`).
     """
-    terminated = []
+    _SIGNALS.clear()
 
-    def on_sigterm(signum, frame):
-        terminated.append(signum)
+    def stopped_line() -> tuple[str, int]:
+        terminated = signal.SIGTERM in _SIGNALS
+        return f"{prog}: {'terminated' if terminated else 'interrupted'}{interrupted_note}", 143 if terminated else 130
+
+    def on_signal(signum, frame):
+        if _SIGNALS:
+            # A second signal: the first one's interrupt was lost (raised inside a C callback,
+            # such as rtree's under trimesh, Python prints "Exception ignored" and drops it) or
+            # the study is slow to stop. End now; the store commits each run as it ends.
+            _SIGNALS.append(signum)
+            line, code = stopped_line()
+            print(line, file=sys.stderr, flush=True)
+            os._exit(code)
+        _SIGNALS.append(signum)
         raise KeyboardInterrupt
 
-    try:
-        previous = signal.signal(signal.SIGTERM, on_sigterm)
-        installed = True
-    except ValueError:  # not the main thread: leave SIGTERM alone
-        installed = False
+    previous = {}
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        try:
+            previous[signum] = signal.signal(signum, on_signal)
+        except ValueError:  # not the main thread: leave the signals alone
+            break
     try:
         return main(argv)
     except errors as exc:
         fail(prog, str(exc))
     except KeyboardInterrupt:
         # One line, not the traceback of wherever the study was waiting.
-        print(f"{prog}: {'terminated' if terminated else 'interrupted'}{interrupted_note}", file=sys.stderr)
-        raise SystemExit(143 if terminated else 130) from None
+        line, code = stopped_line()
+        print(line, file=sys.stderr)
+        raise SystemExit(code) from None
     finally:
-        if installed:  # None: the handler was set outside Python; the default is the nearest
-            signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+        for signum, handler in previous.items():  # None: set outside Python; the default is nearest
+            signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+
+
+#: Signals :func:`run_cli` has received (SIGINT, SIGTERM), in order, while ``main`` runs.
+_SIGNALS: list[int] = []
+
+
+def raise_if_interrupted() -> None:
+    """Raise ``KeyboardInterrupt`` if :func:`run_cli` received a signal whose interrupt was lost.
+
+    A study calls it between runs: the signal handler's ``KeyboardInterrupt`` is dropped when it
+    lands inside a C callback (rtree's, under trimesh's ray queries), and the study would go on.
+    """
+    if _SIGNALS:
+        raise KeyboardInterrupt
 
 
 def check_writable_file(prog: str, flag: str, path: str | None) -> None:

@@ -36,6 +36,10 @@ from sim.engine import GRAVITY
 from sim.errors import ConfigError
 
 
+#: The largest desired contact force a controller takes, newtons.
+MAX_FORCE_N = 50.0
+
+
 @dataclass(frozen=True)
 class ControlConfig:
     """Parameters of the force controller and of settling.
@@ -83,7 +87,7 @@ class ControlConfig:
         # Every field in one table of ranges (sim.checks): a bool force was a 1 N target, a
         # fractional max_steps a TypeError inside measure, and a 1e308 settle tolerance settled
         # at 4.68 N against 5.
-        real("force_n", self.force_n, 0.0, 50.0, lo_open=True, unit=" N (ultrasound contact forces are 1-20 N)")
+        real("force_n", self.force_n, 0.0, MAX_FORCE_N, lo_open=True, unit=" N (ultrasound contact forces are 1-20 N)")
         for name, lo, hi, lo_open, unit in _CONTROL_RANGES:
             real(name, getattr(self, name), lo, hi, lo_open=lo_open, unit=unit)
         integer("max_steps", self.max_steps, 1, 10**6)

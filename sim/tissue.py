@@ -48,6 +48,10 @@ DEFAULT_DAMPING_N_S_PER_M = 40.0
 MAX_CONTACT_RIGIDITY_N_S_PER_M = 400.0
 
 
+#: The largest friction coefficient a contact takes (rubber on dry skin is about 1).
+MAX_FRICTION = 2.0
+
+
 @dataclass(frozen=True)
 class TissueContact:
     """Friction and compliance of the surface.
@@ -67,8 +71,8 @@ class TissueContact:
         for name in ("friction", "stiffness_n_per_m", "damping_n_s_per_m"):
             # A real number first (sim.checks): friction=True was mu = 1, "0.1" a TypeError.
             real(name, getattr(self, name))
-        if not 0.0 <= self.friction <= 2.0:
-            raise ConfigError(f"friction must be in [0, 2], got {self.friction}")
+        if not 0.0 <= self.friction <= MAX_FRICTION:
+            raise ConfigError(f"friction must be in [0, {MAX_FRICTION:g}], got {self.friction}")
         if self.stiffness_n_per_m <= 0:
             raise ConfigError(f"contact stiffness must be > 0 N/m, got {self.stiffness_n_per_m}")
         if self.damping_n_s_per_m < 0:

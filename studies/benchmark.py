@@ -29,22 +29,24 @@ import os
 import sys
 import time
 from dataclasses import replace
+from typing import Sequence
 
 from rusopt_mobo import RusoptError
 from sim.cli import OneLineArgumentParser, budget_int, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from studies import benchmark_protocol, peers
+from studies.peers import PEER_SEED_LIMITS
 from studies.benchmark_plots import plot_error_vs_budget, plot_overhead
 from studies.benchmark_protocol import PROTOCOL_VERSION, QUICK, SECTIONS, Settings, study_plan
 from studies.benchmark_report import build_summary, render_report, write_runs_csv
 from studies.benchmark_run import run_benchmark_config
-from studies.errors import StudyError
+from studies.errors import StudyConfigError, StudyError
 from studies.overhead import measure_overhead
 from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.sample_stats import mean_sd_text
 from studies.store import ResultStore, releasing_out_locks
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, workers_used
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, remove_stale_outputs, workers_used
 
 PROG = "python -m studies.benchmark"
 #: The smallest budget every method answers at (skopt's minimiser refuses fewer calls; the defaults start at 5).
@@ -89,6 +91,22 @@ def _settings(args) -> Settings:
 
 
 @releasing_out_locks
+def check_peer_seeds(configs: Sequence[dict]) -> None:
+    """Refuse run seeds a peer's library cannot take (:data:`studies.peers.PEER_SEED_LIMITS`).
+
+    Raises:
+        StudyConfigError: naming the peer, the largest seed its runs would get and the bound.
+    """
+    for peer, limit in PEER_SEED_LIMITS.items():
+        seeds = [c.get("seed", 0) for c in configs if c.get("peer") == peer]
+        if seeds and max(seeds) >= limit:
+            below = limit - (max(seeds) - min(seeds))  # the largest run index added to SEED
+            raise StudyConfigError(
+                f"--seed: the {peer} runs' seeds (SEED + run index) reach {max(seeds)}; {peer} takes seeds below {limit} "
+                f"(numpy's RandomState): give --seed below {below} or leave {peer} out of --peers"
+            )
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     check_executor_arguments(args)
@@ -104,9 +122,10 @@ def main(argv: list[str] | None = None) -> int:
     configure_torch()
     t0 = time.perf_counter()
     settings = _settings(args)
-    out = prepare_out(args.out, "benchmark")
     configs = study_plan(settings, args.quick, sections, tuple(args.peers))
     check_run_seeds(c.get("seed", 0) for c in configs)
+    check_peer_seeds(configs)
+    out = prepare_out(args.out, "benchmark")
     with ResultStore(os.path.join(out, STORE_FILE), study="benchmark", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(run_benchmark_config, configs, store, executor=args.executor, workers=args.workers, address=args.address, quiet=args.json, desc="benchmark runs", retry_failed=args.retry_failed)
         # Timed after the runs, in this process alone, so that the two loops share the machine's state.
@@ -127,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     if overhead:
         figures.append("overhead.png")
         plot_overhead(overhead, os.path.join(out, "overhead.png"))
+    remove_stale_outputs(out, sorted({"error_vs_budget.png", "overhead.png"} - set(figures)))
     summary["wall_s"] = round(time.perf_counter() - t0, 2)
     with open(os.path.join(out, "summary.json"), "w", encoding="utf-8") as fh:
         json.dump(summary, fh, indent=1)

@@ -22,6 +22,7 @@ prints the summary.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
 import os
@@ -33,7 +34,7 @@ import numpy as np
 from rusopt_mobo import RusoptError, SearchSpace
 from sim.bodies import load_body
 from sim.body_scene import BodyScene
-from sim.cli import OneLineArgumentParser, budget_int, nonnegative_float, positive_int, run_cli, seed_int
+from sim.cli import FRICTION, OneLineArgumentParser, budget_int, positive_int, run_cli, seed_int
 from sim.control import ControlConfig
 from sim.errors import MeasurementError, SimError
 from sim.ground_truth import GROUND_TRUTHS
@@ -73,13 +74,13 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--bodies", nargs="+", choices=list(NAMED_BODIES), default=list(NAMED_BODIES), help="bodies (default: H0 H1 H2)")
     p.add_argument("--region", choices=[*REGIONS, *sorted(REGION_ALIASES)], default="suprapubic", help="scanning region or its alias, as studies.normalize takes it (default: suprapubic)")
     p.add_argument("--method", choices=METHODS, default="paper", help="paper (the replica, default) or best")
-    p.add_argument("--seeds", type=positive_int, default=10, help="runs per body and rotation, seeds SEED..SEED+N-1 (default: 10)")
+    p.add_argument("--seeds", type=positive_int, default=None, help="runs per body and rotation, seeds SEED..SEED+N-1 (default: 10; 2 with --quick)")
     p.add_argument("--seed", type=seed_int, default=0, help="first seed (default: 0)")
     p.add_argument("--budget", type=budget_int, default=30, help="force readings per run (default: 30)")
-    p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"probe-skin friction (default: {DEFAULT_FRICTION})")
+    p.add_argument("--friction", type=FRICTION, default=DEFAULT_FRICTION, help=f"probe-skin friction (default: {DEFAULT_FRICTION})")
     p.add_argument("--ground-truth", choices=GROUND_TRUTHS, default="ray", help="ground-truth normal (default: ray)")
     p.add_argument("--robot", choices=ROBOTS, default="none", help="arm holding the probe (default: none, the free probe)")
-    p.add_argument("--quick", action="store_true", help="2 seeds per body and rotation")
+    p.add_argument("--quick", action="store_true", help="2 seeds per body and rotation (an explicit --seeds stands)")
     add_executor_arguments(p.add_argument_group("execution"))
     p.add_argument("--json", action="store_true", help="print summary.json (no progress bar)")
     return p
@@ -147,6 +148,13 @@ def failed_row(config: dict, error: str) -> dict:
 
 
 @releasing_out_locks
+def run_seeds(args: argparse.Namespace) -> list[int]:
+    """The seeds of the runs per body and rotation: ``--seeds`` from ``--seed`` (default 10, 2
+    with ``--quick``, which shortens only what was not given, as in the other studies)."""
+    n_seeds = args.seeds if args.seeds is not None else (2 if args.quick else 10)
+    return list(range(args.seed, args.seed + n_seeds))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.region = canonical_region(args.region)  # the records name the region one way
@@ -154,7 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     configure_torch()
     check_budget(args.budget, args.method)
     TissueContact(friction=args.friction)  # refused here, not by every run after --out is written
-    seeds = list(range(args.seed, args.seed + (2 if args.quick else args.seeds)))
+    seeds = run_seeds(args)
     check_run_seeds(seeds)
     prepare_out(args.out, STUDY)
     t0 = time.perf_counter()

@@ -24,7 +24,7 @@ import sys
 import numpy as np
 
 from rusopt_mobo import RusoptError, SearchSpace
-from sim.cli import OneLineArgumentParser, budget_int, finite_float, nonnegative_float, positive_int, run_cli, seed_int
+from sim.cli import FRICTION, OneLineArgumentParser, budget_int, finite_float, nonnegative_float, positive_int, run_cli, seed_int
 from sim.errors import MeasurementError, SimError
 from sim.probes import PROBES, get_probe
 from sim.scenes import PlanarPhantom, RoughPhantom, TiltedPhantom
@@ -216,7 +216,7 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--seed", type=seed_int, default=0, help="run r has seed SEED + r (default: 0)")
     p.add_argument("--budget", type=budget_int, default=None, help="readings per run (default: 30, the replica protocol's; --quick 12)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
-    p.add_argument("--friction", type=nonnegative_float, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
+    p.add_argument("--friction", type=FRICTION, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
     p.add_argument("--out", default=os.path.join("results", "noise_sweep"), help="output directory (default: results/noise_sweep)")
     p.add_argument("--quick", action="store_true", help=f"a small grid: {QUICK_TEXT}")
     add_executor_arguments(p.add_argument_group("execution"))

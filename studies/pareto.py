@@ -30,6 +30,7 @@ import os
 import shlex
 import sys
 import time
+import warnings
 from typing import TextIO
 from dataclasses import replace
 
@@ -48,6 +49,7 @@ from rusopt_mobo import (
 from rusopt_mobo.mobo import acquisition_inputs
 from rusopt_mobo.preflight import preflight
 from sim.cli import OneLineArgumentParser, budget_int, check_sensor_below_force, finite_float, nonnegative_float, positive_int, run_cli, seed_int
+from sim.control import MAX_FORCE_N as MAX_AXIAL_FORCE_N
 from sim.errors import SimError
 from studies import pareto_protocol
 from studies.errors import StudyConfigError, StudyError
@@ -106,18 +108,13 @@ def settings_from_args(args) -> Settings:
         if c.outcome == "contact_fraction" and not 0.0 <= c.bound <= 1.0:
             # The coupled share of the array lies in [0, 1]: a bound outside never (or always) holds.
             raise StudyConfigError(f"--constraint {text!r}: contact_fraction lies in [0, 1]; give a bound in [0, 1]")
-    if args.acquisition:
-        # A plug-in that breaks its contract fails here, before any reading, not in every run of
-        # its method (which would then drop out of the tables); it gets the runs' options and,
-        # with --q 2 or more, pending points as the runs do.
-        bounds = space.bounds_deg
-        modelled, trial = acquisition_inputs(
-            OUTCOMES, OBJECTIVES, constraints, torch.full((len(OBJECTIVES),), -2.0, dtype=torch.double)
-        )
-        for name in args.acquisition:
-            preflight(name, trial, multi_output_gp, bounds, n_outcomes=len(modelled), pending=args.q > 1)
-    if args.acquisition and not set(args.acquisition).isdisjoint(args.methods):
-        raise StudyConfigError(f"--acquisition {' '.join(args.acquisition)}: already a method")
+        if c.outcome == "axial_force_n" and not 0.0 <= c.bound <= MAX_AXIAL_FORCE_N:
+            # The controller holds the axial force at --force, within (0, 50] N: a bound outside
+            # never (or always) holds, and was found only after the reference sweep.
+            raise StudyConfigError(f"--constraint {text!r}: axial_force_n lies in [0, {MAX_AXIAL_FORCE_N:g}] N; give a bound there")
+    duplicated = [name for name in args.acquisition if name in args.methods]
+    if duplicated:
+        raise StudyConfigError(f"--acquisition {' '.join(duplicated)}: already a method (--methods); give it once")
     settings = Settings(
         rotation=args.rotation,
         limits_deg=(lo, hi),
@@ -141,6 +138,19 @@ def settings_from_args(args) -> Settings:
         raise StudyConfigError(f"--sweep-points {settings.sweep_points}: need at least 2")
     if settings.budget <= settings.n_init:
         raise StudyConfigError(f"--budget {settings.budget}: must exceed the {settings.n_init} Sobol initial points")
+    if args.acquisition:
+        # Last, after the cheap checks: a plug-in that breaks its contract fails here, before any
+        # reading, not in every run of its method (which would then drop out of the tables); it
+        # gets the runs' options and, with --q 2 or more, pending points as the runs do. The
+        # trial build's own warnings (BoTorch's, torch's) are not the study's: kept off stderr.
+        bounds = space.bounds_deg
+        modelled, trial = acquisition_inputs(
+            OUTCOMES, OBJECTIVES, constraints, torch.full((len(OBJECTIVES),), -2.0, dtype=torch.double)
+        )
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            for name in args.acquisition:
+                preflight(name, trial, multi_output_gp, bounds, n_outcomes=len(modelled), pending=args.q > 1)
     return settings
 
 

@@ -340,6 +340,10 @@ PEERS: dict[str, PeerFn] = {
 }
 r"""Every benchmarked method by name; ``best`` first."""
 
+PEER_SEED_LIMITS: dict[str, int] = {"skopt": 2**32, "optuna-gp": 2**32, "optuna-tpe": 2**32}
+r"""Peers whose library takes a seed only below a bound (numpy's ``RandomState``: 2**32), which
+the benchmark checks before any run; a larger one failed every such run, and the study ended 0."""
+
 ABLATION_PEERS: dict[str, PeerFn] = {name: _bo_peer(name) for name in ABLATIONS}
 r"""``best`` with one idea taken out (:data:`studies.methods.ABLATIONS`): the benchmark's ablation,
 run like ``best`` but not counted as peers."""

@@ -34,7 +34,9 @@ r"""How much worse than no prior the misleading prior's mean final error may be,
 TOLERANCES_DEG: tuple[float, ...] = (1.0, 3.0)
 
 
-def _r(value: float | None, digits: int = 3) -> float | None:
+def _r(value: float | None, digits: int = 6) -> float | None:
+    # The runs' own precision (runs.csv); the tables round once, from these. At 3 decimals a mean
+    # of 0.064901 was stored as 0.065 and printed as 0.07, and the checks compared rounded means.
     return None if value is None else round(float(value), digits)
 
 
@@ -55,8 +57,8 @@ def _condition_summary(rows: Sequence[tuple[dict, dict]], budget: int) -> dict[s
         hits = [evaluations_to(c, tol) for c in curves]
         m, s = mean_sd([budget + 1 if h is None else h for h in hits])
         summary[f"evaluations_to_{tol:g}deg"] = {
-            "mean": _r(m, 2),
-            "sd": _r(s, 2),
+            "mean": _r(m),
+            "sd": _r(s),
             "reached": sum(h is not None for h in hits),
             "runs": len(hits),
             "censored_at": budget + 1,

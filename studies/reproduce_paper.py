@@ -40,7 +40,7 @@ from studies.paper_run import run_paper_config
 from studies.runner import run_study
 from studies.runtime import bodies_unavailable, configure_torch
 from studies.store import ResultStore, releasing_out_locks
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out, workers_used
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out, remove_stale_outputs, workers_used
 
 PROG = "python -m studies.reproduce_paper"
 DEFAULT_OUT = os.path.join("results", "reproduce_paper")
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     if example is not None:
         run_paper_config(example.configs[0], plot_path=os.path.join(out, figures[3]))
     else:
-        figures.pop()
+        remove_stale_outputs(out, [figures.pop()])
     summary["csv_rows"] = n_rows
     summary["wall_s"] = round(time.perf_counter() - t0, 2)
     with open(os.path.join(out, "summary.json"), "w", encoding="utf-8") as fh:

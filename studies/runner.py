@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
+from sim.cli import raise_if_interrupted
 from studies.executors import DEFAULT_EXECUTOR, Outcome, RunFn, Task, execute
 from studies.progress import progress_bar
 from studies.store import ResultStore, run_key
@@ -97,6 +98,7 @@ def run_study(
             bar.update(1)
             if on_outcome is not None:
                 on_outcome(outcome)
+            raise_if_interrupted()  # a Ctrl-C the run's C code swallowed stops the study here
     # A rerun reuses failed runs as stored (they fail again the same way): count them too.
     failed_stored = len(store.keys(status="failed") & (set(tasks) - {t.key for t in todo}))
     return StudyStats(total=len(tasks), reused=reused, ran=len(todo), failed=failed + failed_stored, failed_now=failed)

@@ -121,12 +121,28 @@ def prepare_out(out: str, study: str | None = None, *, lock: bool = True) -> str
         path = os.path.join(out, name)
         if os.path.isfile(path) and not os.access(path, os.W_OK):
             raise StoreError(f"--out {out!r}: {name} is not writable; make it writable or give another directory")
+    # A folder of someone's own files (a report.md of their notes) was written over: a study writes
+    # only into a new or empty folder or one that holds a study's outputs (its store or summary).
+    theirs = sorted(n for n in os.listdir(out) if not n.startswith("."))
+    if theirs and not {STORE_FILE, "summary.json"} & set(theirs):
+        shown = ", ".join(theirs[:3]) + (" ..." if len(theirs) > 3 else "")
+        raise StoreError(f"--out {out!r} holds files that are no study's outputs ({shown}); give a new or empty directory")
     owner = study_of(out)
     if study is not None and owner is not None and owner != study:
         raise StoreError(f"--out {out!r} holds the outputs of studies.{owner}; give another directory (writing here would overwrite them)")
     if lock:
         lock_out_dir(out)
     return out
+
+
+def remove_stale_outputs(out: str, names: Iterable[str]) -> None:
+    """Delete the study's output files ``names`` from ``out`` if there: figures this run does not
+    draw (a benchmark rerun without the overhead measurement kept the old ``overhead.png`` beside a
+    report that says it was not measured)."""
+    for name in names:
+        path = os.path.join(out, name)
+        if os.path.isfile(path):
+            os.remove(path)
 
 
 def check_budget(budget: int, method: str, dim: int = 1) -> None:

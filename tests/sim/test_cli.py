@@ -125,3 +125,48 @@ def test_an_interrupt_or_sigterm_is_one_line_with_its_exit_code(capsys, signum, 
     assert info.value.code == code
     assert capsys.readouterr().err == f"prog: {word}; a note\n"
     assert signal.getsignal(signal.SIGTERM) is before  # the handler is the caller's again
+
+
+def test_an_interrupt_a_c_callback_swallowed_still_stops_a_study_between_runs(capsys):
+    from sim.cli import raise_if_interrupted
+
+    def main(argv):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass  # as Python does to an exception raised inside a ctypes callback (rtree's)
+        raise_if_interrupted()  # where studies.runner calls it, after each run
+        return 0
+
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(SystemExit) as info:
+        run_cli("prog", main, [])
+    assert info.value.code == 130
+    assert capsys.readouterr().err.strip().splitlines() == ["prog: interrupted"]
+    assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_second_signal_ends_a_study_whose_first_interrupt_was_lost():
+    # Reproduced by a helper: a benchmark whose SIGTERM, SIGINT and SIGTERM all landed in rtree's
+    # callbacks ran on; only SIGKILL stopped it.
+    script = (
+        "import signal, sys, time\n"
+        "from sim.cli import run_cli\n"
+        "def main(argv):\n"
+        "    print('ready', flush=True)\n"
+        "    while True:\n"
+        "        try:\n"
+        "            time.sleep(0.05)\n"
+        "        except KeyboardInterrupt:\n"
+        "            pass  # lost, as inside a C callback\n"
+        "sys.exit(run_cli('prog', main, []))\n"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "ready"
+    proc.send_signal(signal.SIGTERM)
+    time.sleep(0.3)
+    assert proc.poll() is None  # the first one was swallowed
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 143 and err.strip().splitlines() == ["prog: terminated"]

@@ -34,6 +34,9 @@ def _run(args) -> subprocess.CompletedProcess:
         (["--overhead-repeats", "-1"], "--overhead-repeats must be >= 0"),
         (["--sections", "everything"], "invalid choice: 'everything'"),
         (["--quick", "--sections", "main", "bodies"], "--sections bodies does not run with --quick"),
+        # Every skopt and Optuna run failed on such a seed, and the study ended 0.
+        (["--quick", "--seed", str(2**32)], "skopt takes seeds below 4294967296 (numpy's RandomState)"),
+        (["--quick", "--seed", str(2**32), "--peers", "optuna-tpe", "random"], "optuna-tpe takes seeds below 4294967296"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle) -> None:
@@ -51,7 +54,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, needle) -> Non
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("python -m studies.benchmark: error: "), lines
     assert needle in lines[0]
-    assert not os.path.exists(tmp_path / "o" / "results.sqlite")
+    assert not os.path.exists(tmp_path / "o")
 
 
 def test_plan_is_every_peer_on_every_scenario_and_keys_are_distinct() -> None:

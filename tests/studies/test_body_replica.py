@@ -50,7 +50,7 @@ def test_a_friction_out_of_range_is_refused_before_anything_is_written(tmp_path,
         body_replica.cli(["--bodies", "H0", "--seeds", "1", "--budget", "4", "--friction", "5", "--out", str(out)])
     err = capsys.readouterr().err
     # Before: every run failed on it, after the progress bar and the outputs were written.
-    assert info.value.code == 2 and err.count("\n") == 1 and "friction must be in [0, 2], got 5.0" in err
+    assert info.value.code == 2 and err.count("\n") == 1 and "argument --friction: '5' must be in [0, 2]" in err
     assert not out.exists()
 
 
@@ -72,3 +72,12 @@ def test_a_region_alias_is_taken_as_studies_normalize_takes_it(tmp_path):
     assert main(["--bodies", "H0", "--region", "llq", "--seeds", "1", "--budget", "4", "--out", str(out), "--json"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["region"] == "left-lower-quadrant" and summary["all"]["runs"] == 2
+
+
+def test_quick_shortens_only_the_seeds_not_given():
+    from studies.body_replica import build_parser, run_seeds
+
+    seeds = lambda *argv: run_seeds(build_parser().parse_args(list(argv)))
+    assert seeds() == list(range(10)) and seeds("--quick") == [0, 1]
+    # An explicit --seeds stands (--quick --seeds 5 ran 2 seeds).
+    assert seeds("--quick", "--seeds", "5", "--seed", "3") == [3, 4, 5, 6, 7]

@@ -120,6 +120,10 @@ BAD_INPUT = {
     "lambda-inf": (["--method", "paper", "--lambda", "inf", "--budget", "3"], ["--lambda", "inf"]),
     "tilt-nan": (["--surface", "tilted", "--tilt-deg", "nan", "0", "--budget", "3"], ["--tilt-deg", "nan"]),
     "tilt-inf": (["--surface", "tilted", "--tilt-deg", "0", "inf", "--budget", "3"], ["--tilt-deg", "inf"]),
+    # These named the constructors' fields ("friction must be in [0, 2]", "force_n must be ...").
+    "friction-too-high": (["--friction", "5", "--budget", "3"], ["argument --friction: '5' must be in [0, 2]"]),
+    "force-too-high": (["--force", "1e6", "--budget", "3"], ["argument --force: '1e6' must be in (0, 50] N"]),
+    "tilt-beyond-45": (["--surface", "tilted", "--tilt-deg", "50", "0", "--budget", "3"], ["argument --tilt-deg: '50' must be in [-45, 45] deg"]),
     "point-nan": (["--surface", "mesh", "--mesh", "/no/such.obj", "--point", "0", "nan", "0", "--budget", "3"], ["--point", "nan"]),
     "point-inf": (["--surface", "mesh", "--mesh", "/no/such.obj", "--point", "inf", "0", "0", "--budget", "3"], ["--point", "inf"]),
     "unknown-surface": (["--surface", "foo", "--budget", "3"], ["--surface", "foo"]),

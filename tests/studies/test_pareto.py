@@ -46,6 +46,11 @@ def one_line_error(capsys, argv) -> str:
         (["--seeds", "0"], "argument --seeds: '0' must be >= 1"),
         (["--constraint", "contact_fraction>=2"], "contact_fraction lies in [0, 1]; give a bound in [0, 1]"),
         (["--quick", "--budget", "3"], "--budget 3: must exceed the 4 Sobol initial points"),  # --quick kept it 12
+        # Found only after the reference sweep, with --out written.
+        (["--constraint", "axial_force_n>=1e9"], "--constraint 'axial_force_n>=1e9': axial_force_n lies in [0, 50] N; give a bound there"),
+        # Named both --acquisition names though only one was a method.
+        (["--methods", "qlognehvi", "sobol", "--acquisition", "qlognehvi", "--acquisition", "qlognparego"],
+         "--acquisition qlognehvi: already a method (--methods); give it once"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(tmp_path, capsys, args, expected):
@@ -279,3 +284,17 @@ def test_constraints_no_sweep_pose_meets_are_refused_after_the_sweep(tmp_path, c
     assert "--constraint 'axial_force_n<=1': no pose of the reference sweep (3 readings) meets the constraints" in message
     assert "axial_force_n 4." in message and "loosen them" in message
     assert (out / "results.sqlite").is_file() and not (out / "summary.json").exists()  # the sweep is kept
+
+
+def test_a_plugins_trial_build_comes_after_the_cheap_checks_and_prints_no_warnings(tmp_path):
+    # Before, the plug-in's trial build ran first: torch's and GPyTorch's warnings, then the error.
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    proc = subprocess.run(
+        [sys.executable, "-m", "studies.pareto", "--budget", "4", "--seeds", "1", "--methods", "sobol", "--acquisition", "qlognparego", "--out", str(out)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 2 and proc.stderr.splitlines() == [f"{PREFIX}--budget 4: must exceed the 4 Sobol initial points"], proc.stderr
+    assert not out.exists()

@@ -95,3 +95,12 @@ def test_the_report_names_a_surface_whose_normal_a_1d_search_cannot_reach():
     del runs[0][1]["error_floor_deg"]
     s = summary_of(runs[:1])
     assert s["error_floor_deg"]["planar"] is None and "outside the searched space" not in render_report(s)
+
+
+def test_the_tables_round_the_stored_means_once():
+    runs = [(config(c, seed=s), result([5, 4, 3, 2], 0.064901, None if c == "none" else 1.0)) for c in ("none", "expert", "misleading") for s in (0, 1)]
+    s = summary_of(runs)
+    # At 3 decimals 0.064901 was stored as 0.065 and printed as 0.07.
+    assert s["conditions"]["none"]["final_error_deg"]["mean"] == pytest.approx(0.064901, abs=1e-9)
+    report = render_report(s)
+    assert "0.06" in report and "0.07" not in report

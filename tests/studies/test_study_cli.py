@@ -213,3 +213,30 @@ def test_a_grid_study_rerun_reuses_its_stored_runs_whatever_the_executor(study, 
     # A changed flag is another run: nothing of the first is reused for it.
     assert module.main([*argv[:-1], "5", "--out", str(out), "--json", "--executor", "serial"]) == 0
     assert json.loads(capsys.readouterr().out)["store"] == {"reused": 0, "ran": runs}
+
+
+def test_a_folder_of_someone_elses_files_is_refused_and_a_studys_own_is_not(tmp_path):
+    notes = tmp_path / "notes"
+    notes.mkdir()
+    (notes / "report.md").write_text("my notes")
+    (notes / ".DS_Store").write_text("")
+    # It was written over: report.md replaced by the study's.
+    with pytest.raises(StoreError, match=r"holds files that are no study's outputs \(report.md\); give a new or empty directory"):
+        study_cli.prepare_out(str(notes), "priors", lock=False)
+    assert (notes / "report.md").read_text() == "my notes"
+    hidden = tmp_path / "hidden"
+    hidden.mkdir()
+    (hidden / ".lock").write_text("")  # a study killed before its store was made
+    assert study_cli.prepare_out(str(hidden), "priors", lock=False) == str(hidden)
+    resumed = tmp_path / "resumed"
+    resumed.mkdir()
+    (resumed / "results.sqlite").write_bytes(b"")
+    (resumed / "report.md").write_text("the study's own")
+    assert study_cli.prepare_out(str(resumed), "priors", lock=False) == str(resumed)
+
+
+def test_figures_a_rerun_does_not_draw_are_removed(tmp_path):
+    (tmp_path / "overhead.png").write_bytes(b"old")
+    (tmp_path / "error_vs_budget.png").write_bytes(b"new")
+    study_cli.remove_stale_outputs(str(tmp_path), ["overhead.png", "absent.png"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["error_vs_budget.png"]
