@@ -275,8 +275,10 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
         check_reachable(address)
     if started_here:
         # ray.init installs its own SIGTERM handler (sys.exit(15), no message); the study's
-        # (sim.cli.run_cli: one line, exit 143, like Ctrl-C) is put back.
+        # (sim.cli.run_cli: one line, exit 143, like Ctrl-C; a second signal ends it) is put back,
+        # and its SIGINT handler too, whatever Ray does to it.
         sigterm = signal.getsignal(signal.SIGTERM)
+        sigint = signal.getsignal(signal.SIGINT)
         try:
             if address is None:
                 ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
@@ -284,11 +286,12 @@ def _ray(fn: RunFn, tasks: Sequence[Task], workers: int, address: str | None, re
                 ray.init(address=address, log_to_driver=False, configure_logging=False)
         except Exception as exc:  # noqa: BLE001 - Ray raises many types for "cannot connect"
             raise ExecutorError(f"cannot start or reach Ray (address {address!r}): {' '.join(str(exc).split())}") from None
-        if sigterm is not None:
-            try:
-                signal.signal(signal.SIGTERM, sigterm)
-            except ValueError:  # not the main thread
-                pass
+        for signum, handler in ((signal.SIGTERM, sigterm), (signal.SIGINT, sigint)):
+            if handler is not None:
+                try:
+                    signal.signal(signum, handler)
+                except ValueError:  # not the main thread
+                    pass
     remote = ray.remote(num_cpus=1, max_retries=0)(_ray_attempt)
     try:
         fn_ref = ray.put(fn)
