@@ -113,6 +113,10 @@ def _check(args) -> None:
         raise ImagingConfigError(f"--lines {args.lines} gives {args.lines // k} lines after --downsample {k}; the confidence map needs at least 3")
 
 
+#: The files ``--sweep`` writes in ``--out``.
+SWEEP_FILES: tuple[str, ...] = ("sweep.json", "sweep_scores.png", "sweep_sheet.png")
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     _check(args)
@@ -120,7 +124,6 @@ def main(argv: list[str] | None = None) -> int:
     probe = probe_from_args(args)
     transducer = transducer_for(probe, n_lines=args.lines, n_samples=args.samples, depth_m=None if args.depth_mm is None else args.depth_mm * 1e-3)
     quality = ImageQuality(scene, probe, score=args.score, seed=args.seed, transducer=transducer, confidence=ConfidenceMap(solver=args.solver, downsample=args.downsample))
-    make_output_dir("--out", args.out, ImagingConfigError)
     simulator = None
     try:
         if args.pose == "sim":
@@ -146,6 +149,14 @@ def main(argv: list[str] | None = None) -> int:
                 f"no contact at angles {list(args.angles_deg)} deg: the probe face is {gap * 1e3:.1f} mm from the skin at its closest "
                 f"(acoustic contact needs <= {quality.renderer.settings.gap_threshold_m * 1e3:g} mm); nothing to image"
             )
+        # After the pose and contact checks (an indentation out of range, no contact), so that a
+        # refused command leaves no directory behind; before the sweep, the long part.
+        make_output_dir("--out", args.out, ImagingConfigError)
+        if not args.sweep:
+            # A sweep's outputs from an earlier run would sit beside images of another pose.
+            for name in SWEEP_FILES:
+                if os.path.isfile(os.path.join(args.out, name)):
+                    os.remove(os.path.join(args.out, name))
         converter = ScanConverter(transducer)
         write_png(os.path.join(args.out, "bmode.png"), picture(report, converter))
         conf8 = cv2.convertScaleAbs(report.confidence.astype(np.float32), alpha=255.0)

@@ -73,11 +73,12 @@ def keeping_partial_history(history: Sequence) -> Iterator[None]:
     The loops run their iterations in this block, so an error mid-run (a plug-in that breaks, a
     fit that fails, a bug in an objective) does not lose what was measured: the exception's
     ``partial_history`` attribute is a tuple of the evaluations in ``history`` when it was
-    raised, in order. The exception itself propagates unchanged.
+    raised, in order. The exception itself propagates unchanged; a ``KeyboardInterrupt`` carries
+    them too, so that a CLI interrupted mid-run can print what it measured.
     """
     try:
         yield
-    except Exception as exc:
+    except (Exception, KeyboardInterrupt) as exc:
         try:
             exc.partial_history = tuple(history)
         except AttributeError:  # pragma: no cover - an exception type without a __dict__

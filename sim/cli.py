@@ -246,8 +246,9 @@ def make_output_dir(flag: str, path: str, error: type[Exception] = SimError) -> 
         raise error(f"{flag} {path!r}: the directory is not writable ({exc.strerror})") from None
 
 
-def _check_render_dir(args: argparse.Namespace) -> None:
-    """``--render DIR`` must be a directory that can be created and written, before any run."""
+def check_render_dir(args: argparse.Namespace) -> None:
+    """``--render DIR`` must be a directory that can be created and written, before any run; a
+    CLI calls it after its other checks, so that a refused command leaves no directory behind."""
     if getattr(args, "render", None) is not None:
         make_output_dir("--render", args.render)
 
@@ -300,7 +301,6 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
     tissue = TissueContact(friction=args.friction, stiffness_n_per_m=args.stiffness, damping_n_s_per_m=args.damping)
     # Here, before the progress bar; the simulators check it again for callers from Python.
     check_contact_rigidity(tissue, control_from_args(args).timestep_s)
-    _check_render_dir(args)
     # Before the scene and the progress bar, not at the first reading.
     check_display(getattr(args, "gui", False))
     body_flags = [f for f, v in (("--body", args.body), ("--region", args.region), ("--phenotype", args.phenotype)) if v is not None]
@@ -316,6 +316,9 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
             raise SceneError(f"--patch-radius-mm applies to {flag} patch, not {flag} {collision}")
     if args.ground_truth != "ray" and args.surface not in ("mesh", "body"):
         raise SceneError(f"--ground-truth applies to --surface mesh or body, not --surface {args.surface} (a phantom's true normal is its plane's or, rough, its mean plane's)")
+    if args.surface != "tilted" and args.tilt_deg is not None:
+        # Before the body's return: --surface body --tilt-deg 30 30 was ignored silently.
+        raise SceneError(f"--tilt-deg applies to --surface tilted, not --surface {args.surface}")
     if args.surface == "body":
         if args.mesh is not None:
             raise SceneError("--mesh applies to --surface mesh, not --surface body")
@@ -324,8 +327,6 @@ def scene_from_args(args: argparse.Namespace, default_tilt_deg: tuple[float, flo
         raise SceneError(f"{body_flags[0]} applies to --surface body, not --surface {args.surface}")
     if args.surface != "mesh" and (args.mesh is not None or args.point is not None):
         raise SceneError(f"--mesh and --point apply to --surface mesh, not --surface {args.surface}")
-    if args.surface != "tilted" and args.tilt_deg is not None:
-        raise SceneError(f"--tilt-deg applies to --surface tilted, not --surface {args.surface}")
     if args.surface == "planar":
         return PlanarPhantom(tissue=tissue)
     if args.surface == "tilted":
@@ -483,3 +484,12 @@ def check_writable_file(prog: str, flag: str, path: str | None) -> None:
     directory = os.path.dirname(os.path.abspath(path))
     if not os.path.isdir(directory) or not os.access(directory, os.W_OK):
         fail(prog, f"{flag} {path!r}: directory {directory!r} does not exist or is not writable")
+    # os.access says yes to root on a read-only or virtual file system (/sys, /proc): write a
+    # temporary file there to be sure, before the run whose output would go nowhere.
+    try:
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as exc:
+        fail(prog, f"{flag} {path!r}: directory {directory!r} is not writable ({exc.strerror})")
+    if os.path.isdir(path):
+        fail(prog, f"{flag} {path!r} is a directory; give a file name")

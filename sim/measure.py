@@ -17,7 +17,9 @@ import sys
 from sim.cli import (
     OneLineArgumentParser,
     add_scene_arguments,
+    check_render_dir,
     finite_float,
+    probe_from_args,
     run_cli,
     scene_from_args,
     seed_int,
@@ -52,6 +54,8 @@ def main(argv: list[str] | None = None) -> int:
         raise SimError(f"--rotation applies to --surface body (it sets up the body's nominal frame), not --surface {args.surface}")
     args.rotation = args.rotation or "both"
     scene = scene_from_args(args)
+    scene.check_probe(probe_from_args(args))
+    check_render_dir(args)  # last: a refused command leaves no directory behind
     with simulator_from_args(args, scene, seed=args.seed) as sim:
         reading = sim.measure(*args.angles_deg)
         if args.render is not None:

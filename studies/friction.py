@@ -138,6 +138,10 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=seed_int, default=0, help="unused: the sweep is noise free and deterministic")
     p.add_argument("--json", action="store_true", help="print summary.json on stdout, no progress bar")
     args = p.parse_args(argv)
+    for flag, values in (("--mu", args.mu), ("--probe", args.probe)):
+        repeated = sorted({v for v in values if values.count(v) > 1})
+        if repeated:  # the sweep ran twice and every row of friction.csv was there twice
+            fail(PROG, f"{flag} {repeated[0]:g} is given more than once" if flag == "--mu" else f"{flag} {repeated[0]} is given more than once")
     for mu in args.mu:  # before --out and the progress bar, naming the flag
         try:
             TissueContact(friction=mu)
@@ -173,6 +177,11 @@ def main(argv=None) -> int:
         fh.write("\n![friction](friction.png)\n")
     if args.json:
         print(json.dumps(summary))
+    else:
+        # What the other studies print: where the outputs are, and the one number per curve.
+        for k, v in summary["law_rms_error"].items():
+            print(f"{k}: RMS deviation from the friction-cone law {'n/a' if v is None else f'{v:.4f}'}")
+        print(f"{len(rows)} readings ({summary['failed']} failed); outputs in {args.out}")
     return 0
 
 

@@ -238,6 +238,14 @@ def main(argv: list[str] | None = None) -> int:
     bad = [n for n in args.noise_n if n > MAX_NOISE_N]
     if bad:
         raise StudyConfigError(f"--noise-n must be within [0, {MAX_NOISE_N:g}] N, got {bad[0]:g}")
+    flat = [s for s in args.surface if s in ("planar", "rough")]
+    if flat and args.limits[0] < args.limits[1] and not args.limits[0] <= 0.0 <= args.limits[1]:
+        # The normal of these lies at 0 deg on the searched axis (a tilted run's tilt is drawn
+        # inside the limits): outside them a run's "error" is the gap to the nearest limit.
+        raise StudyConfigError(
+            f"--limits {args.limits[0]:g} {args.limits[1]:g} leave out the {flat[0]} phantom's normal (0 deg on the searched axis); "
+            "give limits around 0 or leave it out of --surface"
+        )
     (lo, hi), out_dir, settings = start_grid_study(args, STUDY)
     configs = study_plan(
         sorted(set(args.noise_n)),

@@ -164,7 +164,7 @@ def run_normalization(
                 callback=callback,
                 prior=prior,
             )
-        except Exception as exc:
+        except (Exception, KeyboardInterrupt) as exc:  # Ctrl-C too: the CLI prints what was measured
             partial = getattr(exc, "partial_history", None)
             if partial:
                 # The readings taken before a mid-run failure (a plug-in that breaks): the CLI

@@ -40,6 +40,7 @@ from sim.cli import (
     OneLineArgumentParser,
     add_scene_arguments,
     budget_int,
+    check_render_dir,
     check_writable_file,
     control_from_args,
     fail,
@@ -135,6 +136,7 @@ def _main(args: Namespace, out: TextIO) -> int:
     if args.budget <= method.n_init:
         # Only initial poses: no model is fitted and the "result" is a random pose.
         raise RusoptError(f"--budget {args.budget}: must exceed the {method.n_init} initial poses of method {method.name!r} in a {space.dim}-D search")
+    check_render_dir(args)  # last: a refused command leaves no directory behind
     try:
         with progress_bar(total=args.budget, desc=f"{method.name} on {scene.name}", disable=args.json) as bar:
             record = run_normalization(
@@ -153,7 +155,8 @@ def _main(args: Namespace, out: TextIO) -> int:
                 gui=args.gui,
                 render_dir=args.render,
             )
-    except Exception as exc:
+    except (Exception, KeyboardInterrupt) as exc:
+        # Ctrl-C too: the readings taken are printed, then the one "interrupted" line, exit 130.
         partial = getattr(exc, "partial_record", None)
         if partial is not None and "angular_error_deg" in partial:
             _print_record(partial, scene.name, args, out)  # the run finished; what failed came after

@@ -65,7 +65,6 @@ def main(argv: list[str] | None = None) -> int:
     configure_torch()
     t0 = time.perf_counter()
     check_budget(args.budget, "paper")
-    out = prepare_out(args.out, "reproduce_paper")
     settings = replace(Settings(), base_seed=args.seed, budget=args.budget)
     tables = tuple(args.tables)
     bodies_missing = bodies_unavailable() if "bodies" in tables else None
@@ -74,6 +73,7 @@ def main(argv: list[str] | None = None) -> int:
     plan = study_plan(settings, args.quick, tables)
     configs = [c for cr in plan for c in cr.configs]
     check_run_seeds(c.get("seed", 0) for c in configs)
+    out = prepare_out(args.out, "reproduce_paper")  # after the checks: a refusal writes nothing
     paper = load_paper_tables()
     with ResultStore(os.path.join(out, STORE_FILE), study="reproduce_paper", protocol_version=PROTOCOL_VERSION) as store:
         stats = run_study(

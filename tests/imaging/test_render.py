@@ -71,6 +71,11 @@ def test_convex_mesh_and_sweep(tmp_path):
     assert abs(out["sweep"]["out_plane"]["true_normal_deg"]) < 1e-6
     for f in ("sweep_scores.png", "sweep_sheet.png", "sweep.json"):
         assert (tmp_path / f).stat().st_size > 500
+    # A rerun without --sweep had left the sweep of the other pose beside its images.
+    again = render("--surface", "mesh", "--mesh", mesh, "--point", 0, 0, 0, "--probe", "convex", "--pose", "geometry", "--out", tmp_path, "--json", "--repeat", 1, "--angles-deg", 5, 0)
+    assert again.returncode == 0, again.stderr
+    assert not any((tmp_path / f).exists() for f in ("sweep_scores.png", "sweep_sheet.png", "sweep.json"))
+    assert (tmp_path / "bmode.png").exists() and (tmp_path / "plate.stl").exists()
 
 
 @pytest.mark.parametrize(
@@ -88,11 +93,13 @@ def test_convex_mesh_and_sweep(tmp_path):
         # Session 32 (helper findings): a traceback from numpy, and a flag ignored in silence.
         (("--pose", "geometry", "--sweep", "--sweep-deg", -2, 2, 1e-300), "--sweep-deg -2 2 1e-300 gives 4e+300 angles; at most 1001"),
         (("--sweep-deg", -2, 2, 1), "--sweep-deg applies to --sweep; add --sweep"),
+        (("--pose", "geometry", "--indentation-mm", 30), "indentation must be a number within [-20, 20] mm"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, needle):
-    line = one_line_error(render("--out", tmp_path, *args))
+    line = one_line_error(render("--out", tmp_path / "o", *args))
     assert needle in line, line
+    assert not (tmp_path / "o").exists()  # no contact, say, had left an empty directory
 
 
 def test_an_out_directory_that_cannot_be_made_is_one_line(tmp_path):

@@ -170,3 +170,29 @@ def test_a_second_signal_ends_a_study_whose_first_interrupt_was_lost():
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=20)
     assert proc.returncode == 143 and err.strip().splitlines() == ["prog: terminated"]
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--surface", "mesh", "--mesh", "SPHERE", "--point", "0", "0", "0"], "mm from the mesh"),  # 100 mm off the sphere
+        (["--surface", "planar", "--tilt-deg", "5", "0"], "--tilt-deg applies to --surface tilted, not --surface planar"),
+    ],
+)
+def test_a_refused_measure_leaves_no_render_directory(tmp_path, capsys, argv, message):
+    import trimesh
+
+    sphere = tmp_path / "sphere.ply"
+    trimesh.creation.icosphere(subdivisions=3, radius=0.1).export(sphere)
+    render_dir = tmp_path / "frames"
+    with pytest.raises(SystemExit) as info:
+        run_cli(PROG, main, [a.replace("SPHERE", str(sphere)) for a in argv] + ["--render", str(render_dir)])
+    assert info.value.code == 2 and message in capsys.readouterr().err
+    assert not render_dir.exists()  # was created (empty) before the scene's checks
+
+
+def test_tilt_on_a_body_is_refused_not_ignored(capsys):
+    # The body scene was returned before the --tilt-deg check: --surface body --tilt-deg 30 30 ran.
+    with pytest.raises(SystemExit) as info:
+        run_cli(PROG, main, ["--surface", "body", "--tilt-deg", "30", "30"])
+    assert info.value.code == 2 and "--tilt-deg applies to --surface tilted, not --surface body" in capsys.readouterr().err

@@ -77,3 +77,26 @@ def test_cli_writes_its_outputs_and_refuses_a_bad_out_directory(tmp_path, capsys
     err = capsys.readouterr().err.strip().splitlines()
     assert exc.value.code == 2 and err == ["python -m studies.friction: error: --mu 1e+09: friction must be in [0, 2], got 1000000000.0"]
     assert not (tmp_path / "mu").exists()
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--mu", "0.1", "0.1"], "--mu 0.1 is given more than once"),
+        (["--probe", "linear", "linear"], "--probe linear is given more than once"),
+    ],
+)
+def test_a_value_given_twice_is_refused_before_the_sweep(tmp_path, capsys, argv, message) -> None:
+    # The sweep ran twice, and friction.csv had every row twice.
+    with pytest.raises(SystemExit) as exc:
+        main(["--quick", *argv, "--out", str(tmp_path / "f")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert exc.value.code == 2 and err == [f"python -m studies.friction: error: {message}"]
+    assert not (tmp_path / "f").exists()
+
+
+def test_without_json_it_says_where_the_outputs_are(tmp_path, capsys) -> None:
+    out = tmp_path / "friction"
+    assert main(["--quick", "--mu", "0.05", "--probe", "linear", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert printed[-1].endswith(f"outputs in {out}") and printed[0].startswith("linear/mu=0.05: RMS deviation")

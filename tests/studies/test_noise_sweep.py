@@ -54,6 +54,9 @@ def test_cli_writes_its_outputs_and_noise_hurts_the_replica_more_than_best(tmp_p
         (["--seeds", "0"], "--seeds"),
         (["--budget", "3"], "--budget"),
         (["--surface", "mesh"], "--surface"),
+        # Reported the 1-deg gap to the nearest limit as the methods' error.
+        (["--limits", "-5", "-1", "--surface", "planar"], "--limits -5 -1 leave out the planar phantom's normal (0 deg on the searched axis)"),
+        (["--limits", "1", "5", "--surface", "tilted", "rough"], "leave out the rough phantom's normal"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(refused_in_one_line, argv, named) -> None:

@@ -578,6 +578,31 @@ def test_a_plugin_that_breaks_mid_run_keeps_the_readings_taken(tmp_path, as_json
         assert len([line for line in proc.stdout.splitlines() if "in-plane" in line]) == 5
 
 
+CTRL_C_PLUGIN = '''
+"""UCB whose run gets Ctrl-C once it has 5 readings."""
+import os, signal
+from botorch.acquisition import UpperConfidenceBound
+from rusopt_mobo import register_acquisition
+
+def interrupted_ucb(model, train_X, train_Y, bounds):
+    if train_X.shape[0] >= 5:
+        os.kill(os.getpid(), signal.SIGINT)
+    return UpperConfidenceBound(model, beta=4.0)
+
+register_acquisition("interrupted_ucb", interrupted_ucb)
+'''
+
+
+@pytest.mark.slow  # a subprocess run of 5 readings, like the test above
+def test_ctrl_c_mid_run_keeps_the_readings_taken(tmp_path):
+    # Before, an interrupted run printed only "interrupted": its readings were lost.
+    (tmp_path / "ctrl_c_lab.py").write_text(CTRL_C_PLUGIN)
+    proc = run_with_plugins(tmp_path, "--plugin", "ctrl_c_lab", "--acquisition", "interrupted_ucb", "--budget", "8", "--seed", "2", "--json")
+    assert proc.returncode == 130 and proc.stderr.strip().splitlines()[-1] == "python -m studies.normalize: interrupted", proc.stderr
+    record = json.loads(proc.stdout)
+    assert record["evaluations"] == 5 and [h["index"] for h in record["history"]] == list(range(5))
+
+
 @pytest.mark.parametrize(
     "source, args, expected",
     [
@@ -662,3 +687,24 @@ def test_the_papers_parameters_reach_its_method_and_default_when_not_given(norma
     assert given["objective_params"] == {"lam": 10.0, "eps": 2.0} and given["acquisition_options"] == {"xi": 0.2}
     default = json_record(normalize("--method", "paper", "--budget", 4, "--json"))["method_config"]
     assert default["objective_params"] == {"lam": 0.3, "eps": 1.0} and default["acquisition_options"] == {"xi": 0.45}
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["--budget", "3"],  # fewer readings than the method's initial poses
+        ["--surface", "body", "--point", "0", "0", "5", "--budget", "5"],  # off the skin
+        ["--tilt-deg", "5", "0", "--budget", "5"],  # a tilt on the planar phantom
+    ],
+)
+def test_a_refused_run_leaves_no_render_directory(capfd, tmp_path, args):
+    frames = tmp_path / "frames"
+    one_line_error(run_in_process(capfd, *args, "--render", str(frames)))
+    assert not frames.exists()  # was created (empty) before these checks
+
+
+def test_a_plot_path_on_a_file_system_that_takes_no_files_is_refused_before_the_run(capfd):
+    if os.geteuid() != 0 or not os.path.isdir("/sys/kernel"):
+        pytest.skip("needs root and a read-only /sys (os.access says yes to root there)")
+    message = one_line_error(run_in_process(capfd, "--plot", "/sys/kernel/x.png", "--budget", "5"))
+    assert "--plot '/sys/kernel/x.png': directory '/sys/kernel' is not writable" in message
