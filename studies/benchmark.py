@@ -90,7 +90,6 @@ def _settings(args) -> Settings:
     return replace(s, headline_budget=headline)
 
 
-@releasing_out_locks
 def check_peer_seeds(configs: Sequence[dict]) -> None:
     """Refuse run seeds a peer's library cannot take (:data:`studies.peers.PEER_SEED_LIMITS`).
 
@@ -107,6 +106,7 @@ def check_peer_seeds(configs: Sequence[dict]) -> None:
             )
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     check_executor_arguments(args)

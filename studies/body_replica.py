@@ -147,7 +147,6 @@ def failed_row(config: dict, error: str) -> dict:
     }
 
 
-@releasing_out_locks
 def run_seeds(args: argparse.Namespace) -> list[int]:
     """The seeds of the runs per body and rotation: ``--seeds`` from ``--seed`` (default 10, 2
     with ``--quick``, which shortens only what was not given, as in the other studies)."""
@@ -155,6 +154,7 @@ def run_seeds(args: argparse.Namespace) -> list[int]:
     return list(range(args.seed, args.seed + n_seeds))
 
 
+@releasing_out_locks
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     args.region = canonical_region(args.region)  # the records name the region one way

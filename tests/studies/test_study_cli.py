@@ -183,6 +183,31 @@ def test_a_study_releases_its_lock_when_it_returns_or_raises(tmp_path):
     assert os.path.realpath(out) not in store._HELD_LOCKS and main.__name__ == "main"
 
 
+class _AfterPrepareOut(Exception):
+    """Raised by the test below once a study's ``--out`` is prepared (and locked)."""
+
+
+@pytest.mark.parametrize("study", ["benchmark", "body_replica", "noise_sweep", "pareto", "priors", "reproduce_paper", "unsearched_tilt"])
+def test_every_study_main_releases_its_lock(study, tmp_path, monkeypatch):
+    # Session 33 put a helper between @releasing_out_locks and benchmark's and body_replica's
+    # main, so those two held --out's lock after returning; only a slow body test saw it.
+    module = importlib.import_module(f"studies.{study}")
+    real = study_cli.prepare_out
+
+    def prepare_then_stop(*args, **kwargs):
+        real(*args, **kwargs)
+        raise _AfterPrepareOut
+
+    monkeypatch.setattr(study_cli, "prepare_out", prepare_then_stop)  # the grid studies call it there
+    if hasattr(module, "prepare_out"):
+        monkeypatch.setattr(module, "prepare_out", prepare_then_stop)
+    out = tmp_path / "out"
+    with pytest.raises(_AfterPrepareOut):
+        module.main(["--quick", "--out", str(out)])
+    assert (out / store.LOCK_FILE).exists()  # the lock was taken ...
+    assert os.path.realpath(out) not in store._HELD_LOCKS  # ... and released when main raised
+
+
 # The grid studies keep their runs in a results store (session 28; before, a rerun computed all)
 # ---------------------------------------------------------------------------------------------
 
