@@ -180,10 +180,11 @@ def registrations_undone_on_error() -> Iterator[None]:
 
 
 def unregister_acquisition(name: str) -> None:
-    r"""Remove a registration (a plug-in's, typically in a test's teardown).
+    r"""Remove a plug-in's registration (typically in a test's teardown).
 
     A plug-in registered over a built-in name (``overwrite=True``) gives the name back to the
     package's own factory: deleting it would have removed ``"logei"`` for the rest of the process.
+    A built-in name no plug-in replaced is left as it is.
 
     Raises:
         AcquisitionError: if the name is not registered.

@@ -264,7 +264,8 @@ r"""The signed residuals behind an objective, by the objective's name (see
 
 
 def get_residuals(name: str, **params: Any) -> Callable[[Tensor], Tensor] | None:
-    r"""The residual function of the objective ``name`` with its parameters bound, or ``None``.
+    r"""The residual function of the objective ``name`` with its parameters bound, or ``None``
+    for an objective without residuals (the force objectives, ``"paper"`` among them).
 
     Args:
         name: an objective name.
@@ -272,8 +273,8 @@ def get_residuals(name: str, **params: Any) -> Callable[[Tensor], Tensor] | None
             are dropped.
 
     Raises:
-        InvalidArgumentError: on a parameter the objective itself does not take (a typo would
-            otherwise be dropped silently).
+        InvalidArgumentError: an unknown name (or not a string), or a parameter the objective
+            itself does not take (a typo would otherwise be dropped silently).
     """
     function = RESIDUALS.get(_known_name(name))
     if function is None:

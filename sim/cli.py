@@ -14,6 +14,7 @@ import re
 import signal
 import sys
 import tempfile
+import threading
 from typing import NoReturn
 
 from sim.control import MAX_FORCE_N, ControlConfig
@@ -425,7 +426,9 @@ def run_cli(
     second signal ends the process at once, with the same line and code (the first one's
     interrupt may have been lost: :func:`raise_if_interrupted`).
     """
-    _SIGNALS.clear()
+    in_main_thread = threading.current_thread() is threading.main_thread()
+    if in_main_thread:  # elsewhere the handlers are not installed, and the list is the main thread's
+        _SIGNALS.clear()
 
     def stopped_line() -> tuple[str, int]:
         terminated = signal.SIGTERM in _SIGNALS
@@ -439,16 +442,18 @@ def run_cli(
             _SIGNALS.append(signum)
             line, code = stopped_line()
             print(line, file=sys.stderr, flush=True)
+            try:  # os._exit skips the flush: keep what the study printed (normalize's partial record)
+                sys.stdout.flush()
+            except (OSError, ValueError):  # a closed pipe or stream
+                pass
             os._exit(code)
         _SIGNALS.append(signum)
         raise KeyboardInterrupt
 
     previous = {}
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        try:
+    if in_main_thread:  # signal.signal refuses other threads
+        for signum in (signal.SIGINT, signal.SIGTERM):
             previous[signum] = signal.signal(signum, on_signal)
-        except ValueError:  # not the main thread: leave the signals alone
-            break
     try:
         return main(argv)
     except errors as exc:
@@ -461,6 +466,8 @@ def run_cli(
     finally:
         for signum, handler in previous.items():  # None: set outside Python; the default is nearest
             signal.signal(signum, signal.SIG_DFL if handler is None else handler)
+        if in_main_thread:  # a later study in this process (a notebook, a test) starts uninterrupted
+            _SIGNALS.clear()
 
 
 #: Signals :func:`run_cli` has received (SIGINT, SIGTERM), in order, while ``main`` runs.

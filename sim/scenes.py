@@ -43,6 +43,23 @@ MAX_MESH_EXTENT_M = 10.0
 OCCLUSION_TOL_M = 1e-4
 
 
+#: The planar and tilted phantoms' contact point, the world origin (read-only, as scenes hand out).
+_ORIGIN = np.zeros(3)
+_ORIGIN.flags.writeable = False
+
+
+def _read_only(value):
+    """``value``, or a read-only copy of it if it is a writable array.
+
+    A caller's in-place edit of an array the scene hands out would move the scene; a copy, so that
+    an array the caller passed in stays theirs to write.
+    """
+    if isinstance(value, np.ndarray) and value.flags.writeable:
+        value = value.copy()
+        value.flags.writeable = False
+    return value
+
+
 class _SealedOnceBuilt(ABCMeta):
     """Seals a scene once its constructor (and every ``__post_init__``) has returned."""
 
@@ -76,12 +93,11 @@ class Scene(metaclass=_SealedOnceBuilt):
                 f"a {type(self).__name__} is fixed once built, so {name!r} cannot be set; "
                 f"build another: dataclasses.replace(scene, {name}=...)"
             )
-        if isinstance(value, np.ndarray) and value.flags.writeable:
-            # A caller's in-place edit of an array the scene hands out would move the scene; a
-            # copy, so that an array the caller passed in stays theirs to write.
-            value = value.copy()
-            value.flags.writeable = False
-        super().__setattr__(name, value)
+        super().__setattr__(name, _read_only(value))
+
+    def __setstate__(self, state: dict) -> None:
+        # pickle restores __dict__ without __setattr__: its arrays would come back writable.
+        self.__dict__.update({name: _read_only(value) for name, value in state.items()})
 
     @property
     def nominal(self) -> np.ndarray:
@@ -230,7 +246,7 @@ class PlanarPhantom(Scene):
 
     @property
     def contact_point_m(self) -> np.ndarray:
-        return np.zeros(3)
+        return _ORIGIN
 
     @property
     def surface_mesh(self) -> trimesh.Trimesh:

@@ -65,7 +65,7 @@ STUDY = "body_replica"
 PAPER_MEAN_DEG, PAPER_SD_DEG, PAPER_SHARE_BELOW_3 = 2.1, 1.3, 0.75
 ROTATIONS = ("in-plane", "out-plane")
 #: The results store's protocol: bump it when a run's result would change.
-PROTOCOL_VERSION = "2"  # 2: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction)
+PROTOCOL_VERSION = "3"  # 2: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction). 3: the acquisition's variance floors in the outcome's standardised units (rusopt_mobo.variance_floors; session 33)
 
 
 def build_parser() -> OneLineArgumentParser:

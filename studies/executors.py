@@ -252,7 +252,9 @@ def _process(fn: RunFn, tasks: Sequence[Task], workers: int, retries: int) -> It
                         f"a worker process died (killed or crashed) while running {len(pending) + 1} runs: {exc}"
                     ) from None
                 yield Outcome(task, *outcome)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, GeneratorExit):
+        # GeneratorExit: the caller stopped taking outcomes, on a Ctrl-C it raised itself
+        # (studies.runner's raise_if_interrupted) or on an error storing one.
         interrupted = True
         raise
     finally:

@@ -48,6 +48,8 @@ from studies.study_cli import prepare_out
 
 PROG = "python -m studies.friction"
 STUDY = "friction"
+#: The sweep's own output files (besides summary.json and report.md), written in this order.
+OUTPUTS = ("friction.csv", "friction.png")
 
 
 def sweep(mus: list[float], tilts_deg: np.ndarray, probes: list[str], progress: bool = True) -> list[dict]:
@@ -148,16 +150,17 @@ def main(argv=None) -> int:
         except ConfigError as exc:
             fail(PROG, f"--mu {mu:g}: {exc}")
     try:
-        prepare_out(args.out, STUDY, lock=False)  # a 7 s sweep with no store to share
+        # A 7 s sweep with no store to share; a sweep stopped before its summary left these files.
+        prepare_out(args.out, STUDY, lock=False, outputs=OUTPUTS)
     except StudyError as exc:
         fail(PROG, str(exc))
     tilts = np.arange(-20, 20.1, 4.0 if args.quick else 1.0)
     rows = sweep(args.mu, tilts, args.probe, progress=not args.json)
-    with open(os.path.join(args.out, "friction.csv"), "w", newline="") as fh:
+    with open(os.path.join(args.out, OUTPUTS[0]), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=sorted({k for r in rows for k in r}))
         w.writeheader()
         w.writerows(rows)
-    plot(rows, args.mu, os.path.join(args.out, "friction.png"))
+    plot(rows, args.mu, os.path.join(args.out, OUTPUTS[1]))
     summary = {"study": STUDY, "mu": args.mu, "probes": args.probe, "tilts_deg": tilts.tolist(), "law_rms_error": {}}
     for probe in args.probe:
         for mu in args.mu:

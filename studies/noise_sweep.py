@@ -52,7 +52,7 @@ METHODS = ("paper", "best")
 ROTATIONS = ("in-plane", "out-plane")
 SURFACES = ("planar", "tilted", "rough")
 #: The results store's protocol: bump it when a run's result would change.
-PROTOCOL_VERSION = "2"  # 2: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction)
+PROTOCOL_VERSION = "3"  # 2: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction). 3: the acquisition's variance floors in the outcome's standardised units (rusopt_mobo.variance_floors; session 33)
 #: The largest force noise SD the study takes, N (a tenth of the protocol's 5 N).
 MAX_NOISE_N = 0.5
 

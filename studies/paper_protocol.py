@@ -49,7 +49,7 @@ from typing import Any
 
 import numpy as np
 
-PROTOCOL_VERSION = "6"  # 2: the simulator holds the tangential position by a stiff position loop (friction along the slip). 3: a body's ray-cast truth on a mesh edge or vertex is the mean of the triangles there (the bodies' midline seam). 4: bodies collide by the hull of the skin under the probe's footprint, rebuilt at each pose (sim/footprint.py). 5: the footprint hull's points and vertices in a sorted order (a mesh file's face order no longer changes a reading). 6: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction)
+PROTOCOL_VERSION = "7"  # 2: the simulator holds the tangential position by a stiff position loop (friction along the slip). 3: a body's ray-cast truth on a mesh edge or vertex is the mean of the triangles there (the bodies' midline seam). 4: bodies collide by the hull of the skin under the probe's footprint, rebuilt at each pose (sim/footprint.py). 5: the footprint hull's points and vertices in a sorted order (a mesh file's face order no longer changes a reading). 6: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction). 7: the acquisition's variance floors in the outcome's standardised units (rusopt_mobo.variance_floors; session 33)
 TABLES_FILE = os.path.join(os.path.dirname(__file__), "data", "rusopt_paper_tables.json")
 
 SURFACES = ("planar", "tilted", "rough")

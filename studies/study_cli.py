@@ -94,7 +94,7 @@ def study_of(out: str) -> str | None:
     return study if isinstance(study, str) else None
 
 
-def prepare_out(out: str, study: str | None = None, *, lock: bool = True) -> str:
+def prepare_out(out: str, study: str | None = None, *, lock: bool = True, outputs: Iterable[str] = ()) -> str:
     """Create the study's output directory and check it is writable and not another study's.
 
     Args:
@@ -105,6 +105,9 @@ def prepare_out(out: str, study: str | None = None, *, lock: bool = True) -> str
         lock: take the directory's lock (:func:`studies.store.lock_out_dir`), which the study's
             ``main`` releases when it ends (:func:`studies.store.releasing_out_locks`); a study
             without a store passes ``False``.
+        outputs: file names the study writes besides ``summary.json``: a directory holding one of
+            them is the study's too (a study without a store, stopped before its summary was
+            written, is not then refused its own ``--out``).
 
     Raises:
         StoreError: in one line, naming the directory.
@@ -124,7 +127,7 @@ def prepare_out(out: str, study: str | None = None, *, lock: bool = True) -> str
     # A folder of someone's own files (a report.md of their notes) was written over: a study writes
     # only into a new or empty folder or one that holds a study's outputs (its store or summary).
     theirs = sorted(n for n in os.listdir(out) if not n.startswith("."))
-    if theirs and not {STORE_FILE, "summary.json"} & set(theirs):
+    if theirs and not {STORE_FILE, "summary.json", *outputs} & set(theirs):
         shown = ", ".join(theirs[:3]) + (" ..." if len(theirs) > 3 else "")
         raise StoreError(f"--out {out!r} holds files that are no study's outputs ({shown}); give a new or empty directory")
     owner = study_of(out)

@@ -55,7 +55,7 @@ STUDY = "unsearched_tilt"
 METHODS = ("paper", "best")
 ROTATIONS = ("in-plane", "out-plane")
 #: The results store's protocol: bump it when a run's result would change.
-PROTOCOL_VERSION = "2"  # 2: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction)
+PROTOCOL_VERSION = "3"  # 2: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction). 3: the acquisition's variance floors in the outcome's standardised units (rusopt_mobo.variance_floors; session 33)
 #: The largest unsearched tilt the study takes, degrees (beyond it the question is a 2-D search's).
 MAX_UNSEARCHED_DEG = 10.0
 

@@ -145,6 +145,10 @@ def test_an_interrupt_a_c_callback_swallowed_still_stops_a_study_between_runs(ca
     assert info.value.code == 130
     assert capsys.readouterr().err.strip().splitlines() == ["prog: interrupted"]
     assert signal.getsignal(signal.SIGINT) is before
+    try:  # the signal was this run's: a later study in the process (a notebook) is not stopped by it
+        raise_if_interrupted()
+    except KeyboardInterrupt:
+        pytest.fail("run_cli's signal outlived it: raise_if_interrupted() raised after run_cli returned")
 
 
 def test_a_second_signal_ends_a_study_whose_first_interrupt_was_lost():

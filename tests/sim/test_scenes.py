@@ -11,7 +11,7 @@ import trimesh
 
 from sim.errors import SceneError
 from sim.frames import angle_between_deg, angles_for_axis, probe_axis, probe_rotation
-from sim.scenes import PATCH_RADIUS_M, MeshScene, RoughPhantom, TiltedPhantom, beyond_mm
+from sim.scenes import PATCH_RADIUS_M, MeshScene, PlanarPhantom, RoughPhantom, TiltedPhantom, beyond_mm
 from sim.tissue import TissueContact
 
 
@@ -467,7 +467,9 @@ def test_a_tilt_given_to_replace_moves_the_normal_as_well_as_the_description():
 
 def test_arrays_a_scene_hands_out_are_read_only_and_a_callers_array_stays_writable():
     rough = RoughPhantom(seed=2)
-    for array in (rough.contact_point_m, rough.heights_m, rough.nominal):
+    arrays = [rough.contact_point_m, rough.heights_m, rough.nominal]
+    arrays += [PlanarPhantom().contact_point_m, TiltedPhantom(tilt_deg=(5.0, 0.0)).contact_point_m]  # were writable
+    for array in arrays:
         with pytest.raises(ValueError, match="read-only"):
             array[0] = 1.0
     point = np.array([0.0, 0.0, 0.1])
@@ -486,5 +488,8 @@ def test_a_pickled_scene_comes_back_sealed_with_the_same_geometry():
     rough = RoughPhantom(seed=4)
     back = pickle.loads(pickle.dumps(rough))
     assert np.array_equal(back.heights_m, rough.heights_m) and np.array_equal(back.contact_point_m, rough.contact_point_m)
+    for array in (back.heights_m, back.contact_point_m):  # pickle had given them back writable
+        with pytest.raises(ValueError, match="read-only"):
+            array[0] = 1.0
     with pytest.raises(SceneError, match="fixed once built"):
         back.rms_m = 0.001

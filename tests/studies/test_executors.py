@@ -180,3 +180,40 @@ def test_a_worker_exits_when_its_study_is_killed_outright(tmp_path) -> None:
     while _alive(worker) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _alive(worker)
+
+
+INFLIGHT_RUNS = '''
+import os, time
+
+def run(config):
+    if config.get("pid_file"):
+        with open(config["pid_file"], "w") as stream:
+            stream.write(str(os.getpid()))
+        time.sleep(config["sleep_s"])
+        open(config["done_file"], "w").close()
+    return {}
+'''
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads process states from /proc")
+def test_a_study_that_stops_taking_outcomes_does_not_wait_for_the_runs_in_flight(tmp_path, monkeypatch) -> None:
+    # studies.runner raises KeyboardInterrupt between runs (a Ctrl-C a C callback swallowed): the
+    # pool then saw GeneratorExit, not the interrupt, and waited for the run in flight to end.
+    (tmp_path / "inflight_runs.py").write_text(INFLIGHT_RUNS)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(REPO), str(tmp_path)]))  # the spawned workers'
+    from inflight_runs import run
+
+    pid_file, done_file = tmp_path / "slow.pid", tmp_path / "slow.done"
+    slow = {"pid_file": str(pid_file), "done_file": str(done_file), "sleep_s": 30}
+    outcomes = execute(run, [Task("fast", {}), Task("slow", slow)], executor="process", workers=2)
+    assert next(outcomes).task.key == "fast"
+    while not pid_file.exists() or not pid_file.read_text():
+        time.sleep(0.05)
+    outcomes.close()  # what run_study's loop does to the generator when it raises
+    assert not done_file.exists()  # the slow run was stopped, not waited for
+    worker = int(pid_file.read_text())
+    deadline = time.monotonic() + 10
+    while _alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not _alive(worker)

@@ -100,3 +100,14 @@ def test_without_json_it_says_where_the_outputs_are(tmp_path, capsys) -> None:
     assert main(["--quick", "--mu", "0.05", "--probe", "linear", "--out", str(out)]) == 0
     printed = capsys.readouterr().out.strip().splitlines()
     assert printed[-1].endswith(f"outputs in {out}") and printed[0].startswith("linear/mu=0.05: RMS deviation")
+
+
+def test_a_sweep_stopped_before_its_summary_reruns_into_the_same_out(tmp_path, capsys) -> None:
+    # It left friction.csv (and maybe the plot) but no summary.json: the rerun was refused its own
+    # --out as "files that are no study's outputs".
+    out = tmp_path / "f"
+    out.mkdir()
+    (out / "friction.csv").write_text("tilt_deg\n")  # as a sweep killed after its first write
+    assert main(["--quick", "--mu", "0", "--probe", "linear", "--out", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["mu"] == [0.0]
+    assert (out / "summary.json").exists() and (out / "friction.csv").read_text() != "tilt_deg\n"
