@@ -46,6 +46,7 @@ from sim.cli import (
     noise_from_args,
     positive_int,
     probe_from_args,
+    remove_stale_outputs,
     run_cli,
     scene_from_args,
     seed_int,
@@ -154,9 +155,7 @@ def main(argv: list[str] | None = None) -> int:
         make_output_dir("--out", args.out, ImagingConfigError)
         if not args.sweep:
             # A sweep's outputs from an earlier run would sit beside images of another pose.
-            for name in SWEEP_FILES:
-                if os.path.isfile(os.path.join(args.out, name)):
-                    os.remove(os.path.join(args.out, name))
+            remove_stale_outputs(args.out, SWEEP_FILES)
         converter = ScanConverter(transducer)
         write_png(os.path.join(args.out, "bmode.png"), picture(report, converter))
         conf8 = cv2.convertScaleAbs(report.confidence.astype(np.float32), alpha=255.0)

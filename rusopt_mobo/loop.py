@@ -357,10 +357,13 @@ def run_bo(
         # Kept before its info is checked: a refused reading is in the error's partial_history.
         history.append(evaluation)
         if evaluation.failed is None:  # fail at the first bad reading, not after the whole run
+            # This reading beside the first successful one: the earlier ones were checked as they
+            # came, and the first fixes what every reading must report (and how many residuals).
+            pair = [next(e for e in history if e.failed is None), evaluation]
             if recommend == "residuals":
-                residuals_of(history)  # their number, too, must not change
+                residuals_of(pair)
             elif recommend.startswith("friction-circle"):
-                check_friction_circle_info(history, bracket=recommend == "friction-circle")
+                check_friction_circle_info(pair, bracket=recommend == "friction-circle")
         if callback is not None:
             callback(evaluation)
 

@@ -15,6 +15,7 @@ standardisation scale, so that a run's choices do not depend on the objective's 
 
 from __future__ import annotations
 
+import inspect
 from contextlib import ExitStack, contextmanager
 from typing import Iterator
 
@@ -24,11 +25,12 @@ from botorch.acquisition.analytic import AnalyticAcquisitionFunction
 from botorch.models.model import Model
 from botorch.models.transforms.outcome import Standardize
 
-#: GPyTorch's default floors and jitter, double precision (``gpytorch.settings``).
-GPYTORCH_MIN_VARIANCE = 1e-10
-GPYTORCH_CHOLESKY_JITTER = 1e-8
-#: BoTorch's default ``min_var`` of ``AnalyticAcquisitionFunction._mean_and_sigma``.
-BOTORCH_MIN_VAR = 1e-12
+#: GPyTorch's floors and jitter in double precision (``gpytorch.settings``) and BoTorch's default
+#: ``min_var`` of ``AnalyticAcquisitionFunction._mean_and_sigma``, as the installed libraries
+#: define them (1e-10, 1e-8 and 1e-12 in GPyTorch 1.15 and BoTorch 0.18).
+GPYTORCH_MIN_VARIANCE = gpytorch.settings.min_variance.value(torch.double)
+GPYTORCH_CHOLESKY_JITTER = gpytorch.settings.cholesky_jitter.value(torch.double)
+BOTORCH_MIN_VAR = inspect.signature(AnalyticAcquisitionFunction._mean_and_sigma).parameters["min_var"].default
 
 
 def outcome_variance_scale(model: Model | None) -> float:
@@ -64,9 +66,12 @@ def scale_invariant_floors(model: Model | None) -> Iterator[None]:
     def mean_and_sigma(self, X, compute_sigma: bool = True, min_var: float = BOTORCH_MIN_VAR):
         return original(self, X, compute_sigma, max(min_var * scale, tiny) if min_var == BOTORCH_MIN_VAR else min_var)
 
+    # The settings in force (a caller's own, or the defaults), scaled.
+    min_variance = gpytorch.settings.min_variance.value(torch.double)
+    jitter = gpytorch.settings.cholesky_jitter.value(torch.double)
     with ExitStack() as stack:
-        stack.enter_context(gpytorch.settings.min_variance(double_value=max(GPYTORCH_MIN_VARIANCE * scale, tiny)))
-        stack.enter_context(gpytorch.settings.cholesky_jitter(double_value=max(GPYTORCH_CHOLESKY_JITTER * scale, tiny)))
+        stack.enter_context(gpytorch.settings.min_variance(double_value=max(min_variance * scale, tiny)))
+        stack.enter_context(gpytorch.settings.cholesky_jitter(double_value=max(jitter * scale, tiny)))
         # BoTorch takes its floor as a default argument, not a setting: replaced for the block only.
         AnalyticAcquisitionFunction._mean_and_sigma = mean_and_sigma
         try:

@@ -15,7 +15,7 @@ import signal
 import sys
 import tempfile
 import threading
-from typing import NoReturn
+from typing import Iterable, NoReturn
 
 from sim.control import MAX_FORCE_N, ControlConfig
 from sim.engine import check_display
@@ -245,6 +245,17 @@ def make_output_dir(flag: str, path: str, error: type[Exception] = SimError) -> 
             pass
     except OSError as exc:
         raise error(f"{flag} {path!r}: the directory is not writable ({exc.strerror})") from None
+
+
+def remove_stale_outputs(out: str, names: Iterable[str]) -> None:
+    """Delete a CLI's output files ``names`` from ``out`` if there, the ones this run does not
+    write: a benchmark rerun without the overhead measurement kept the old ``overhead.png`` beside
+    a report that says it was not measured, and ``imaging.render`` without ``--sweep`` an earlier
+    sweep's files beside images of another pose."""
+    for name in names:
+        path = os.path.join(out, name)
+        if os.path.isfile(path):
+            os.remove(path)
 
 
 def check_render_dir(args: argparse.Namespace) -> None:

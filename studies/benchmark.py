@@ -32,7 +32,7 @@ from dataclasses import replace
 from typing import Sequence
 
 from rusopt_mobo import RusoptError
-from sim.cli import OneLineArgumentParser, budget_int, positive_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, positive_int, remove_stale_outputs, run_cli, seed_int
 from sim.errors import SimError
 from studies import benchmark_protocol, peers
 from studies.peers import PEER_SEED_LIMITS
@@ -46,7 +46,7 @@ from studies.runner import run_study
 from studies.runtime import configure_torch
 from studies.sample_stats import mean_sd_text
 from studies.store import ResultStore, releasing_out_locks
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, remove_stale_outputs, workers_used
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_executor_arguments, check_run_seeds, prepare_out, workers_used
 
 PROG = "python -m studies.benchmark"
 #: The smallest budget every method answers at (skopt's minimiser refuses fewer calls; the defaults start at 5).

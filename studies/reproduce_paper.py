@@ -29,7 +29,7 @@ import time
 from dataclasses import replace
 
 from rusopt_mobo import RusoptError
-from sim.cli import OneLineArgumentParser, budget_int, run_cli, seed_int
+from sim.cli import OneLineArgumentParser, budget_int, remove_stale_outputs, run_cli, seed_int
 from sim.errors import SimError
 from studies import paper_protocol
 from studies.errors import StudyError
@@ -40,7 +40,7 @@ from studies.paper_run import run_paper_config
 from studies.runner import run_study
 from studies.runtime import bodies_unavailable, configure_torch
 from studies.store import ResultStore, releasing_out_locks
-from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out, remove_stale_outputs, workers_used
+from studies.study_cli import RESUME_NOTE, STORE_FILE, add_executor_arguments, check_budget, check_executor_arguments, check_run_seeds, prepare_out, workers_used
 
 PROG = "python -m studies.reproduce_paper"
 DEFAULT_OUT = os.path.join("results", "reproduce_paper")

@@ -138,16 +138,6 @@ def prepare_out(out: str, study: str | None = None, *, lock: bool = True, output
     return out
 
 
-def remove_stale_outputs(out: str, names: Iterable[str]) -> None:
-    """Delete the study's output files ``names`` from ``out`` if there: figures this run does not
-    draw (a benchmark rerun without the overhead measurement kept the old ``overhead.png`` beside a
-    report that says it was not measured)."""
-    for name in names:
-        path = os.path.join(out, name)
-        if os.path.isfile(path):
-            os.remove(path)
-
-
 def check_budget(budget: int, method: str, dim: int = 1) -> None:
     """Refuse a budget the method's initial design uses up (raises :class:`StudyConfigError`).
 

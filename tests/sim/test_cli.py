@@ -200,3 +200,12 @@ def test_tilt_on_a_body_is_refused_not_ignored(capsys):
     with pytest.raises(SystemExit) as info:
         run_cli(PROG, main, ["--surface", "body", "--tilt-deg", "30", "30"])
     assert info.value.code == 2 and "--tilt-deg applies to --surface tilted, not --surface body" in capsys.readouterr().err
+
+
+def test_figures_a_rerun_does_not_draw_are_removed(tmp_path):
+    from sim.cli import remove_stale_outputs
+
+    (tmp_path / "overhead.png").write_bytes(b"old")
+    (tmp_path / "error_vs_budget.png").write_bytes(b"new")
+    remove_stale_outputs(str(tmp_path), ["overhead.png", "absent.png"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["error_vs_budget.png"]

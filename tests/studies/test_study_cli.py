@@ -259,9 +259,3 @@ def test_a_folder_of_someone_elses_files_is_refused_and_a_studys_own_is_not(tmp_
     (resumed / "report.md").write_text("the study's own")
     assert study_cli.prepare_out(str(resumed), "priors", lock=False) == str(resumed)
 
-
-def test_figures_a_rerun_does_not_draw_are_removed(tmp_path):
-    (tmp_path / "overhead.png").write_bytes(b"old")
-    (tmp_path / "error_vs_budget.png").write_bytes(b"new")
-    study_cli.remove_stale_outputs(str(tmp_path), ["overhead.png", "absent.png"])
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["error_vs_budget.png"]
