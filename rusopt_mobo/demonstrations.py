@@ -162,11 +162,7 @@ def _record(
     angles = {}
     for key, axis in _ANGLE_AXES.items():
         value = _number(where, key, fields[key])
-        lo, hi = limits[axis]
-        if not lo <= value <= hi:
-            raise DemonstrationError(
-                f"{where}: {key} {value:g} outside the search limits [{lo:g}, {hi:g}] deg"
-            )
+        _check_in_limits(where, key, value, limits[axis])
         angles[key] = value
     force = fields.get("force_n")
     force_n = None
@@ -184,6 +180,12 @@ def _record(
         text["scene"], text["region"], angles["in_plane_deg"], angles["out_plane_deg"], force_n,
         quality,
     )
+
+
+def _check_in_limits(where: str, key: str, value: float, limits: tuple[float, float]) -> None:
+    lo, hi = limits
+    if not lo <= value <= hi:
+        raise DemonstrationError(f"{where}: {key} {value:g} outside the search limits [{lo:g}, {hi:g}] deg")
 
 
 def _limits(space: SearchSpace | None) -> dict[str, tuple[float, float]]:
@@ -374,16 +376,11 @@ def demonstration_angles(
             f"demonstrations must be Demonstration records (load_demonstrations reads a file); "
             f"got {type(wrong[0]).__name__}"
         )
-    lo, hi = space.limits_deg
     for d in demonstrations:
         # A file's searched angles are checked against the limits as it is read; these may
         # have been built in Python (40 deg in a [-15, 15] space had fitted a prior silently).
         for name in space.names:
-            value = getattr(d, f"{name}_deg")
-            if not lo <= value <= hi:
-                raise DemonstrationError(
-                    f"demonstration {d.scene}/{d.region}: {name}_deg {value:g} outside the search limits [{lo:g}, {hi:g}] deg"
-                )
+            _check_in_limits(f"demonstration {d.scene}/{d.region}", f"{name}_deg", getattr(d, f"{name}_deg"), space.limits_deg)
     x_deg = torch.stack([d.angles_deg(space) for d in demonstrations])
     weights = torch.tensor(
         [1.0 if d.quality is None else d.quality for d in demonstrations], dtype=torch.double
