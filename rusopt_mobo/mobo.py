@@ -30,7 +30,10 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import torch
-from botorch.acquisition.multi_objective.objective import IdentityMCMultiOutputObjective
+from botorch.acquisition.multi_objective.objective import (
+    IdentityMCMultiOutputObjective,
+    WeightedMCMultiOutputObjective,
+)
 from botorch.models.model import Model
 from torch import Tensor
 
@@ -120,19 +123,22 @@ class OutcomeConstraint:
             ) from None
         return cls(name, op, value)
 
-    def slack(self, index: int) -> Callable[[Tensor], Tensor]:
+    def slack(self, index: int, scale: float = 1.0) -> Callable[[Tensor], Tensor]:
         r"""The BoTorch outcome constraint on column ``index``: ``Z -> slack``, feasible ``< 0``.
 
         (When the loop scores observations, :meth:`satisfied`, the bound itself counts as met.)
 
         Args:
             index: the outcome's column in the model's outputs.
+            scale: a positive unit the slack is measured in (the slack is divided by it); the
+                feasible set does not change, only the sharpness of BoTorch's sigmoid
+                feasibility weight (its ``eta``), which is absolute.
 
         Returns:
             A callable mapping ``sample_shape x batch x q x k`` samples to
             ``sample_shape x batch x q`` slacks.
         """
-        bound, sign = self.bound, (1.0 if self.op == ">=" else -1.0)
+        bound, sign = self.bound, (1.0 if self.op == ">=" else -1.0) / scale
         return lambda Z: sign * (bound - Z[..., index])
 
     def satisfied(self, values: Tensor) -> Tensor:
@@ -307,6 +313,7 @@ def acquisition_inputs(
     objectives: Sequence[str],
     constraints: Sequence[OutcomeConstraint],
     ref_point: Tensor | None,
+    scales: Tensor | None = None,
 ) -> tuple[tuple[str, ...], dict[str, Any]]:
     r"""The modelled outcomes and the options :func:`run_mobo` passes every acquisition factory.
 
@@ -318,24 +325,64 @@ def acquisition_inputs(
         objectives: the objectives, a subset of ``outcomes``, in the order of ``ref_point``.
         constraints: constraints on outcomes in ``outcomes``.
         ref_point: the ``m`` reference point (or ``None`` while it is not known).
+        scales: ``k`` positive units of the modelled outcomes (:func:`outcome_scales`), or
+            ``None`` for the outcomes' own units. With them the options describe the outcomes
+            divided by their scales: the objective weights the samples by ``1 / scale``, the
+            reference point and the slacks are divided by the scales.
 
     Returns:
         ``(modelled, options)``: the ``k`` modelled outcomes, the model's output order, and the
         ``ref_point``, ``objective`` (an ``IdentityMCMultiOutputObjective`` selecting the
         objectives in ``ref_point`` order, ``None`` when the modelled outcomes are exactly the
-        objectives in that order) and ``constraints`` (slack callables, or ``None``) options.
+        objectives in that order; a ``WeightedMCMultiOutputObjective`` with ``scales``) and
+        ``constraints`` (slack callables, or ``None``) options.
     """
     constrained = {c.outcome for c in constraints}
     modelled = tuple(n for n in outcomes if n in objectives or n in constrained)
     obj_idx = [modelled.index(n) for n in objectives]  # the ref point's order
-    # None only when the model's outputs are the objectives in the ref point's order already.
-    mc_objective = (
-        None
-        if obj_idx == list(range(len(modelled)))
-        else IdentityMCMultiOutputObjective(outcomes=obj_idx)
-    )
-    slacks = [c.slack(modelled.index(c.outcome)) for c in constraints] or None
-    return modelled, {"ref_point": ref_point, "objective": mc_objective, "constraints": slacks}
+    if scales is None:
+        # None only when the model's outputs are the objectives in the ref point's order already.
+        mc_objective = (
+            None
+            if obj_idx == list(range(len(modelled)))
+            else IdentityMCMultiOutputObjective(outcomes=obj_idx)
+        )
+        slacks = [c.slack(modelled.index(c.outcome)) for c in constraints] or None
+        return modelled, {"ref_point": ref_point, "objective": mc_objective, "constraints": slacks}
+    scales = torch.as_tensor(scales, dtype=torch.double).reshape(-1)
+    if scales.numel() != len(modelled) or not bool(torch.isfinite(scales).all() and (scales > 0).all()):
+        raise InvalidArgumentError(
+            f"scales must be {len(modelled)} finite positive numbers (one per modelled outcome: "
+            f"{', '.join(modelled)}); got {scales.tolist()}"
+        )
+    obj_scales = scales[obj_idx]
+    mc_objective = WeightedMCMultiOutputObjective(weights=1.0 / obj_scales, outcomes=obj_idx)
+    slacks = [
+        c.slack(i, float(scales[i])) for c in constraints for i in [modelled.index(c.outcome)]
+    ] or None
+    scaled_ref = None if ref_point is None else torch.as_tensor(ref_point, dtype=torch.double) / obj_scales
+    return modelled, {"ref_point": scaled_ref, "objective": mc_objective, "constraints": slacks}
+
+
+def outcome_scales(train_Y: Tensor) -> Tensor:
+    r"""A unit for each column of ``train_Y``: its sample standard deviation.
+
+    A column without spread (one row, or equal values) takes its largest absolute value, and
+    1.0 if that is 0. Each scale is proportional to the column's units, so outcomes divided by
+    their scales are the same numbers whatever units the objective reports them in.
+
+    Args:
+        train_Y: ``n x k`` observed outcomes.
+
+    Returns:
+        ``k`` positive double scales.
+    """
+    Y = torch.as_tensor(train_Y, dtype=torch.double).reshape(train_Y.shape[0], -1)
+    tiny = torch.finfo(torch.double).tiny
+    spread = Y.std(dim=0) if Y.shape[0] >= 2 else torch.zeros(Y.shape[-1], dtype=torch.double)
+    size = Y.abs().amax(dim=0) if Y.shape[0] else torch.zeros(Y.shape[-1], dtype=torch.double)
+    fallback = torch.where(size > tiny, size, torch.ones_like(size))
+    return torch.where(torch.isfinite(spread) & (spread > tiny), spread, fallback)
 
 
 def run_mobo(
@@ -372,6 +419,13 @@ def run_mobo(
     (all successful ones if none is feasible), as BoTorch's ``infer_reference_point`` does
     (``nadir - 0.1 * range``), and then held fixed so that the hypervolume trace is comparable
     along the run. Failures are handled as in :func:`rusopt_mobo.run_bo`.
+
+    A run does not depend on the outcomes' units. The built-in acquisitions see each modelled
+    outcome divided by its spread over the readings so far (:func:`outcome_scales`; the
+    objective, reference point and constraint slacks are scaled alike, :func:`acquisition_inputs`),
+    because BoTorch's qLog* acquisitions smooth with absolute constants; the variance floors are
+    scaled as in :func:`rusopt_mobo.run_bo`. A plug-in gets the outcomes' own units. The
+    reported hypervolumes, reference point and fronts are in the outcomes' own units.
 
     ``n_init = budget`` is pure (scrambled Sobol) quasi-random search with the same
     bookkeeping: the baseline of ``benchmarks/branin_currin.py`` and ``studies.pareto``.
@@ -543,12 +597,23 @@ def run_mobo(
                 hyper = {k: v.detach().clone() for k, v in model.state_dict().items()}
                 start = time.perf_counter()
                 batch = []
+                # BoTorch's qLog* acquisitions have absolute constants (the smoothing
+                # temperatures of the hypervolume improvement, the feasibility sigmoid's eta):
+                # the built-ins see the outcomes in units of their spread, so that a run does
+                # not depend on the objective's units. Plug-ins get the outcomes' own units.
+                step_options = (
+                    acquisition_inputs(
+                        outcomes, objectives_, constraints_, ref, outcome_scales(train_Y)
+                    )[1]
+                    if is_builtin_acquisition(acquisition)
+                    else loop_options
+                )
                 with torch.random.fork_rng(), scale_invariant_floors(model):
                     # Seeds the QMC samplers and ParEGO's weights: same seed, same proposals.
                     torch.manual_seed(_seed_for(seed, "acq", iteration))
                     for j in range(n_next):
                         acqf = build_acquisition(
-                            acquisition, model, train_X, train_Y, bounds, **loop_options, **options
+                            acquisition, model, train_X, train_Y, bounds, **step_options, **options
                         )
                         if batch:
                             set_pending(acqf, torch.stack(batch), acquisition)

@@ -217,9 +217,11 @@ def hypervolume_trace(Y: Tensor, feasible: Tensor, ref_point: Tensor) -> list[fl
 def infer_ref_point(Y: Tensor, scale: float = 0.1) -> Tensor:
     r"""A reference point inferred from data: ``nadir - scale * range`` of its Pareto front.
 
-    BoTorch's :func:`infer_reference_point` on the non-dominated rows of ``Y``. With a single
-    Pareto point (zero range) the point itself is moved down by ``scale * max(|y|, 1)``, so
-    that it bounds a non-empty box.
+    BoTorch's :func:`infer_reference_point` on the non-dominated rows of ``Y``. Where the front
+    has no range in an objective (a single Pareto point, say) it steps below the front by
+    ``scale`` times that objective's range over all of ``Y``, else its largest ``|y|`` on the
+    front, else 1, so that the reference bounds a non-empty box and (but for an all-zero
+    objective) scales with the objective's units.
 
     Args:
         Y: ``n x m`` objective values, ``n >= 1``.
@@ -245,12 +247,16 @@ def infer_ref_point(Y: Tensor, scale: float = 0.1) -> Tensor:
         raise InvalidArgumentError(f"scale must be a finite number >= 0; got {scale!r}")
     scale = step
     front = Y[pareto_mask(Y)]
-    ref = infer_reference_point(front, scale=scale)
-    span = front.max(0).values - front.min(0).values
-    flat = span <= 0
-    if bool(flat.any()):
-        step = scale * front.abs().max(0).values.clamp_min(1.0)
-        ref = torch.where(flat, front.min(0).values - step, ref)
+    # Each objective in a unit of its own (its range over Y, else its size on the front): BoTorch
+    # floors the range at an absolute 1e-7, and a front narrower than that in the objective's
+    # units (an objective reported in 1e-7) got another reference point.
+    pool_span = Y.max(0).values - Y.min(0).values
+    size = front.abs().max(0).values
+    unit = torch.where(pool_span > 0, pool_span, torch.where(size > 0, size, torch.ones_like(size)))
+    ref = infer_reference_point(front / unit, scale=scale) * unit
+    flat = front.max(0).values - front.min(0).values <= 0
+    # A step in the objective's own units: a floor of 1 (as before) swamped an objective in 1e-3.
+    ref = torch.where(flat, front.min(0).values - scale * unit, ref)
     return ref.to(torch.double)
 
 

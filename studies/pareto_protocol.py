@@ -36,7 +36,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-PROTOCOL_VERSION = "6"  # 2: the 2-D acquisition maximiser refines to 2e-3 of the range. 3: the simulator holds the tangential position by a stiff position loop (friction along the slip). 4: the B-mode envelope by correctly rounded NumPy operations (cv2.magnitude's bits depended on memory alignment). 5: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction). 6: the acquisition's variance floors in the outcome's standardised units (rusopt_mobo.variance_floors; session 33)
+PROTOCOL_VERSION = "7"  # 2: the 2-D acquisition maximiser refines to 2e-3 of the range. 3: the simulator holds the tangential position by a stiff position loop (friction along the slip). 4: the B-mode envelope by correctly rounded NumPy operations (cv2.magnitude's bits depended on memory alignment). 5: the tangential position loop carries the weight it moves (a sticking contact no longer keeps part of the carriage's weight as friction). 6: the acquisition's variance floors in the outcome's standardised units (rusopt_mobo.variance_floors; session 33). 7: the built-in multi-objective acquisitions see the outcomes in units of their spread (rusopt_mobo.mobo.outcome_scales; session 35)
 
 METHODS: tuple[str, ...] = ("qlognehvi", "qlognparego", "scalarized", "sobol")
 r"""The compared methods; see the module docstring."""

@@ -303,6 +303,62 @@ def test_acquisition_inputs_select_the_objectives_in_the_ref_points_order(object
     assert (options["constraints"] is None) == (not constraints)
 
 
+def test_acquisition_inputs_in_scaled_units_divide_the_ref_point_the_objectives_and_the_slacks():
+    from rusopt_mobo.mobo import acquisition_inputs
+
+    constraint = OutcomeConstraint.parse("b>=1")
+    scales = torch.tensor([2.0, 10.0, 4.0], dtype=torch.double)
+    modelled, options = acquisition_inputs(
+        ["a", "b", "c"], ["c", "a"], [constraint], torch.tensor([-8.0, -2.0], dtype=torch.double), scales
+    )
+    assert modelled == ("a", "b", "c")
+    assert options["ref_point"].tolist() == [-2.0, -1.0]  # c / 4, a / 2: the ref point's order
+    Z = torch.tensor([[[6.0, 21.0, 12.0]]], dtype=torch.double)
+    assert options["objective"](Z).reshape(-1).tolist() == [3.0, 3.0]
+    # b = 21 meets b >= 1 by 20, i.e. by 2 in b's unit of 10; the sign (feasible < 0) is kept.
+    (slack,) = options["constraints"]
+    assert float(slack(Z)) == pytest.approx(-2.0)
+    with pytest.raises(InvalidArgumentError, match="scales must be 3 finite positive numbers"):
+        acquisition_inputs(["a", "b", "c"], ["c", "a"], [constraint], None, torch.tensor([1.0, 0.0, 1.0]))
+
+
+def test_outcome_scales_are_each_columns_spread_else_its_size_else_one():
+    from rusopt_mobo.mobo import outcome_scales
+
+    Y = torch.tensor([[1.0, 3.0, 0.0], [3.0, 3.0, 0.0]], dtype=torch.double)
+    assert outcome_scales(Y).tolist() == pytest.approx([2**0.5, 3.0, 1.0])
+    assert outcome_scales(1e-9 * Y).tolist() == pytest.approx([1e-9 * 2**0.5, 3e-9, 1.0])
+    assert outcome_scales(Y[:1]).tolist() == [1.0, 3.0, 1.0]
+
+
+@pytest.mark.parametrize(
+    "acquisition, units, constrained",
+    [
+        ("qlognehvi", (1e-7, 1e-7), False),
+        ("qlognehvi", (1e-3, 1e2), True),
+        ("qlognparego", (1e-7, 1e3), True),
+    ],
+)
+def test_the_same_mobo_run_in_other_units_takes_the_same_readings(acquisition, units, constrained):
+    # qLogNEHVI smooths the hypervolume improvement with absolute temperatures and the
+    # feasibility weight with an absolute eta: in units of 1e-7 both swamped the objectives.
+    def readings(scale_a, scale_b):
+        def objective(x_deg):
+            out = two_parabolas(x_deg)
+            return {"a": scale_a * out["a"], "b": scale_b * out["b"], "x": out["x"]}
+
+        kwargs = {"constraints": [f"b>={-0.5 * scale_b!r}"]} if constrained else {}
+        r = mobo(objective, outcomes=("a", "b", "x"), objectives=("a", "x") if constrained else ("a", "b"),
+                 acquisition=acquisition, budget=8, seed=3, **kwargs)
+        return torch.stack([e.x_deg for e in r.history]).reshape(-1)
+
+    base = readings(1.0, 1.0)
+    other = readings(*units)
+    # Before, the readings parted by degrees (4.9 at the fifth reading at 1e-7; 13.5 with the
+    # constraint at (1e-3, 1e2), where the inferred reference point was floored in absolute units).
+    assert torch.allclose(other, base, atol=1e-6), (base.tolist(), other.tolist())
+
+
 @pytest.mark.parametrize(
     ("values", "message"),
     [

@@ -62,6 +62,12 @@ def test_infer_ref_point_is_nadir_minus_a_tenth_of_the_range():
     single = infer_ref_point(torch.tensor([[2.0, -30.0]], dtype=torch.double))
     assert single.tolist() == pytest.approx([2.0 - 0.2, -30.0 - 3.0])
     assert hypervolume(torch.tensor([[2.0, -30.0]], dtype=torch.double), single) > 0
+    # A flat objective steps by its range over every row, in its own units (it was floored at 1).
+    dominated = torch.tensor([[2e-3, -30.0], [1e-3, -40.0]], dtype=torch.double)
+    assert infer_ref_point(dominated).tolist() == pytest.approx([2e-3 - 1e-4, -30.0 - 1.0])
+    assert infer_ref_point(torch.tensor([[1e-3, 0.0]], dtype=torch.double)).tolist() == pytest.approx([0.9e-3, -0.1])
+    # BoTorch floors a front's range at an absolute 1e-7: here it is taken in the data's units.
+    assert torch.allclose(infer_ref_point(1e-9 * Y), 1e-9 * infer_ref_point(Y), rtol=1e-12, atol=0)
     with pytest.raises(InvalidArgumentError, match="from 0 points"):
         infer_ref_point(torch.empty(0, 2, dtype=torch.double))
     with pytest.raises(InvalidArgumentError, match="non-finite"):
