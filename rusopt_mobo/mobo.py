@@ -138,7 +138,10 @@ class OutcomeConstraint:
             A callable mapping ``sample_shape x batch x q x k`` samples to
             ``sample_shape x batch x q`` slacks.
         """
-        bound, sign = self.bound, (1.0 if self.op == ">=" else -1.0) / scale
+        unit = as_real(scale)
+        if unit is None or not (math.isfinite(unit) and unit > 0):
+            raise InvalidArgumentError(f"slack scale must be a finite number > 0; got {scale!r}")
+        bound, sign = self.bound, (1.0 if self.op == ">=" else -1.0) / unit
         return lambda Z: sign * (bound - Z[..., index])
 
     def satisfied(self, values: Tensor) -> Tensor:
@@ -377,7 +380,8 @@ def outcome_scales(train_Y: Tensor) -> Tensor:
     Returns:
         ``k`` positive double scales.
     """
-    Y = torch.as_tensor(train_Y, dtype=torch.double).reshape(train_Y.shape[0], -1)
+    Y = torch.as_tensor(train_Y, dtype=torch.double)
+    Y = Y.reshape(Y.shape[0], -1) if Y.dim() else Y.reshape(1, 1)
     tiny = torch.finfo(torch.double).tiny
     spread = Y.std(dim=0) if Y.shape[0] >= 2 else torch.zeros(Y.shape[-1], dtype=torch.double)
     size = Y.abs().amax(dim=0) if Y.shape[0] else torch.zeros(Y.shape[-1], dtype=torch.double)

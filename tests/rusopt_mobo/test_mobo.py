@@ -318,6 +318,8 @@ def test_acquisition_inputs_in_scaled_units_divide_the_ref_point_the_objectives_
     # b = 21 meets b >= 1 by 20, i.e. by 2 in b's unit of 10; the sign (feasible < 0) is kept.
     (slack,) = options["constraints"]
     assert float(slack(Z)) == pytest.approx(-2.0)
+    with pytest.raises(InvalidArgumentError, match="slack scale must be a finite number > 0; got 0"):
+        constraint.slack(1, 0)
     with pytest.raises(InvalidArgumentError, match="scales must be 3 finite positive numbers"):
         acquisition_inputs(["a", "b", "c"], ["c", "a"], [constraint], None, torch.tensor([1.0, 0.0, 1.0]))
 
