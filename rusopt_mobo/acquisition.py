@@ -333,8 +333,11 @@ def qlognehvi(
         train_X: ``n x d`` observed angles, degrees (the baseline).
         train_Y: ``n x k`` observed outcomes (unused: the model's posterior is the baseline).
         bounds: ``2 x d`` bounds, degrees (unused).
-        ref_point: ``m`` reference point in objective space, maximisation.
-        objective: selects the ``m`` objectives from the ``k`` outcomes (``None``: all).
+        ref_point: ``m`` reference point in objective space (the objective's outputs),
+            maximisation.
+        objective: maps the ``k`` outcomes to the ``m`` objectives (``None``: all, as they are).
+            :func:`rusopt_mobo.run_mobo` passes a ``WeightedMCMultiOutputObjective`` that
+            divides each objective by its spread, and the reference point in those units.
         constraints: BoTorch outcome constraints, feasible where ``< 0``.
         mc_samples: QMC base samples (default 128).
     """
@@ -376,7 +379,8 @@ def qlognparego(
         train_Y: ``n x k`` observed outcomes (unused).
         bounds: ``2 x d`` bounds, degrees (unused).
         ref_point: ``m`` reference point (unused: ParEGO has none; taken for the contract).
-        objective: selects the ``m`` objectives from the ``k`` outcomes (``None``: all).
+        objective: maps the ``k`` outcomes to the ``m`` objectives (``None``: all, as they are;
+            under :func:`rusopt_mobo.run_mobo`, each divided by its spread).
         constraints: BoTorch outcome constraints, feasible where ``< 0``.
         weights: ``m`` non-negative scalarisation weights, or ``None`` to draw them.
         mc_samples: QMC base samples (default 128).

@@ -424,7 +424,9 @@ def run_mobo(
     (``nadir - 0.1 * range``), and then held fixed so that the hypervolume trace is comparable
     along the run. Failures are handled as in :func:`rusopt_mobo.run_bo`.
 
-    A run does not depend on the outcomes' units. The built-in acquisitions see each modelled
+    A run does not depend on the outcomes' units (exactly so when they all change units by one
+    factor: GPyTorch's variance floors follow the smallest outcome's scale, and an outcome that
+    is 0 at every reading takes a unit of 1). The built-in acquisitions see each modelled
     outcome divided by its spread over the readings so far (:func:`outcome_scales`; the
     objective, reference point and constraint slacks are scaled alike, :func:`acquisition_inputs`),
     because BoTorch's qLog* acquisitions smooth with absolute constants; the variance floors are

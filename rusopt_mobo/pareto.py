@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from botorch.utils.multi_objective import is_non_dominated
 from botorch.utils.multi_objective.box_decompositions import DominatedPartitioning
-from botorch.utils.multi_objective.hypervolume import infer_reference_point
+from botorch.utils.multi_objective.hypervolume import MIN_Y_RANGE, infer_reference_point
 from torch import Tensor
 
 from rusopt_mobo.checks import as_real, check_positive, flat_items, shown
@@ -247,16 +247,19 @@ def infer_ref_point(Y: Tensor, scale: float = 0.1) -> Tensor:
         raise InvalidArgumentError(f"scale must be a finite number >= 0; got {scale!r}")
     scale = step
     front = Y[pareto_mask(Y)]
-    # Each objective in a unit of its own (its range over Y, else its size on the front): BoTorch
-    # floors the range at an absolute 1e-7, and a front narrower than that in the objective's
-    # units (an objective reported in 1e-7) got another reference point.
+    ref = infer_reference_point(front, scale=scale)
+    nadir = front.min(0).values
+    span = front.max(0).values - nadir
+    # BoTorch floors the range at an absolute MIN_Y_RANGE (1e-7): a front narrower than that in
+    # the objective's units (an objective reported in 1e-7) got another reference point. Below
+    # the floor, BoTorch's own formula without it.
+    ref = torch.where((span > 0) & (span < MIN_Y_RANGE), nadir - scale * span, ref)
+    # A flat objective steps by its range over Y, else its size on the front, else 1: in its
+    # own units (a floor of 1, as before, swamped an objective in 1e-3).
     pool_span = Y.max(0).values - Y.min(0).values
     size = front.abs().max(0).values
     unit = torch.where(pool_span > 0, pool_span, torch.where(size > 0, size, torch.ones_like(size)))
-    ref = infer_reference_point(front / unit, scale=scale) * unit
-    flat = front.max(0).values - front.min(0).values <= 0
-    # A step in the objective's own units: a floor of 1 (as before) swamped an objective in 1e-3.
-    ref = torch.where(flat, front.min(0).values - scale * unit, ref)
+    ref = torch.where(span <= 0, nadir - scale * unit, ref)
     return ref.to(torch.double)
 
 

@@ -43,7 +43,6 @@ from rusopt_mobo import (
     infer_ref_point,
     load_plugin,
     multi_output_gp,
-    pareto_mask,
     plugin_digest,
 )
 from rusopt_mobo.mobo import acquisition_inputs
@@ -275,7 +274,8 @@ def _reference_point(sweep: dict) -> list[float]:
     if len(rows) < 2:
         raise StudyError(f"the reference sweep has {len(rows)} successful evaluations; need 2")
     Y = torch.tensor([[e["values"][k] for k in OBJECTIVES] for e in rows], dtype=torch.double)
-    return infer_ref_point(Y[pareto_mask(Y)]).tolist()
+    # Every row, as run_mobo passes them: a flat objective steps by its range over all of them.
+    return infer_ref_point(Y).tolist()
 
 
 def _thumbnails(summary: dict, settings: Settings):

@@ -298,3 +298,18 @@ def test_a_plugins_trial_build_comes_after_the_cheap_checks_and_prints_no_warnin
     )
     assert proc.returncode == 2 and proc.stderr.splitlines() == [f"{PREFIX}--budget 4: must exceed the 4 Sobol initial points"], proc.stderr
     assert not out.exists()
+
+
+def test_the_sweeps_reference_point_is_the_one_run_mobo_infers_from_the_same_rows():
+    # A front flat in the image score (one Pareto point): the step is the score's range over
+    # every row, as run_mobo infers it; from the front alone it was the point's own size.
+    import torch
+
+    from rusopt_mobo import infer_ref_point
+    from studies.pareto import _reference_point
+
+    rows = [(1.0, 0.5), (0.2, 0.5), (0.6, 0.1), (0.3, 0.2)]
+    sweep = {"evaluations": [{"values": {"force": f, "image": i}, "feasible": True} for f, i in rows]}
+    expected = infer_ref_point(torch.tensor(rows, dtype=torch.double)).tolist()
+    assert _reference_point(sweep) == pytest.approx(expected)
+    assert _reference_point(sweep)[1] == pytest.approx(0.5 - 0.1 * 0.4)
