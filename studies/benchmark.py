@@ -35,6 +35,7 @@ from rusopt_mobo import RusoptError
 from sim.cli import OneLineArgumentParser, budget_int, positive_int, remove_stale_outputs, run_cli, seed_int
 from sim.errors import SimError
 from studies import benchmark_protocol, peers
+from studies.environment import environment_summary
 from studies.peers import PEER_SEED_LIMITS
 from studies.benchmark_plots import plot_error_vs_budget, plot_overhead
 from studies.benchmark_protocol import PROTOCOL_VERSION, QUICK, SECTIONS, Settings, study_plan
@@ -137,6 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             "runs": {"total": stats.total, "reused_from_store": stats.reused, "ran": stats.ran, "failed": stats.failed},
             "executor": args.executor,
             "workers": workers_used(args),
+            **environment_summary(stats.store_environment),
         }
         summary = build_summary(configs, store, settings, overhead, extra)
         summary["csv_rows"] = write_runs_csv(os.path.join(out, "runs.csv"), configs, store)

@@ -43,6 +43,7 @@ from sim.probes import get_probe
 from sim.regions import REGION_ALIASES, REGIONS, canonical_region
 from sim.robot import ROBOTS
 from sim.tissue import DEFAULT_FRICTION, TissueContact
+from studies.environment import environment_summary
 from studies.methods import METHODS, get_method
 from studies.normalization import run_normalization
 from studies.errors import StudyError
@@ -203,6 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         },
         "failed": sum(1 for r in rows if r["failed"]),
         "store": {"reused": stats.reused, "ran": stats.ran},
+        **environment_summary(stats.store_environment),
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     with open(os.path.join(args.out, "summary.json"), "w") as fh:

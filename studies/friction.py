@@ -41,6 +41,7 @@ from sim.scenes import PlanarPhantom
 from sim.sensing import NOISELESS
 from sim.simulator import ProbeSimulator
 from sim.tissue import TissueContact
+from studies.environment import environment_summary
 from studies.force_objective import tip_torque_nm
 from studies.errors import StudyError
 from studies.progress import progress_bar
@@ -169,6 +170,7 @@ def main(argv=None) -> int:
             err = float(np.sqrt(np.mean([(r["lateral_over_axial"] - l) ** 2 for r, l in zip(sel, law)]))) if sel else None
             summary["law_rms_error"][f"{probe}/mu={mu:g}"] = err
     summary["failed"] = sum(1 for r in rows if r["failed"])
+    summary.update(environment_summary())
     with open(os.path.join(args.out, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
     with open(os.path.join(args.out, "report.md"), "w") as fh:

@@ -51,6 +51,7 @@ from sim.cli import OneLineArgumentParser, budget_int, check_sensor_below_force,
 from sim.control import MAX_FORCE_N as MAX_AXIAL_FORCE_N
 from sim.errors import SimError
 from studies import pareto_protocol
+from studies.environment import environment_summary
 from studies.errors import StudyConfigError, StudyError
 from studies.pareto_protocol import METHODS, OBJECTIVES, OUTCOMES, PROTOCOL_VERSION, Settings, quick, run_config, sweep_config
 from studies.pareto_report import build_summary, hypervolume_text, render_report
@@ -201,6 +202,7 @@ def _main(args, argv: list[str] | None, stdout: TextIO) -> int:
         "executor": args.executor,
         "workers": workers_used(args),
         "command": _command(argv),
+        **environment_summary(s1.store_environment or s2.store_environment),
     }
     summary = build_summary(settings, ref_point, sweep, runs, extra)
     _write_runs_csv(os.path.join(out, "runs.csv"), configs, runs)

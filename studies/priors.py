@@ -41,6 +41,7 @@ from rusopt_mobo.priors import MAX_SPREAD_BOX_WIDTHS, PRIOR_KINDS
 from sim.cli import OneLineArgumentParser, budget_int, finite_float, positive_float, positive_int, run_cli, seed_int
 from sim.errors import SimError
 from sim.probes import PROBES
+from studies.environment import environment_summary
 from studies.errors import StudyConfigError, StudyError
 from studies.prior_plots import plot_convergence
 from studies.prior_protocol import PROTOCOL_VERSION, SURFACES, Settings, surface_config, study_plan
@@ -197,6 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python -m studies.priors"] + [shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])])
     summary = build_summary(runs, settings=_settings_record(settings), surfaces=surfaces, seeds=seeds, failed=failed, command=command)
     summary["store"] = {"reused": stats.reused, "ran": stats.ran, "failed": stats.failed}
+    summary.update(environment_summary(stats.store_environment))
     with open(os.path.join(args.out, "summary.json"), "w") as stream:
         json.dump(summary, stream, indent=1)
     write_runs_csv(runs, os.path.join(args.out, "runs.csv"))

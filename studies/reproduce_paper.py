@@ -32,6 +32,7 @@ from rusopt_mobo import RusoptError
 from sim.cli import OneLineArgumentParser, budget_int, remove_stale_outputs, run_cli, seed_int
 from sim.errors import SimError
 from studies import paper_protocol
+from studies.environment import environment_summary
 from studies.errors import StudyError
 from studies.paper_plots import plot_bodies_box, plot_convergence, plot_error_vs_limits
 from studies.paper_protocol import PROTOCOL_VERSION, TABLES, Settings, load_paper_tables, study_plan
@@ -92,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
             "executor": args.executor,
             "workers": workers_used(args),
             "bodies_unavailable": bodies_missing,
+            **environment_summary(stats.store_environment),
         }
         summary = build_summary(plan, store, settings, paper, quick=args.quick, extra=extra)
         grouped = cell_runs(plan, store)

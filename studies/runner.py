@@ -2,7 +2,8 @@
 
 :func:`run_study` is the loop every study shares (``reproduce_paper``, ``pareto``, ``priors``,
 ``benchmark``): key each configuration (:func:`studies.store.run_key`), drop the ones already in
-the store, hand the rest to an executor (:mod:`studies.executors`), and write each outcome to the
+the store (saying so on stderr when the store was created in another computing environment,
+:mod:`studies.environment`), hand the rest to an executor (:mod:`studies.executors`), and write each outcome to the
 store the moment it arrives (a failed run with the readings it took before it failed), with one
 progress bar for the whole study (runs done / total, ETA).
 Killing the study loses only the runs in flight; rerunning it computes only the missing runs.
@@ -15,10 +16,12 @@ Example:
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from sim.cli import raise_if_interrupted
+from studies.environment import environment, store_environment_note
 from studies.executors import DEFAULT_EXECUTOR, Outcome, RunFn, Task, execute
 from studies.progress import progress_bar
 from studies.store import ResultStore, run_key
@@ -34,6 +37,8 @@ class StudyStats:
         ran: computed now.
         failed: stored as failed, computed now (after their retry) or reused from the store.
         failed_now: of those, the ones computed now.
+        store_environment: the environment the store was created in, when runs were reused from
+            it and it differs from this one (:func:`studies.environment.store_environment_note`).
     """
 
     total: int
@@ -41,6 +46,7 @@ class StudyStats:
     ran: int
     failed: int
     failed_now: int = 0
+    store_environment: dict[str, Any] | None = None
 
 
 def run_study(
@@ -80,6 +86,10 @@ def run_study(
     done = store.keys(status="ok") if retry_failed else store.keys()
     todo = [t for k, t in tasks.items() if k not in done]
     reused = len(tasks) - len(todo)
+    note = store_environment_note(store.created_environment, reused, environment())
+    if note is not None:
+        # Reused, not refused: the protocol is the same; the reader is told where the runs came from.
+        print(note, file=sys.stderr, flush=True)
     failed = 0
     with progress_bar(len(tasks), desc, disable=quiet) as bar:
         bar.update(reused)
@@ -101,4 +111,7 @@ def run_study(
             raise_if_interrupted()  # a Ctrl-C the run's C code swallowed stops the study here
     # A rerun reuses failed runs as stored (they fail again the same way): count them too.
     failed_stored = len(store.keys(status="failed") & (set(tasks) - {t.key for t in todo}))
-    return StudyStats(total=len(tasks), reused=reused, ran=len(todo), failed=failed + failed_stored, failed_now=failed)
+    return StudyStats(
+        total=len(tasks), reused=reused, ran=len(todo), failed=failed + failed_stored, failed_now=failed,
+        store_environment=store.created_environment if note is not None else None,
+    )

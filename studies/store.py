@@ -10,6 +10,9 @@ A run's key is the SHA-256 of its configuration as canonical JSON (sorted keys, 
 change of any parameter, seed included, is a different run. The store also records which study
 and which protocol version wrote it; opening it for another study or version is refused
 (:class:`~studies.errors.StoreError`) instead of silently mixing results of different protocols.
+It records the computing environment it was created in (:func:`studies.environment.environment`,
+:attr:`ResultStore.created_environment`): runs from another machine are reused, since the
+protocol is the same, but the study can say so (:func:`studies.environment.store_environment_note`).
 
 Only the study's main process writes; workers return their results to it (see
 :mod:`studies.executors`).
@@ -33,6 +36,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable, Iterator
 
+from studies.environment import environment
 from studies.errors import StoreError
 
 _SCHEMA = """
@@ -169,6 +173,10 @@ class ResultStore:
         study: the study's name, recorded on creation and checked on every open.
         protocol_version: the protocol's version, recorded and checked likewise.
 
+    Attributes:
+        created_environment: the :func:`~studies.environment.environment` the store was created
+            in, or ``None`` for a store from before stores recorded it.
+
     Raises:
         StoreError: the file cannot be created or opened, is not a results store, or was written
             by another study or protocol version.
@@ -197,7 +205,12 @@ class ResultStore:
             with self._transaction():
                 self._db.executemany(
                     "INSERT INTO meta (name, value) VALUES (?, ?)",
-                    [("study", study), ("protocol_version", self.protocol_version), ("created_at", repr(time.time()))],
+                    [
+                        ("study", study),
+                        ("protocol_version", self.protocol_version),
+                        ("created_at", repr(time.time())),
+                        ("environment", canonical_json(environment())),
+                    ],
                 )
         elif meta.get("study") != study or meta.get("protocol_version") != self.protocol_version:
             raise StoreError(
@@ -205,6 +218,11 @@ class ResultStore:
                 f"{meta.get('protocol_version')!r}, not {study!r} version {self.protocol_version!r}; "
                 "use another --out directory or delete the store"
             )
+        stored = dict(self._db.execute("SELECT name, value FROM meta").fetchall()).get("environment")
+        try:
+            self.created_environment: dict[str, Any] | None = None if stored is None else json.loads(stored)
+        except ValueError:
+            self.created_environment = None
         # Only a store that is ours is migrated: a refused one is left as it was.
         columns = {row[1] for row in self._db.execute("PRAGMA table_info(runs)")}
         if "partial" not in columns:

@@ -19,6 +19,7 @@ from typing import Any, Callable, Iterable, Iterator, Sequence, TextIO
 from rusopt_mobo import ROTATIONS, InvalidSearchSpaceError, SearchSpace
 from sim.cli import positive_int
 from sim.tissue import TissueContact
+from studies.environment import environment_summary
 from studies.errors import StoreError, StudyConfigError, StudyError
 from studies.executors import DEFAULT_EXECUTOR, EXECUTORS, RunFn, check_reachable, pool_size
 from studies.runner import StudyStats, run_study
@@ -302,6 +303,7 @@ def write_grid_outputs(
     summary = {"study": study, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
     if stats is not None:
         summary["store"] = {"reused": stats.reused, "ran": stats.ran}
+    summary.update(environment_summary(None if stats is None else stats.store_environment))
     with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(fields or rows[0]))
         w.writeheader()

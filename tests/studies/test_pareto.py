@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from studies.environment import environment
 from studies.pareto import run
 from studies.pareto_protocol import PROTOCOL_VERSION
 from studies.store import ResultStore
@@ -185,6 +186,7 @@ def test_small_study_with_a_plugin_writes_every_output_and_resumes(tmp_path):
         assert (out / name).exists(), name
     assert json.loads((out / "summary.json").read_text())["methods"].keys() == summary["methods"].keys()
     assert set(summary["methods"]) == {"sobol", "lab_nehvi"}
+    assert summary["environment"] == environment()
     assert set(summary["reference_point"]) == {"force", "image"}
     for m in summary["methods"].values():
         assert len(m["hypervolume"]) == 6

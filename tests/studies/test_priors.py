@@ -8,6 +8,7 @@ import sys
 
 import pytest
 
+from studies.environment import environment
 from studies.priors import run
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -100,6 +101,7 @@ def test_tiny_study_writes_its_outputs_and_resumes(tmp_path, capsys):
     assert summary["conditions"]["expert"]["prior_mean_error_deg"]["mean"] < 3.0
     assert summary["error_floor_deg"] == {"planar": 0.0}  # the 2-D search reaches the normal
     assert summary["store"] == {"reused": 0, "ran": 3, "failed": 0}
+    assert summary["environment"] == environment()
     # Rerun: everything from the store, the same numbers.
     assert run(args) == 0
     again = json.loads(capsys.readouterr().out)

@@ -13,6 +13,7 @@ import time
 
 import pytest
 
+from studies.environment import environment
 from studies.paper_protocol import PROTOCOL_VERSION, Settings, paper_cells, run_config, samples_to_converge, study_plan
 from studies.paper_report import build_summary, trends
 from studies.store import ResultStore, run_key
@@ -205,6 +206,7 @@ def test_quick_end_to_end(tmp_path) -> None:
     assert all(c["status"].startswith("not run") for c in t1 if c["ours"]["runs"] == 0)
     assert len(summary["trends"]) == 4 and summary["trends"][0]["holds"] in (True, False)
     assert summary["runs"]["failed"] == 0
+    assert summary["environment"] == environment()
     for name in ("summary.json", "report.md", "runs.csv", "error_vs_limits.png", "bodies_boxplot.png", "convergence.png", "gp_run.png"):
         assert (out / name).stat().st_size > 0, name
     report = (out / "report.md").read_text()
