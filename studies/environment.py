@@ -7,17 +7,21 @@ versions and builds, and an objective as flat as eq. 6 near its optimum turns a 
 Measured in session 36 on an AVX2 machine: ``python -m studies.priors --surfaces sphere rough``
 under ``ATEN_CPU_CAPABILITY=default`` (torch's scalar kernels) against without it gave 23 of its
 60 runs another final error (by up to 0.84 deg), with nothing else changed. Every study's
-``summary.json`` therefore records :func:`environment`, and a results store records the one it
-was created in, so that a run reused from another machine is named as such
-(:func:`store_environment_note`). ``ATEN_CPU_CAPABILITY`` (``default``, ``avx2``, ``avx512``)
-makes torch dispatch as another CPU would, at most up to what this one has.
+``summary.json`` therefore records :func:`environment`, and a results store records with each
+run the environment of the process that stored it, so that runs reused from another machine are
+counted and named (:func:`store_environment_note`). On a Ray cluster that process is the driver:
+the nodes' own environments are not collected. ``ATEN_CPU_CAPABILITY`` (``default``, ``avx2``,
+``avx512``) makes torch dispatch as another CPU would; torch does not check it against the CPU,
+so only a level this CPU has is safe (a higher one can stop the process on an illegal instruction).
 """
 
 from __future__ import annotations
 
+import hashlib
 import importlib.metadata
+import json
 import platform
-from typing import Any
+from typing import Any, Sequence
 
 import torch
 
@@ -106,43 +110,56 @@ def environment_differences(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     return out
 
 
-def store_environment_note(created_in: dict[str, Any] | None, reused: int, now: dict[str, Any] | None = None) -> str | None:
-    r"""A one-line note when a study reuses runs from a store created in another environment.
+def environment_id(record: dict[str, Any]) -> str:
+    r"""A short stable name of an :func:`environment` record (SHA-256 of its canonical JSON, 16 hex)."""
+    text = json.dumps(record, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def store_environment_note(
+    others: Sequence[tuple[dict[str, Any], int]], now: dict[str, Any] | None = None
+) -> str | None:
+    r"""A one-line note when a study reuses runs stored in another environment.
 
     Args:
-        created_in: the store's :attr:`~studies.store.ResultStore.created_environment` (``None``
-            for a store written before stores recorded it: nothing to compare).
-        reused: how many runs the study took from the store.
+        others: ``(environment record, runs)`` pairs of the reused runs stored elsewhere, most
+            runs first (:meth:`studies.store.ResultStore.other_environments`).
         now: the current environment (default: :func:`environment`).
 
     Returns:
-        The note, or ``None`` when nothing was reused, the store predates the record, or the
-        environments are the same.
+        The note (the number of such runs and how the most common other environment differs
+        from this one), or ``None`` when there are none.
     """
-    if not reused or created_in is None:
+    now = environment() if now is None else now
+    others = [(record, n) for record, n in others if n > 0 and environment_differences(record, now)]
+    if not others:
         return None
-    diffs = environment_differences(created_in, environment() if now is None else now)
-    if not diffs:
-        return None
+    diffs = environment_differences(others[0][0], now)
     shown = "; ".join(diffs[:4]) + (f"; {len(diffs) - 4} more" if len(diffs) > 4 else "")
+    where = "another environment" if len(others) == 1 else f"{len(others)} other environments, the most common"
     return (
-        f"note: {reused} reused run(s) come from a results store created in another environment ({shown}); "
+        f"note: {sum(n for _, n in others)} reused run(s) were computed in {where} ({shown}); "
         "a fresh run of the same configuration and seed can differ from them"
     )
 
 
-def environment_summary(store_environment: dict[str, Any] | None = None) -> dict[str, Any]:
+def environment_summary(others: Sequence[tuple[dict[str, Any], int]] = ()) -> dict[str, Any]:
     r"""The entries every study's ``summary.json`` carries about where its numbers come from.
 
     Args:
-        store_environment: the environment of the results store whose runs the study reused,
-            when it differs from this one (:attr:`studies.runner.StudyStats.store_environment`).
+        others: the reused runs' other environments
+            (:attr:`studies.runner.StudyStats.other_environments`).
 
     Returns:
-        ``{"environment": environment()}``, plus ``"store_environment"`` when given. On a Ray
-        cluster the record is the driver's: the nodes' own are not collected.
+        ``{"environment": environment()}``, plus ``"reused_from_other_environments"`` (a list of
+        ``{"environment": record, "runs": n}``) when ``others`` has any.
     """
     out: dict[str, Any] = {"environment": environment()}
-    if store_environment is not None:
-        out["store_environment"] = store_environment
+    merged: dict[str, list] = {}  # one entry per environment (pareto's two calls of run_study share them)
+    for record, n in others:
+        merged.setdefault(environment_id(record), [record, 0])[1] += n
+    if merged:
+        out["reused_from_other_environments"] = [
+            {"environment": record, "runs": n} for record, n in sorted(merged.values(), key=lambda e: -e[1])
+        ]
     return out

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
 from sim.cli import raise_if_interrupted
-from studies.environment import environment, store_environment_note
+from studies.environment import store_environment_note
 from studies.executors import DEFAULT_EXECUTOR, Outcome, RunFn, Task, execute
 from studies.progress import progress_bar
 from studies.store import ResultStore, run_key
@@ -37,8 +37,9 @@ class StudyStats:
         ran: computed now.
         failed: stored as failed, computed now (after their retry) or reused from the store.
         failed_now: of those, the ones computed now.
-        store_environment: the environment the store was created in, when runs were reused from
-            it and it differs from this one (:func:`studies.environment.store_environment_note`).
+        other_environments: ``(environment record, runs)`` of the reused runs that were stored
+            in another computing environment, most runs first
+            (:meth:`studies.store.ResultStore.other_environments`).
     """
 
     total: int
@@ -46,7 +47,7 @@ class StudyStats:
     ran: int
     failed: int
     failed_now: int = 0
-    store_environment: dict[str, Any] | None = None
+    other_environments: tuple[tuple[dict[str, Any], int], ...] = ()
 
 
 def run_study(
@@ -86,7 +87,8 @@ def run_study(
     done = store.keys(status="ok") if retry_failed else store.keys()
     todo = [t for k, t in tasks.items() if k not in done]
     reused = len(tasks) - len(todo)
-    note = store_environment_note(store.created_environment, reused, environment())
+    others = tuple(store.other_environments(set(tasks) - {t.key for t in todo}))
+    note = store_environment_note(others, store.environment)
     if note is not None:
         # Reused, not refused: the protocol is the same; the reader is told where the runs came from.
         print(note, file=sys.stderr, flush=True)
@@ -113,5 +115,5 @@ def run_study(
     failed_stored = len(store.keys(status="failed") & (set(tasks) - {t.key for t in todo}))
     return StudyStats(
         total=len(tasks), reused=reused, ran=len(todo), failed=failed + failed_stored, failed_now=failed,
-        store_environment=store.created_environment if note is not None else None,
+        other_environments=others if note is not None else (),
     )

@@ -10,9 +10,10 @@ A run's key is the SHA-256 of its configuration as canonical JSON (sorted keys, 
 change of any parameter, seed included, is a different run. The store also records which study
 and which protocol version wrote it; opening it for another study or version is refused
 (:class:`~studies.errors.StoreError`) instead of silently mixing results of different protocols.
-It records the computing environment it was created in (:func:`studies.environment.environment`,
-:attr:`ResultStore.created_environment`): runs from another machine are reused, since the
-protocol is the same, but the study can say so (:func:`studies.environment.store_environment_note`).
+Each run also records the computing environment of the process that stored it
+(:func:`studies.environment.environment`; :meth:`ResultStore.other_environments`): a run from
+another machine is reused, since the protocol is the same, but the study says so
+(:func:`studies.environment.store_environment_note`).
 
 Only the study's main process writes; workers return their results to it (see
 :mod:`studies.executors`).
@@ -34,9 +35,9 @@ import os
 import sqlite3
 import time
 from dataclasses import dataclass
-from typing import Any, Callable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
-from studies.environment import environment
+from studies.environment import environment, environment_id
 from studies.errors import StoreError
 
 _SCHEMA = """
@@ -50,7 +51,8 @@ CREATE TABLE IF NOT EXISTS runs (
     attempts INTEGER NOT NULL,
     wall_s REAL,
     finished_at REAL NOT NULL,
-    partial TEXT
+    partial TEXT,
+    environment TEXT
 );
 """
 
@@ -174,8 +176,8 @@ class ResultStore:
         protocol_version: the protocol's version, recorded and checked likewise.
 
     Attributes:
-        created_environment: the :func:`~studies.environment.environment` the store was created
-            in, or ``None`` for a store from before stores recorded it.
+        environment: this process's :func:`~studies.environment.environment`, recorded with every
+            run it stores.
 
     Raises:
         StoreError: the file cannot be created or opened, is not a results store, or was written
@@ -209,7 +211,6 @@ class ResultStore:
                         ("study", study),
                         ("protocol_version", self.protocol_version),
                         ("created_at", repr(time.time())),
-                        ("environment", canonical_json(environment())),
                     ],
                 )
         elif meta.get("study") != study or meta.get("protocol_version") != self.protocol_version:
@@ -218,20 +219,25 @@ class ResultStore:
                 f"{meta.get('protocol_version')!r}, not {study!r} version {self.protocol_version!r}; "
                 "use another --out directory or delete the store"
             )
-        stored = dict(self._db.execute("SELECT name, value FROM meta").fetchall()).get("environment")
-        try:
-            self.created_environment: dict[str, Any] | None = None if stored is None else json.loads(stored)
-        except ValueError:
-            self.created_environment = None
         # Only a store that is ours is migrated: a refused one is left as it was.
         columns = {row[1] for row in self._db.execute("PRAGMA table_info(runs)")}
-        if "partial" not in columns:
-            # Written before failed runs kept their readings: the column is new and nullable, so
-            # the store's runs stay valid as they are.
-            try:
-                self._db.execute("ALTER TABLE runs ADD COLUMN partial TEXT")
-            except sqlite3.DatabaseError as exc:
-                raise StoreError(f"results store {self.path!r} predates failed runs' readings and cannot be upgraded: {exc}") from None
+        # Written before failed runs kept their readings, or before runs recorded their
+        # environment: the columns are new and nullable, so the store's runs stay valid as they are.
+        for column, what in (("partial", "failed runs' readings"), ("environment", "runs' environments")):
+            if column not in columns:
+                try:
+                    self._db.execute(f"ALTER TABLE runs ADD COLUMN {column} TEXT")
+                except sqlite3.DatabaseError as exc:
+                    raise StoreError(f"results store {self.path!r} predates {what} and cannot be upgraded: {exc}") from None
+        self.environment = environment()
+        self._environment_id = environment_id(self.environment)
+        try:
+            self._db.execute("CREATE TABLE IF NOT EXISTS environments (id TEXT PRIMARY KEY, record TEXT NOT NULL)")
+            self._db.execute(
+                "INSERT OR IGNORE INTO environments (id, record) VALUES (?, ?)", (self._environment_id, canonical_json(self.environment))
+            )
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"results store {self.path!r} cannot record this environment: {exc}") from None
 
     def _transaction(self):
         return _Transaction(self._db)
@@ -273,8 +279,8 @@ class ResultStore:
             raise StoreError("the key does not match the configuration (use studies.store.run_key)")
         with self._transaction():
             self._db.execute(
-                "INSERT OR REPLACE INTO runs (key, config, status, result, error, attempts, wall_s, finished_at, partial) "
-                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                "INSERT OR REPLACE INTO runs (key, config, status, result, error, attempts, wall_s, finished_at, partial, environment) "
+                "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                 (
                     key,
                     canonical_json(config),
@@ -285,8 +291,35 @@ class ResultStore:
                     wall_s,
                     time.time(),
                     None if partial is None else canonical_json(partial),
+                    self._environment_id,
                 ),
             )
+
+    def other_environments(self, keys: Iterable[str]) -> list[tuple[dict[str, Any], int]]:
+        """The environments other than this process's in which runs among ``keys`` were stored.
+
+        Returns:
+            ``(environment record, number of those runs)`` pairs, most runs first. Runs stored
+            before the store recorded environments are not counted (their environment is unknown),
+            nor is a record that no longer reads as one (a hand-edited store).
+        """
+        wanted = set(keys)
+        counts: dict[str, int] = {}
+        for key, env_id in list(self._db.execute(
+            "SELECT key, environment FROM runs WHERE environment IS NOT NULL AND environment != ?", (self._environment_id,)
+        )):
+            if key in wanted:
+                counts[env_id] = counts.get(env_id, 0) + 1
+        out = []
+        for env_id, n in sorted(counts.items(), key=lambda item: (-item[1], item[0])):
+            row = self._db.execute("SELECT record FROM environments WHERE id = ?", (env_id,)).fetchone()
+            try:
+                record = None if row is None else json.loads(row[0])
+            except ValueError:
+                record = None
+            if isinstance(record, dict) and isinstance(record.get("packages", {}), dict):
+                out.append((record, n))
+        return out
 
     def runs(self) -> Iterator[StoredRun]:
         """Every stored run, in the order they finished."""

@@ -303,7 +303,7 @@ def write_grid_outputs(
     summary = {"study": study, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
     if stats is not None:
         summary["store"] = {"reused": stats.reused, "ran": stats.ran}
-    summary.update(environment_summary(None if stats is None else stats.store_environment))
+    summary.update(environment_summary(() if stats is None else stats.other_environments))
     with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(fields or rows[0]))
         w.writeheader()

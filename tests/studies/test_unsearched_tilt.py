@@ -77,7 +77,7 @@ def test_cli_writes_its_outputs_and_a_1d_search_cannot_beat_the_unsearched_tilt(
     assert {"unsearched_tilt.png", "runs.csv", "summary.json", "report.md"} <= {p.name for p in out.iterdir()}
     cells = {c["unsearched_deg"]: c for c in summary["cells"]}
     assert set(cells) == {0.0, 0.5} and summary["failed"] == 0
-    assert summary["environment"] == environment() and "store_environment" not in summary
+    assert summary["environment"] == environment() and "reused_from_other_environments" not in summary
     assert all(c["runs"] == 2 for c in cells.values())
     # The unsearched axis keeps its tilt whatever the 1-D search returns: no run beats its floor,
     # asin(sin(delta) cos(searched tilt)) here, and best lands on it.
