@@ -9,6 +9,7 @@ import sys
 
 import pytest
 
+from studies.environment import environment
 from studies.benchmark_protocol import QUICK, Settings, peer_config, study_plan, tilt_for_run
 from studies.benchmark_report import WHY_PEERS_WIN, must_show, render_report
 from studies.methods import ABLATIONS, ONE_D_ABLATIONS
@@ -140,6 +141,7 @@ def test_small_benchmark_end_to_end_and_resumed(tmp_path) -> None:
     assert first.returncode == 0, first.stderr
     summary = json.loads(first.stdout)
     assert set(summary["methods"]) == {"best", "grid", "force-direction"}
+    assert summary["environment"] == environment()  # the subprocess's, on this machine
     for m in summary["methods"].values():
         assert {"mean_error_deg", "sd_error_deg", "share_below_3deg", "evaluations_to_1deg", "evaluations_to_3deg", "ms_per_iteration", "ms_per_evaluation", "by_budget"} <= set(m)
         assert set(m["by_budget"]) == {"5", "10"}

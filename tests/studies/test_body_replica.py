@@ -6,6 +6,7 @@ import json
 
 import pytest
 
+from studies.environment import environment
 from studies.body_replica import main, summarise
 
 pytest.importorskip("anny")
@@ -39,6 +40,7 @@ def test_runs_that_fail_are_stored_and_every_run_failing_exits_2_after_the_outpu
     assert "every one of the 2 runs failed (the first: every one of the 4 force readings failed" in err
     summary = json.loads((out / "summary.json").read_text())
     assert summary["failed"] == 2 and summary["all"]["runs"] == 0 and summary["store"] == {"reused": 0, "ran": 2}
+    assert summary["environment"] == environment()
     assert "| H0/in-plane | 0 (1 failed) | n/a |" in (out / "report.md").read_text()
 
 

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from studies.environment import environment
 from studies.friction import main, sweep
 
 TILTS = np.array([-12.0, -6.0, 6.0, 12.0])
@@ -62,6 +63,7 @@ def test_cli_writes_its_outputs_and_refuses_a_bad_out_directory(tmp_path, capsys
     assert main(["--quick", "--mu", "0.05", "--probe", "linear", "--out", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["failed"] == 0 and summary["law_rms_error"]["linear/mu=0.05"] < 0.01
+    assert summary["environment"] == environment()
     assert {"friction.png", "friction.csv", "summary.json", "report.md"} <= {p.name for p in out.iterdir()}
     blocker = tmp_path / "file"
     blocker.write_text("")
