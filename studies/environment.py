@@ -45,15 +45,18 @@ PACKAGES = (
 )
 
 
-def _cpu_model() -> str:
-    # /proc/cpuinfo names the model on Linux (with its family and model numbers, since a name like
-    # "AMD EPYC" covers several generations); platform.processor() is often empty there.
+def _cpu_model(cpuinfo: str = "/proc/cpuinfo") -> str:
+    # /proc/cpuinfo names the model on Linux x86 (with its family and model numbers, since a name
+    # like "AMD EPYC" covers several generations) and by implementer and part numbers on ARM;
+    # platform.processor() is often empty there.
     fields: dict[str, str] = {}
     try:
-        with open("/proc/cpuinfo", encoding="utf-8", errors="replace") as fh:
+        with open(cpuinfo, encoding="utf-8", errors="replace") as fh:
             for line in fh:
                 if not line.strip():
-                    break  # the first processor's block is enough
+                    if fields:
+                        break  # the first processor's block is enough
+                    continue
                 name, _, value = line.partition(":")
                 fields.setdefault(name.strip().lower(), value.strip())
     except OSError:
@@ -61,6 +64,9 @@ def _cpu_model() -> str:
     if "model name" in fields:
         numbers = ", ".join(f"{k} {fields[k]}" for k in ("cpu family", "model") if k in fields)
         return f"{fields['model name']} ({numbers})" if numbers else fields["model name"]
+    arm = ", ".join(f"{k} {fields[k]}" for k in ("cpu implementer", "cpu architecture", "cpu variant", "cpu part") if k in fields)
+    if arm:
+        return f"{platform.machine()} ({arm})"
     return platform.processor() or platform.machine()
 
 

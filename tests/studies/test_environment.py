@@ -44,6 +44,17 @@ def test_the_record_names_the_instruction_set_torch_dispatches_to_and_the_instal
     assert environment_id(env) == environment_id(json.loads(json.dumps(env)))  # stable through JSON
 
 
+def test_the_cpu_is_named_by_model_on_x86_and_by_implementer_and_part_on_arm(tmp_path) -> None:
+    x86 = tmp_path / "x86"
+    x86.write_text("processor\t: 0\nvendor_id\t: AuthenticAMD\ncpu family\t: 25\nmodel\t\t: 1\nmodel name\t: AMD EPYC\n\nprocessor\t: 1\nmodel name\t: other\n")
+    assert env_module._cpu_model(str(x86)) == "AMD EPYC (cpu family 25, model 1)"
+    arm = tmp_path / "arm"
+    arm.write_text("\nprocessor\t: 0\nBogoMIPS\t: 50.00\nCPU implementer\t: 0x41\nCPU architecture: 8\nCPU variant\t: 0x3\nCPU part\t: 0xd0c\n")
+    named = env_module._cpu_model(str(arm))
+    assert "cpu implementer 0x41" in named and "cpu part 0xd0c" in named
+    assert env_module._cpu_model(str(tmp_path / "missing")) != ""
+
+
 def test_a_package_that_is_not_installed_is_recorded_as_none(monkeypatch) -> None:
     monkeypatch.setattr(env_module, "PACKAGES", ("torch", "no-such-distribution-rusopt"))
     packages = environment()["packages"]
