@@ -3,7 +3,8 @@ r"""The computing environment a study's numbers come from.
 Same seed gives the same run within one environment, not across them: the BO loop's fits are
 floating-point sums whose last bits follow the vector instructions torch dispatches to (AVX2 or
 AVX-512, by what the CPU has), the simulator's and the geometry's follow their libraries'
-versions and builds, and an objective as flat as eq. 6 near its optimum turns a last-bit difference into another pose.
+versions and builds, and an objective as flat as eq. 6 near its optimum turns a last-bit
+difference into another pose.
 Measured in session 36 on an AVX2 machine: ``python -m studies.priors --surfaces sphere rough``
 under ``ATEN_CPU_CAPABILITY=default`` (torch's scalar kernels) against without it gave 23 of its
 60 runs another final error (by up to 0.84 deg), with nothing else changed. Every study's

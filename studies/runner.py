@@ -2,9 +2,9 @@
 
 :func:`run_study` is the loop every study shares (``reproduce_paper``, ``pareto``, ``priors``,
 ``benchmark``): key each configuration (:func:`studies.store.run_key`), drop the ones already in
-the store (saying so on stderr when the store was created in another computing environment,
-:mod:`studies.environment`), hand the rest to an executor (:mod:`studies.executors`), and write each outcome to the
-store the moment it arrives (a failed run with the readings it took before it failed), with one
+the store (saying so on stderr for runs stored in another computing environment,
+:mod:`studies.environment`), hand the rest to an executor (:mod:`studies.executors`), and write
+each outcome to the store the moment it arrives (a failed run with the readings it took before it failed), with one
 progress bar for the whole study (runs done / total, ETA).
 Killing the study loses only the runs in flight; rerunning it computes only the missing runs.
 

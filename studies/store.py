@@ -207,11 +207,7 @@ class ResultStore:
             with self._transaction():
                 self._db.executemany(
                     "INSERT INTO meta (name, value) VALUES (?, ?)",
-                    [
-                        ("study", study),
-                        ("protocol_version", self.protocol_version),
-                        ("created_at", repr(time.time())),
-                    ],
+                    [("study", study), ("protocol_version", self.protocol_version), ("created_at", repr(time.time()))],
                 )
         elif meta.get("study") != study or meta.get("protocol_version") != self.protocol_version:
             raise StoreError(
