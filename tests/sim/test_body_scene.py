@@ -101,7 +101,9 @@ def test_bad_options_are_body_errors(bodies, kw, message):
         BodyScene(body=bodies["H0"], **kw)
 
 
-@pytest.mark.parametrize("name", ["H0", "H1"])
+# H1's case takes 6 s: CI's -m slow run keeps it, the default run keeps H0's (session 36: the
+# default run took 10 min 7 s in .ci/run on a slow day).
+@pytest.mark.parametrize("name", ["H0", pytest.param("H1", marks=pytest.mark.slow)])
 def test_collision_normal_is_what_a_frictionless_reading_feels_on_the_skin(bodies, name):
     # At the suprapubic point of H0 and H1 the probe, pressed upright without friction or noise,
     # is pushed back along the collision patch's facet, which leans off the ray-cast ground truth

@@ -19,6 +19,7 @@ def test_the_moment_noise_scales_with_the_force_noise_as_the_cli_s() -> None:
     assert noise_model(0.0).torque_sd_nm == 0.0
 
 
+@pytest.mark.slow  # 9 s; the default run keeps the sweep's CLI path in tests/studies/test_study_cli.py
 def test_cli_writes_its_outputs_and_noise_hurts_the_replica_more_than_best(tmp_path, capsys) -> None:
     out = tmp_path / "ns"
     argv = ["--noise-n", "0", "0.2", "--probe", "linear", "--rotation", "in-plane", "--surface", "planar", "--seeds", "2", "--budget", "12"]

@@ -216,7 +216,14 @@ def test_every_study_main_releases_its_lock(study, tmp_path, monkeypatch):
     "study, argv, runs",
     [
         ("noise_sweep", ["--noise-n", "0", "0.05", "--method", "best", "--probe", "linear", "--rotation", "in-plane", "--surface", "planar", "--seeds", "1", "--budget", "4"], 2),
-        ("unsearched_tilt", ["--unsearched-deg", "0.5", "--method", "best", "--probe", "linear", "--rotation", "in-plane", "--seeds", "2", "--budget", "4"], 2),
+        # 8 s: the same grid path as noise_sweep's; CI's -m slow run keeps it (session 36: the
+        # default run took 10 min 7 s in .ci/run on a slow day).
+        pytest.param(
+            "unsearched_tilt",
+            ["--unsearched-deg", "0.5", "--method", "best", "--probe", "linear", "--rotation", "in-plane", "--seeds", "2", "--budget", "4"],
+            2,
+            marks=pytest.mark.slow,
+        ),
         # 20 s (anny bodies): CI's -m slow run keeps it, the default run stays under 10 min.
         pytest.param("body_replica", ["--bodies", "H0", "--seeds", "1", "--budget", "4"], 2, marks=pytest.mark.slow),
     ],
