@@ -18,9 +18,7 @@ so only a level this CPU has is safe (a higher one can stop the process on an il
 
 from __future__ import annotations
 
-import hashlib
 import importlib.metadata
-import json
 import platform
 from typing import Any, Sequence
 
@@ -117,12 +115,6 @@ def environment_differences(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
     return out
 
 
-def environment_id(record: dict[str, Any]) -> str:
-    r"""A short stable name of an :func:`environment` record (SHA-256 of its canonical JSON, 16 hex)."""
-    text = json.dumps(record, sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
 def store_environment_note(
     others: Sequence[tuple[dict[str, Any], int]], now: dict[str, Any] | None = None
 ) -> str | None:
@@ -162,11 +154,15 @@ def environment_summary(others: Sequence[tuple[dict[str, Any], int]] = ()) -> di
         ``{"environment": record, "runs": n}``) when ``others`` has any.
     """
     out: dict[str, Any] = {"environment": environment()}
-    merged: dict[str, list] = {}  # one entry per environment (pareto's two calls of run_study share them)
+    merged: list[list] = []  # one entry per environment (pareto's two calls of run_study share them)
     for record, n in others:
-        merged.setdefault(environment_id(record), [record, 0])[1] += n
+        entry = next((e for e in merged if e[0] == record), None)
+        if entry is None:
+            merged.append([record, n])
+        else:
+            entry[1] += n
     if merged:
         out["reused_from_other_environments"] = [
-            {"environment": record, "runs": n} for record, n in sorted(merged.values(), key=lambda e: -e[1])
+            {"environment": record, "runs": n} for record, n in sorted(merged, key=lambda e: -e[1])
         ]
     return out

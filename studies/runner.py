@@ -87,7 +87,8 @@ def run_study(
     done = store.keys(status="ok") if retry_failed else store.keys()
     todo = [t for k, t in tasks.items() if k not in done]
     reused = len(tasks) - len(todo)
-    others = tuple(store.other_environments(set(tasks) - {t.key for t in todo}))
+    reused_keys = set(tasks) - {t.key for t in todo}
+    others = tuple(store.other_environments(reused_keys))
     note = store_environment_note(others, store.environment)
     if note is not None:
         # Reused, not refused: the protocol is the same; the reader is told where the runs came from.
@@ -112,7 +113,7 @@ def run_study(
                 on_outcome(outcome)
             raise_if_interrupted()  # a Ctrl-C the run's C code swallowed stops the study here
     # A rerun reuses failed runs as stored (they fail again the same way): count them too.
-    failed_stored = len(store.keys(status="failed") & (set(tasks) - {t.key for t in todo}))
+    failed_stored = len(store.keys(status="failed") & reused_keys)
     return StudyStats(
         total=len(tasks), reused=reused, ran=len(todo), failed=failed + failed_stored, failed_now=failed,
         other_environments=others if note is not None else (),

@@ -37,7 +37,7 @@ import time
 from dataclasses import dataclass
 from typing import Any, Callable, Iterable, Iterator
 
-from studies.environment import environment, environment_id
+from studies.environment import environment
 from studies.errors import StoreError
 
 _SCHEMA = """
@@ -65,6 +65,11 @@ def run_key(config: dict[str, Any]) -> str:
 def canonical_json(value: Any) -> str:
     """JSON with sorted keys and no whitespace: equal configurations give equal text."""
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def environment_id(record: dict[str, Any]) -> str:
+    """The store's name of an environment record: SHA-256 of its canonical JSON, 16 hex digits."""
+    return hashlib.sha256(canonical_json(record).encode()).hexdigest()[:16]
 
 
 @dataclass(frozen=True)

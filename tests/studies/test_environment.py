@@ -10,10 +10,10 @@ import pytest
 import torch
 
 import studies.environment as env_module
-from studies.environment import environment, environment_differences, environment_id, environment_summary, store_environment_note
+from studies.environment import environment, environment_differences, environment_summary, store_environment_note
 from studies.errors import StoreError
 from studies.runner import run_study
-from studies.store import ResultStore, run_key
+from studies.store import ResultStore, environment_id, run_key
 
 
 def _other(env: dict, **changes) -> dict:
