@@ -138,7 +138,7 @@ def main(argv: list[str] | None = None) -> int:
             "runs": {"total": stats.total, "reused_from_store": stats.reused, "ran": stats.ran, "failed": stats.failed},
             "executor": args.executor,
             "workers": workers_used(args),
-            **environment_summary(stats.other_environments),
+            **environment_summary(stats.other_environments, stats.computed_elsewhere),
         }
         summary = build_summary(configs, store, settings, overhead, extra)
         summary["csv_rows"] = write_runs_csv(os.path.join(out, "runs.csv"), configs, store)

@@ -204,7 +204,7 @@ def main(argv: list[str] | None = None) -> int:
         },
         "failed": sum(1 for r in rows if r["failed"]),
         "store": {"reused": stats.reused, "ran": stats.ran},
-        **environment_summary(stats.other_environments),
+        **environment_summary(stats.other_environments, stats.computed_elsewhere),
         "wall_s": round(time.perf_counter() - t0, 1),
     }
     with open(os.path.join(args.out, "summary.json"), "w") as fh:

@@ -9,9 +9,9 @@ Measured in session 36 on an AVX2 machine: ``python -m studies.priors --surfaces
 under ``ATEN_CPU_CAPABILITY=default`` (torch's scalar kernels) against without it gave 23 of its
 60 runs another final error (by up to 0.84 deg), with nothing else changed. Every study's
 ``summary.json`` therefore records :func:`environment`, and a results store records with each
-run the environment of the process that stored it, so that runs reused from another machine are
-counted and named (:func:`store_environment_note`). On a Ray cluster that process is the driver:
-the nodes' own environments are not collected. ``ATEN_CPU_CAPABILITY`` (``default``, ``avx2``,
+run the environment of the worker process that computed it (each Ray node's own on a cluster), so
+that runs reused from another machine, or computed on nodes unlike the driver's, are counted and
+named (:func:`store_environment_note`). ``ATEN_CPU_CAPABILITY`` (``default``, ``avx2``,
 ``avx512``) makes torch dispatch as another CPU would; torch does not check it against the CPU,
 so only a level this CPU has is safe (a higher one can stop the process on an illegal instruction).
 """
@@ -116,14 +116,16 @@ def environment_differences(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
 
 
 def store_environment_note(
-    others: Sequence[tuple[dict[str, Any], int]], now: dict[str, Any] | None = None
+    others: Sequence[tuple[dict[str, Any], int]], now: dict[str, Any] | None = None, *, reused: bool = True
 ) -> str | None:
-    r"""A one-line note when a study reuses runs stored in another environment.
+    r"""A one-line note when a study's runs come from another environment than this process's.
 
     Args:
-        others: ``(environment record, runs)`` pairs of the reused runs stored elsewhere, most
-            runs first (:meth:`studies.store.ResultStore.other_environments`).
+        others: ``(environment record, runs)`` pairs of those runs, most runs first
+            (:meth:`studies.store.ResultStore.other_environments`).
         now: the current environment (default: :func:`environment`).
+        reused: the runs were reused from the store (``True``) or computed just now by workers
+            unlike this process (a Ray cluster's other nodes).
 
     Returns:
         The note (the number of such runs and how the most common other environment differs
@@ -136,33 +138,47 @@ def store_environment_note(
     diffs = environment_differences(others[0][0], now)
     shown = "; ".join(diffs[:4]) + (f"; {len(diffs) - 4} more" if len(diffs) > 4 else "")
     where = "another environment" if len(others) == 1 else f"{len(others)} other environments, the most common"
+    n = sum(n for _, n in others)
+    if reused:
+        return (
+            f"note: {n} reused run(s) were computed in {where} ({shown}); "
+            "a fresh run of the same configuration and seed can differ from them"
+        )
     return (
-        f"note: {sum(n for _, n in others)} reused run(s) were computed in {where} ({shown}); "
-        "a fresh run of the same configuration and seed can differ from them"
+        f"note: {n} run(s) were computed by workers in {where} ({shown}); "
+        "the same configuration and seed run here can give other numbers"
     )
 
 
-def environment_summary(others: Sequence[tuple[dict[str, Any], int]] = ()) -> dict[str, Any]:
-    r"""The entries every study's ``summary.json`` carries about where its numbers come from.
-
-    Args:
-        others: the reused runs' other environments
-            (:attr:`studies.runner.StudyStats.other_environments`).
-
-    Returns:
-        ``{"environment": environment()}``, plus ``"reused_from_other_environments"`` (a list of
-        ``{"environment": record, "runs": n}``) when ``others`` has any.
-    """
-    out: dict[str, Any] = {"environment": environment()}
+def _merged(pairs: Sequence[tuple[dict[str, Any], int]]) -> list[dict[str, Any]]:
     merged: list[list] = []  # one entry per environment (pareto's two calls of run_study share them)
-    for record, n in others:
+    for record, n in pairs:
         entry = next((e for e in merged if e[0] == record), None)
         if entry is None:
             merged.append([record, n])
         else:
             entry[1] += n
-    if merged:
-        out["reused_from_other_environments"] = [
-            {"environment": record, "runs": n} for record, n in sorted(merged, key=lambda e: -e[1])
-        ]
+    return [{"environment": record, "runs": n} for record, n in sorted(merged, key=lambda e: -e[1])]
+
+
+def environment_summary(
+    others: Sequence[tuple[dict[str, Any], int]] = (), computed_elsewhere: Sequence[tuple[dict[str, Any], int]] = ()
+) -> dict[str, Any]:
+    r"""The entries every study's ``summary.json`` carries about where its numbers come from.
+
+    Args:
+        others: the reused runs' other environments
+            (:attr:`studies.runner.StudyStats.other_environments`).
+        computed_elsewhere: the environments, other than this process's, of the workers that
+            computed this call's runs (:attr:`studies.runner.StudyStats.computed_elsewhere`).
+
+    Returns:
+        ``{"environment": environment()}``, plus ``"reused_from_other_environments"`` and
+        ``"computed_in_other_environments"`` (each a list of ``{"environment": record, "runs":
+        n}``, most runs first) when ``others`` or ``computed_elsewhere`` has any.
+    """
+    out: dict[str, Any] = {"environment": environment()}
+    for key, pairs in (("reused_from_other_environments", others), ("computed_in_other_environments", computed_elsewhere)):
+        if merged := _merged(pairs):
+            out[key] = merged
     return out

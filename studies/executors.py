@@ -66,6 +66,9 @@ class Outcome:
         wall_s: wall time of the last attempt, seconds.
         partial: when ``failed``, the last attempt's readings before it failed
             (:func:`partial_record`), else ``None``.
+        environment: the :func:`~studies.environment.environment` of the worker process that
+            ran it (a Ray node's own on a cluster); ``None`` when it ran in this process, or when
+            a dead worker could not say.
     """
 
     task: Task
@@ -75,6 +78,7 @@ class Outcome:
     attempts: int
     wall_s: float
     partial: dict[str, Any] | None = None
+    environment: dict[str, Any] | None = None
 
 
 def default_workers() -> int:
@@ -240,7 +244,7 @@ def _process(fn: RunFn, tasks: Sequence[Task], workers: int, retries: int) -> It
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_worker)
     interrupted = False
     try:
-        pending = {pool.submit(attempt, fn, task.config, retries): task for task in tasks}
+        pending = {pool.submit(_worker_attempt, fn, task.config, retries): task for task in tasks}
         while pending:
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:
@@ -335,6 +339,13 @@ def check_reachable(address: str, timeout_s: float = 5.0) -> None:
         raise ExecutorError(f"cannot reach Ray at --address {address!r}: {exc.strerror or exc}") from None
 
 
-def _ray_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[str, Any, str | None, int, float, dict[str, Any] | None]:
+def _worker_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[Any, ...]:
+    # A worker says where it ran: a cluster's nodes need not share the driver's CPU or packages.
+    from studies.environment import environment
+
+    return (*attempt(fn, config, retries), environment())
+
+
+def _ray_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[Any, ...]:
     _init_worker()
-    return attempt(fn, config, retries)
+    return _worker_attempt(fn, config, retries)

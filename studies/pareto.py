@@ -202,7 +202,7 @@ def _main(args, argv: list[str] | None, stdout: TextIO) -> int:
         "executor": args.executor,
         "workers": workers_used(args),
         "command": _command(argv),
-        **environment_summary(s1.other_environments + s2.other_environments),
+        **environment_summary(s1.other_environments + s2.other_environments, s1.computed_elsewhere + s2.computed_elsewhere),
     }
     summary = build_summary(settings, ref_point, sweep, runs, extra)
     _write_runs_csv(os.path.join(out, "runs.csv"), configs, runs)

@@ -198,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
     command = " ".join(["python -m studies.priors"] + [shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:])])
     summary = build_summary(runs, settings=_settings_record(settings), surfaces=surfaces, seeds=seeds, failed=failed, command=command)
     summary["store"] = {"reused": stats.reused, "ran": stats.ran, "failed": stats.failed}
-    summary.update(environment_summary(stats.other_environments))
+    summary.update(environment_summary(stats.other_environments, stats.computed_elsewhere))
     with open(os.path.join(args.out, "summary.json"), "w") as stream:
         json.dump(summary, stream, indent=1)
     write_runs_csv(runs, os.path.join(args.out, "runs.csv"))

@@ -93,7 +93,7 @@ def main(argv: list[str] | None = None) -> int:
             "executor": args.executor,
             "workers": workers_used(args),
             "bodies_unavailable": bodies_missing,
-            **environment_summary(stats.other_environments),
+            **environment_summary(stats.other_environments, stats.computed_elsewhere),
         }
         summary = build_summary(plan, store, settings, paper, quick=args.quick, extra=extra)
         grouped = cell_runs(plan, store)

@@ -40,6 +40,8 @@ class StudyStats:
         other_environments: ``(environment record, runs)`` of the reused runs that were stored
             in another computing environment, most runs first
             (:meth:`studies.store.ResultStore.other_environments`).
+        computed_elsewhere: likewise for the runs computed now by workers whose environment is
+            not this process's (a Ray cluster's other nodes).
     """
 
     total: int
@@ -48,6 +50,7 @@ class StudyStats:
     failed: int
     failed_now: int = 0
     other_environments: tuple[tuple[dict[str, Any], int], ...] = ()
+    computed_elsewhere: tuple[tuple[dict[str, Any], int], ...] = ()
 
 
 def run_study(
@@ -106,6 +109,7 @@ def run_study(
                 attempts=outcome.attempts,
                 wall_s=round(outcome.wall_s, 4),
                 partial=outcome.partial,
+                environment=outcome.environment,
             )
             failed += outcome.status == "failed"
             bar.update(1)
@@ -114,7 +118,12 @@ def run_study(
             raise_if_interrupted()  # a Ctrl-C the run's C code swallowed stops the study here
     # A rerun reuses failed runs as stored (they fail again the same way): count them too.
     failed_stored = len(store.keys(status="failed") & reused_keys)
+    elsewhere = tuple(store.other_environments(t.key for t in todo))
+    computed_note = store_environment_note(elsewhere, store.environment, reused=False)
+    if computed_note is not None:
+        print(computed_note, file=sys.stderr, flush=True)
     return StudyStats(
         total=len(tasks), reused=reused, ran=len(todo), failed=failed + failed_stored, failed_now=failed,
         other_environments=others if note is not None else (),
+        computed_elsewhere=elsewhere if computed_note is not None else (),
     )

@@ -10,8 +10,9 @@ A run's key is the SHA-256 of its configuration as canonical JSON (sorted keys, 
 change of any parameter, seed included, is a different run. The store also records which study
 and which protocol version wrote it; opening it for another study or version is refused
 (:class:`~studies.errors.StoreError`) instead of silently mixing results of different protocols.
-Each run also records the computing environment of the process that stored it
-(:func:`studies.environment.environment`; :meth:`ResultStore.other_environments`): a run from
+Each run also records the computing environment of the process that computed it (the worker's,
+which on a Ray cluster is a node's own; :func:`studies.environment.environment`;
+:meth:`ResultStore.other_environments`): a run from
 another machine is reused, since the protocol is the same, but the study says so
 (:func:`studies.environment.store_environment_note`).
 
@@ -182,7 +183,7 @@ class ResultStore:
 
     Attributes:
         environment: this process's :func:`~studies.environment.environment`, recorded with every
-            run it stores.
+            run it stores unless :meth:`put` is given the one the run was computed in.
 
     Raises:
         StoreError: the file cannot be created or opened, is not a results store, or was written
@@ -267,10 +268,13 @@ class ResultStore:
         attempts: int = 1,
         wall_s: float | None = None,
         partial: dict[str, Any] | None = None,
+        environment: dict[str, Any] | None = None,
     ) -> None:
         """Store one finished run in its own transaction (replacing a failed one with that key).
 
         ``partial`` (a failed run's readings before it failed) is kept only with ``status="failed"``.
+        ``environment`` is the record of the process that computed the run (a Ray node's,
+        :attr:`studies.executors.Outcome.environment`); ``None`` means this process's.
         """
         if status not in ("ok", "failed"):
             raise StoreError(f"run status {status!r} is not one of 'ok', 'failed'")
@@ -278,7 +282,14 @@ class ResultStore:
             raise StoreError("only a failed run has partial readings")
         if key != run_key(config):
             raise StoreError("the key does not match the configuration (use studies.store.run_key)")
+        if environment is not None and not (isinstance(environment, dict) and isinstance(environment.get("packages", {}), dict)):
+            raise StoreError(f"a run's environment must be a studies.environment.environment() record, got {type(environment).__name__}")
+        env_id = self._environment_id if environment is None else environment_id(environment)
         with self._transaction():
+            if env_id != self._environment_id:
+                self._db.execute(
+                    "INSERT OR IGNORE INTO environments (id, record) VALUES (?, ?)", (env_id, canonical_json(environment))
+                )
             self._db.execute(
                 "INSERT OR REPLACE INTO runs (key, config, status, result, error, attempts, wall_s, finished_at, partial, environment) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
@@ -292,7 +303,7 @@ class ResultStore:
                     wall_s,
                     time.time(),
                     None if partial is None else canonical_json(partial),
-                    self._environment_id,
+                    env_id,
                 ),
             )
 

@@ -301,9 +301,11 @@ def write_grid_outputs(
             result, and the CLI exits 2 as ``studies.normalize`` does when every reading fails.
     """
     summary = {"study": study, "settings": settings, "cells": cells, "failed": sum(1 for r in rows if r["failed"])}
-    if stats is not None:
+    if stats is None:
+        summary.update(environment_summary())
+    else:
         summary["store"] = {"reused": stats.reused, "ran": stats.ran}
-    summary.update(environment_summary(() if stats is None else stats.other_environments))
+        summary.update(environment_summary(stats.other_environments, stats.computed_elsewhere))
     with open(os.path.join(out_dir, "runs.csv"), "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(fields or rows[0]))
         w.writeheader()

@@ -171,3 +171,52 @@ def test_run_study_says_on_stderr_when_it_reuses_runs_from_another_environment(t
     summary = environment_summary(stats.other_environments + stats.other_environments)  # merged
     assert summary == {"environment": environment(), "reused_from_other_environments": [{"environment": avx512, "runs": 2}]}
     assert environment_summary() == {"environment": environment()}
+
+
+def test_a_worker_reports_the_environment_it_ran_in() -> None:
+    from studies.executors import _worker_attempt
+
+    status, result, *_, record = _worker_attempt(_double, {"x": 2}, 0)
+    assert (status, result, record) == ("ok", {"y": 4}, environment())
+
+
+def test_a_run_computed_on_a_node_unlike_the_driver_is_recorded_with_the_node_s_environment(tmp_path, monkeypatch, capsys) -> None:
+    import studies.runner as runner_module
+    from studies.executors import Outcome, attempt
+
+    avx512 = _other(environment(), cpu_capability="AVX512", packages={"numpy": "0.0"})
+    node_of = {1: avx512, 2: None, 3: environment()}  # None: ran in this process
+
+    def cluster(fn, tasks, **_):
+        # A Ray cluster whose worker for x = 1 sits on another kind of node.
+        for task in tasks:
+            yield Outcome(task, *attempt(fn, task.config, 0), environment=node_of[task.config["x"]])
+
+    monkeypatch.setattr(runner_module, "execute", cluster)
+    path = tmp_path / "r.sqlite"
+    configs = [{"x": 1}, {"x": 2}, {"x": 3}]
+    with ResultStore(path, study="t", protocol_version="1") as store:
+        stats = run_study(_double, configs, store, executor="ray", quiet=True)
+        assert store.other_environments(run_key(c) for c in configs) == [(avx512, 1)]
+        assert store.get(run_key({"x": 1})).result == {"y": 2}
+    err = capsys.readouterr().err
+    assert stats.computed_elsewhere == ((avx512, 1),) and stats.other_environments == ()
+    assert err.startswith("note: 1 run(s) were computed by workers in another environment (cpu_capability: AVX512 -> ")
+    assert "numpy: 0.0 -> " in err and err.count("\n") == 1
+    assert environment_summary(stats.other_environments, stats.computed_elsewhere) == {
+        "environment": environment(),
+        "computed_in_other_environments": [{"environment": avx512, "runs": 1}],
+    }
+    # A rerun reuses it, and says so as for any run stored elsewhere.
+    with ResultStore(path, study="t", protocol_version="1") as store:
+        again = run_study(_double, configs, store, executor="ray", quiet=True)
+    assert (again.reused, again.other_environments, again.computed_elsewhere) == (3, ((avx512, 1),), ())
+    assert capsys.readouterr().err.startswith("note: 1 reused run(s) were computed in another environment")
+
+
+def test_a_run_s_environment_must_be_a_record(tmp_path) -> None:
+    with ResultStore(tmp_path / "r.sqlite", study="t", protocol_version="1") as store:
+        for bad in ("AVX2", {"packages": ["torch"]}):
+            with pytest.raises(StoreError, match="must be a studies.environment.environment"):
+                store.put(run_key({"x": 1}), {"x": 1}, {"y": 1}, environment=bad)
+        assert store.get(run_key({"x": 1})) is None  # nothing half-stored

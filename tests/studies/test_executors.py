@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from studies.environment import environment
 from studies.errors import ExecutorError
 from studies.executors import ORPHAN_POLL_S, Task, execute
 from studies.paper_protocol import Settings, study_plan
@@ -44,6 +45,7 @@ def test_process_pool_gives_the_serial_numbers(serial_errors) -> None:
     outcomes = list(execute(run_paper_config, _tasks(), executor="process", workers=2))
     assert _errors(outcomes) == serial_errors
     assert len(serial_errors) == 3
+    assert all(o.environment == environment() for o in outcomes)  # each worker says where it ran
 
 
 @pytest.mark.slow  # end to end, 15-35 s: CI's -m slow run keeps it (the default run stays under 10 min)
@@ -51,6 +53,7 @@ def test_process_pool_gives_the_serial_numbers(serial_errors) -> None:
 def test_ray_gives_the_serial_numbers(serial_errors) -> None:
     outcomes = list(execute(run_paper_config, _tasks(), executor="ray", workers=2))
     assert _errors(outcomes) == serial_errors
+    assert all(o.environment == environment() for o in outcomes)  # a node's own record, here this machine's
 
 
 @pytest.mark.slow  # 8-25 s: CI's -m slow run keeps it (the default run stays under 10 min)
