@@ -220,3 +220,28 @@ def test_a_study_that_stops_taking_outcomes_does_not_wait_for_the_runs_in_flight
     while _alive(worker) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert not _alive(worker)
+
+
+@pytest.mark.slow  # a Ray instance of its own, 15-30 s
+@pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="Ray extra not installed (CI installs it)")
+def test_runs_on_ray_workers_unlike_the_driver_are_recorded_with_the_workers_environment(tmp_path, capsys) -> None:
+    import ray
+
+    from studies.runner import run_study
+    from studies.store import ResultStore
+
+    if environment()["cpu_capability"] == "DEFAULT":
+        pytest.skip("this CPU already runs torch's scalar kernels: no other kind of worker to make")
+    # Workers told to dispatch as a CPU without AVX would (torch's scalar kernels): a node of
+    # another kind, on this machine.
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": {"ATEN_CPU_CAPABILITY": "default"}})
+    try:
+        with ResultStore(tmp_path / "r.sqlite", study="t", protocol_version="1") as store:
+            stats = run_study(run_paper_config, [t.config for t in _tasks(2)], store, executor="ray", quiet=True)
+            stored = store.other_environments(t.key for t in _tasks(2))
+    finally:
+        ray.shutdown()
+    node = {**environment(), "cpu_capability": "DEFAULT"}
+    assert stats.failed == 0 and stats.computed_elsewhere == ((node, 2),) == tuple(stored)
+    err = capsys.readouterr().err
+    assert f"note: 2 run(s) were computed by workers in another environment (cpu_capability: DEFAULT -> {environment()['cpu_capability']})" in err
