@@ -3,7 +3,9 @@
 A study hands :func:`execute` a module-level function ``fn(config) -> dict`` (picklable, so it can
 cross to a worker process or a Ray node) and a list of :class:`Task`. Outcomes come back *as
 runs finish*, in the study's main process, which stores each at once
-(:class:`studies.store.ResultStore`): workers never write the store.
+(:class:`studies.store.ResultStore`): workers never write the store. A worker process returns
+its own :func:`studies.environment.environment` with each outcome, so a run is recorded with the
+machine that computed it (a cluster's nodes need not be the driver's kind).
 
 * ``serial`` — in this process, in order. For debugging and profiles.
 * ``process`` (default) — a :class:`concurrent.futures.ProcessPoolExecutor` of ``workers``
