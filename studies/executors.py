@@ -20,7 +20,7 @@ A run that raises is retried ``retries`` times (default once) in the same worker
 fails its outcome is ``failed`` with ``"ErrorType: message"`` and what its last attempt measured
 before it failed (:func:`partial_record`), and the study goes on. Every run is
 seeded by its configuration, so the numbers do not depend on the executor, the number of workers
-or the order in which runs finish.
+or the order in which runs finish (within one environment: :mod:`studies.environment`).
 """
 
 from __future__ import annotations
