@@ -37,6 +37,7 @@ from rusopt_mobo.mobo import MOBOResult, MOEvaluation, OutcomeConstraint, run_mo
 from rusopt_mobo.models import ModelFactory, fit_model, multi_output_gp, paper_gp
 from rusopt_mobo.objectives import (
     FORCE_OBJECTIVES,
+    PAPER_MAX_PARAM,
     WRENCH_OBJECTIVES,
     RESIDUALS,
     centre_of_pressure_objective,
@@ -89,6 +90,7 @@ __all__ = [
     "Evaluation",
     "EvaluationFailed",
     "FORCE_OBJECTIVES",
+    "PAPER_MAX_PARAM",
     "WRENCH_OBJECTIVES",
     "RESIDUALS",
     "centre_of_pressure_objective",

@@ -79,8 +79,9 @@ def paper_force_objective(force_n: Tensor, lam: float = 0.3, eps: float = 1.0) -
     Args:
         force_n: ``... x 3`` forces ``[fx, fy, fz]`` in the probe frame, newtons (a tensor, or
             an array or list converted to double).
-        lam: penalty on the force norm, dimensionless.
-        eps: keeps the denominator away from zero, newtons.
+        lam: penalty on the force norm, dimensionless (:func:`get_force_objective` takes it in
+            ``[0, PAPER_MAX_PARAM]``).
+        eps: keeps the denominator away from zero, newtons (there, in ``(0, PAPER_MAX_PARAM]``).
 
     Returns:
         ``...`` objective values, larger is better.
@@ -336,10 +337,18 @@ def get_force_objective(name: str, **params: Any) -> ForceObjective:
     return functools.partial(function, **params)
 
 
+#: Largest ``lam`` and ``eps`` of eq. 6 (:func:`paper_force_objective`). Table III's largest
+#: ``lam`` is 10; at ``lam = 1e308`` the denominator overflowed and every reading was exactly 0,
+#: a run ended at an arbitrary pose with no error, and ``eps = 1e308`` left values of 5e-308.
+PAPER_MAX_PARAM = 1e6
+
 #: ``(lo, hi, lo open, hi open)`` of the objectives' parameters that have a range: a zero lever
-#: divided by zero, a zero floor made a perfect wrench's value infinite (a failed reading), and
-#: tan(90 deg) has no meaning as a weight or a floor.
+#: divided by zero, a zero floor made a perfect wrench's value infinite (a failed reading),
+#: tan(90 deg) has no meaning as a weight or a floor, a negative ``lam`` or ``eps`` can make
+#: eq. 6's denominator zero, and a huge one swamps its force terms (:data:`PAPER_MAX_PARAM`).
 _PARAM_RANGES: dict[str, tuple[float, float, bool, bool]] = {
+    "lam": (0.0, PAPER_MAX_PARAM, False, False),
+    "eps": (0.0, PAPER_MAX_PARAM, True, False),
     "lever_x_m": (0.0, math.inf, True, True),
     "lever_y_m": (0.0, math.inf, True, True),
     "floor_deg": (0.0, 90.0, True, True),

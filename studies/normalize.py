@@ -29,6 +29,7 @@ from argparse import Namespace
 from typing import TextIO
 
 from rusopt_mobo import (
+    PAPER_MAX_PARAM,
     PAPER_XI,
     RECOMMENDATIONS,
     RusoptError,
@@ -98,10 +99,10 @@ def _paper_params(args: Namespace) -> dict[str, float]:
         raise RusoptError(f"{flags[next(iter(given))]} applies to --method paper (eq. 6 and its EI), not --method {args.method}")
     if "xi" in given and args.acquisition not in (None, "paper_ei"):
         raise RusoptError(f"--xi applies to the paper method's EI, not --acquisition {args.acquisition}")
-    if given.get("lam", 0.0) < 0:
-        raise RusoptError(f"--lambda must be >= 0, got {given['lam']}")
-    if given.get("epsilon", 1.0) <= 0:
-        raise RusoptError(f"--epsilon must be > 0, got {given['epsilon']}")
+    if not 0 <= given.get("lam", 0.0) <= PAPER_MAX_PARAM:
+        raise RusoptError(f"--lambda must be >= 0 and at most {PAPER_MAX_PARAM:g}, got {given['lam']}")
+    if not 0 < given.get("epsilon", 1.0) <= PAPER_MAX_PARAM:
+        raise RusoptError(f"--epsilon must be > 0 and at most {PAPER_MAX_PARAM:g}, got {given['epsilon']}")
     if given.get("xi", 0.0) < 0:
         raise RusoptError(f"--xi must be >= 0, got {given['xi']}")
     return given

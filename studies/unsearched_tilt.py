@@ -27,8 +27,8 @@ import sys
 
 import numpy as np
 
-from rusopt_mobo import RusoptError, SearchSpace
-from sim.cli import FORCE_N, FRICTION, OneLineArgumentParser, budget_int, finite_float, positive_float, positive_int, run_cli, seed_int
+from rusopt_mobo import PAPER_MAX_PARAM, RusoptError, SearchSpace
+from sim.cli import FORCE_N, FRICTION, OneLineArgumentParser, bounded_float, budget_int, finite_float, positive_int, run_cli, seed_int
 from sim.control import ControlConfig
 from sim.errors import MeasurementError, SimError
 from sim.probes import PROBES, get_probe
@@ -213,7 +213,10 @@ def build_parser() -> OneLineArgumentParser:
     p.add_argument("--budget", type=budget_int, default=None, help="readings per run (default: 30, the replica protocol's; --quick 12)")
     p.add_argument("--limits", nargs=2, type=finite_float, default=(-15.0, 15.0), metavar=("LO", "HI"), help="search limits, degrees, within [-45, 45] (default: -15 15)")
     p.add_argument("--friction", type=FRICTION, default=DEFAULT_FRICTION, help=f"friction coefficient (default: {DEFAULT_FRICTION})")
-    p.add_argument("--lambda", dest="lam", type=positive_float, default=0.3, help="eq. 6's lambda for the replica and the prediction, > 0 (default: 0.3)")
+    p.add_argument(
+        "--lambda", dest="lam", type=bounded_float(0.0, PAPER_MAX_PARAM, lo_open=True), default=0.3,
+        help=f"eq. 6's lambda for the replica and the prediction, in (0, {PAPER_MAX_PARAM:g}] (default: 0.3)",
+    )
     p.add_argument("--force", type=FORCE_N, default=ControlConfig().force_n, help="desired force f_d, N (default: 5)")
     p.add_argument("--out", default=os.path.join("results", "unsearched_tilt"), help="output directory (default: results/unsearched_tilt)")
     p.add_argument("--quick", action="store_true", help=f"a small grid: {QUICK_TEXT}")

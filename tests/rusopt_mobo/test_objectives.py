@@ -8,6 +8,7 @@ import torch
 from rusopt_mobo import (
     FORCE_OBJECTIVES,
     EvaluationFailed,
+    PAPER_MAX_PARAM,
     InvalidArgumentError,
     force_tilt_deg,
     get_force_objective,
@@ -166,6 +167,29 @@ def test_get_force_objective_refuses_unknown_names_and_parameters():
         get_force_objective("paper", lam=math.nan)
     with pytest.raises(InvalidArgumentError, match="finite number"):
         get_force_objective("paper", lam=True)
+
+
+@pytest.mark.parametrize(
+    ("params", "message"),
+    [
+        (dict(lam=1e308), r"lam=1e\+308 .* must be in \[0, 1e\+06\]"),  # the denominator overflowed: every value 0
+        (dict(lam=-0.5), r"lam=-0.5 .* must be in \[0, 1e\+06\]"),  # can zero the denominator
+        (dict(eps=1e308), r"eps=1e\+308 .* must be in \(0, 1e\+06\]"),  # values of 5e-308
+        (dict(eps=0.0), r"eps=0.0 .* must be in \(0, 1e\+06\]"),
+    ],
+)
+def test_eq6_parameters_are_refused_outside_their_ranges(params, message):
+    with pytest.raises(InvalidArgumentError, match=message):
+        get_force_objective("paper", **params)
+
+
+def test_eq6_at_the_largest_lambda_still_peaks_at_the_normal():
+    # lam ||f|| then dominates the denominator: F ~ cos(theta) / lam, still largest at theta = 0.
+    objective = get_force_objective("paper", lam=PAPER_MAX_PARAM, eps=PAPER_MAX_PARAM)
+    theta = torch.linspace(-0.3, 0.3, 7, dtype=torch.double)
+    forces = torch.stack([5.0 * torch.tan(theta), torch.full_like(theta, 0.04), torch.full_like(theta, 5.0)], dim=-1)
+    values = objective(forces)
+    assert bool(torch.isfinite(values).all()) and int(values.argmax()) == 3 and float(values.min()) > 0
 
 
 @pytest.mark.parametrize(

@@ -156,6 +156,9 @@ BAD_INPUT = {
     "xi-with-another-acquisition": (["--method", "paper", "--acquisition", "logei", "--xi", "0.1", "--budget", "4"], ["--xi applies to the paper method's EI, not --acquisition logei"]),
     "lambda-negative": (["--method", "paper", "--lambda", "-1", "--budget", "4"], ["--lambda must be >= 0", "-1"]),
     "epsilon-zero": (["--method", "paper", "--epsilon", "0", "--budget", "4"], ["--epsilon must be > 0"]),
+    # 1e308 overflowed eq. 6's denominator: every reading 0, a run ending anywhere with exit 0.
+    "lambda-huge": (["--method", "paper", "--lambda", "1e308", "--budget", "4"], ["--lambda must be >= 0 and at most 1e+06", "1e+308"]),
+    "epsilon-huge": (["--method", "paper", "--epsilon", "1e308", "--budget", "4"], ["--epsilon must be > 0 and at most 1e+06"]),
     # argparse would read a prefix as the flag it abbreviates; the contract's names are exact.
     "flag-prefix": (["--limit", "-10", "10", "--budget", "4"], ["unrecognized arguments: --limit -10 10"]),
     "flag-prefix-of-one-flag": (["--rot", "both", "--budget", "6"], ["unrecognized arguments: --rot both"]),

@@ -94,6 +94,7 @@ def test_cli_writes_its_outputs_and_a_1d_search_cannot_beat_the_unsearched_tilt(
         (["--limits", "5", "5"], "--limits"),
         (["--limits", "-50", "10"], "--limits"),
         (["--lambda", "0"], "--lambda"),
+        (["--lambda", "1e308"], "--lambda"),  # 100 replica runs stored as failed, exit 0
         (["--method", "best", "--lambda", "0"], "--lambda"),
         (["--friction", "3"], "friction"),
         (["--force", "60"], "force"),
