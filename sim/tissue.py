@@ -99,8 +99,9 @@ def check_contact_rigidity(tissue: TissueContact, timestep_s: float) -> None:
             if room > 0
             else f"damping below {MAX_CONTACT_RIGIDITY_N_S_PER_M:g} N s/m"
         )
+        shown = f"{rigidity:.0f}" if rigidity < 1e9 else f"{rigidity:.4g}"  # not 1e308 N/m's 306 digits
         raise ConfigError(
             f"contact stiffness {tissue.stiffness_n_per_m:g} N/m with damping {tissue.damping_n_s_per_m:g} N s/m is too rigid "
-            f"for the engine to share the probe face's load: time step x stiffness + damping is {rigidity:.0f} N s/m, "
+            f"for the engine to share the probe face's load: time step x stiffness + damping is {shown} N s/m, "
             f"allowed up to {MAX_CONTACT_RIGIDITY_N_S_PER_M:g} ({allowed})"
         )

@@ -27,6 +27,13 @@ def test_the_stiffest_contact_allowed_passes_and_a_little_more_is_refused():
         check_contact_rigidity(TissueContact(stiffness_n_per_m=STIFFEST * 1.01), H)
 
 
+def test_an_absurd_stiffness_is_refused_with_a_readable_number():
+    # {:.0f} printed 1e308 N/m's rigidity as a 306-digit number.
+    with pytest.raises(ConfigError, match=r"is 4\.167e\+305 N s/m, allowed up to 400") as info:
+        check_contact_rigidity(TissueContact(stiffness_n_per_m=1e308), H)
+    assert len(str(info.value)) < 300
+
+
 def test_damping_alone_can_make_the_contact_too_rigid():
     with pytest.raises(ConfigError, match=r"is 4008 N s/m, allowed up to 400 \(damping below 400 N s/m\)$"):
         check_contact_rigidity(TissueContact(damping_n_s_per_m=4000.0), H)
