@@ -341,11 +341,18 @@ def check_reachable(address: str, timeout_s: float = 5.0) -> None:
         raise ExecutorError(f"cannot reach Ray at --address {address!r}: {exc.strerror or exc}") from None
 
 
+_WORKER_ENVIRONMENT: dict[str, Any] | None = None
+
+
 def _worker_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[Any, ...]:
     # A worker says where it ran: a cluster's nodes need not share the driver's CPU or packages.
-    from studies.environment import environment
+    # Read once a process (10 ms: /proc/cpuinfo and 14 package versions), not once a run.
+    global _WORKER_ENVIRONMENT
+    if _WORKER_ENVIRONMENT is None:
+        from studies.environment import environment
 
-    return (*attempt(fn, config, retries), environment())
+        _WORKER_ENVIRONMENT = environment()
+    return (*attempt(fn, config, retries), _WORKER_ENVIRONMENT)
 
 
 def _ray_attempt(fn: RunFn, config: dict[str, Any], retries: int) -> tuple[Any, ...]:

@@ -73,6 +73,11 @@ def environment_id(record: dict[str, Any]) -> str:
     return hashlib.sha256(canonical_json(record).encode()).hexdigest()[:16]
 
 
+def _is_environment_record(record: Any) -> bool:
+    # The shape studies.environment.environment() returns (what put takes and a hand edit may break).
+    return isinstance(record, dict) and isinstance(record.get("packages", {}), dict)
+
+
 @dataclass(frozen=True)
 class StoredRun:
     """One row of the store.
@@ -282,9 +287,14 @@ class ResultStore:
             raise StoreError("only a failed run has partial readings")
         if key != run_key(config):
             raise StoreError("the key does not match the configuration (use studies.store.run_key)")
-        if environment is not None and not (isinstance(environment, dict) and isinstance(environment.get("packages", {}), dict)):
-            raise StoreError(f"a run's environment must be a studies.environment.environment() record, got {type(environment).__name__}")
-        env_id = self._environment_id if environment is None else environment_id(environment)
+        env_id = self._environment_id
+        if environment is not None:
+            try:
+                if not _is_environment_record(environment):
+                    raise TypeError
+                env_id = environment_id(environment)
+            except (TypeError, ValueError):  # not a record, or not JSON (NaN, objects)
+                raise StoreError(f"a run's environment must be a studies.environment.environment() record, got {type(environment).__name__}") from None
         with self._transaction():
             if env_id != self._environment_id:
                 self._db.execute(
@@ -329,7 +339,7 @@ class ResultStore:
                 record = None if row is None else json.loads(row[0])
             except ValueError:
                 record = None
-            if isinstance(record, dict) and isinstance(record.get("packages", {}), dict):
+            if _is_environment_record(record):
                 out.append((record, n))
         return out
 

@@ -216,7 +216,7 @@ def test_a_run_computed_on_a_node_unlike_the_driver_is_recorded_with_the_node_s_
 
 def test_a_run_s_environment_must_be_a_record(tmp_path) -> None:
     with ResultStore(tmp_path / "r.sqlite", study="t", protocol_version="1") as store:
-        for bad in ("AVX2", {"packages": ["torch"]}):
+        for bad in ("AVX2", {"packages": ["torch"]}, {"packages": {}, "cpu": float("nan")}):
             with pytest.raises(StoreError, match="must be a studies.environment.environment"):
                 store.put(run_key({"x": 1}), {"x": 1}, {"y": 1}, environment=bad)
         assert store.get(run_key({"x": 1})) is None  # nothing half-stored
